@@ -1,0 +1,31 @@
+# Objects a robot releases; sizes are the actual (middle) object (SI units).
+objects:
+  die:
+    shape: box
+    size: [0.01, 0.01, 0.01]       # full extents
+    symmetry: cube                 # any face down is the same die
+    density: 1190                  # acrylic
+    lateral_friction: 1.0          # Bullet multiplies the two bodies' coefficients
+    restitution: 0.5
+    rolling_friction: 0.0001       # m; damps Bullet's endless contact jitter
+    spinning_friction: 0.0001
+  pencil:
+    shape: cylinder
+    radius: 0.0035
+    length: 0.175
+    symmetry: cylinder
+    density: 650                   # cedar wood with graphite core
+    lateral_friction: 1.0
+    restitution: 0.3
+    rolling_friction: 0.0001
+    spinning_friction: 0.0001
+  crisp_can:
+    shape: cylinder
+    radius: 0.0375
+    length: 0.23
+    symmetry: cylinder
+    density: 200                   # a 0.2 kg can of crisps
+    lateral_friction: 1.0
+    restitution: 0.2
+    rolling_friction: 0.0001
+    spinning_friction: 0.0001

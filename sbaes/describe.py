@@ -1,0 +1,59 @@
+"""SBAES step 1: abstract the example simulation into two logical sentences."""
+from __future__ import annotations
+
+from dataclasses import dataclass
+from pathlib import Path
+
+from sbaes.io.experiments import Setup
+from sbaes.logic import PROGRAMS
+from sbaes.logic.facts import atoms_by_state, parameter_facts, state_facts
+from sbaes.logic.solver import solve
+from sbaes.sim.example import simulate_release
+from sbaes.sim.state import SimState, Trajectory
+
+VOCABULARY = PROGRAMS / "vocabulary.lp"
+
+
+@dataclass(frozen=True, slots=True)
+class Description:
+    """Description(start, end): the ground atoms of the first and last state."""
+
+    experiment: str
+    start: tuple[str, ...]
+    end: tuple[str, ...]
+    trajectory: Trajectory | None = None
+
+    def to_json(self) -> dict:
+        return {"experiment": self.experiment, "start": list(self.start), "end": list(self.end)}
+
+    def to_lp(self) -> str:
+        lines = [f"% Description of the example simulation of {self.experiment}.",
+                 "% start(P): P holds when the object is released; end(P): when it has settled."]
+        lines += [f"start({a})." for a in self.start]
+        lines += [f"end({a})." for a in self.end]
+        return "\n".join(lines) + "\n"
+
+
+def sentences(states: dict[str, SimState], physics) -> dict[str, list[str]]:
+    """The vocabulary's atoms for each named state, in one solve."""
+    facts = parameter_facts(physics)
+    for sid, state in states.items():
+        facts += state_facts(state, sid)
+    found = atoms_by_state(solve([VOCABULARY], facts))
+    return {sid: found.get(sid, []) for sid in states}
+
+
+def describe(setup: Setup) -> Description:
+    trajectory = simulate_release(setup)
+    atoms = sentences({"start": trajectory.start, "end": trajectory.end}, setup.world.physics)
+    return Description(setup.experiment.name, tuple(atoms["start"]), tuple(atoms["end"]), trajectory)
+
+
+def write_description(description: Description, out_dir: Path) -> Path:
+    """Write ``description.lp`` atomically, so an interrupted run leaves no half file."""
+    out_dir.mkdir(parents=True, exist_ok=True)
+    path = out_dir / "description.lp"
+    tmp = path.with_suffix(".lp.tmp")
+    tmp.write_text(description.to_lp(), encoding="utf-8")
+    tmp.replace(path)
+    return path

@@ -1,0 +1,1 @@
+"""Readers and writers at the edge: YAML world models, operator files, experiments."""

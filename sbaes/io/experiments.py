@@ -1,0 +1,97 @@
+"""Load an example simulation (``simulations/<name>.yaml``) with its world and operator."""
+from __future__ import annotations
+
+from dataclasses import dataclass
+from pathlib import Path
+
+from sbaes.errors import InputError
+from sbaes.io.fields import Fields
+from sbaes.io.operators import load_operators
+from sbaes.io.world import load_world
+from sbaes.io.yamlfile import load_yaml
+from sbaes.model.experiment import PARAMETERS, Experiment, Release
+from sbaes.model.operator import Operator
+from sbaes.model.world import SIZE_CATEGORIES, World
+
+PROJECT_ROOT = Path(__file__).resolve().parents[2]
+
+
+@dataclass(frozen=True, slots=True)
+class Setup:
+    """Everything one experiment needs: itself, its world and its operator."""
+
+    experiment: Experiment
+    world: World
+    operator: Operator
+
+
+def resolve_simulation(name_or_path: str | Path) -> Path:
+    """A path to a simulation file, or a bare name looked up in ``simulations/``."""
+    candidate = Path(name_or_path)
+    if candidate.suffix in (".yaml", ".yml") or candidate.parent != Path("."):
+        if not candidate.is_file():
+            raise InputError("simulation file not found", path=candidate)
+        return candidate
+    for folder in (Path.cwd() / "simulations", PROJECT_ROOT / "simulations"):
+        for suffix in (".yaml", ".yml"):
+            path = folder / f"{candidate}{suffix}"
+            if path.is_file():
+                return path
+    known = sorted(p.stem for p in (PROJECT_ROOT / "simulations").glob("*.yaml"))
+    raise InputError(f"unknown simulation {str(name_or_path)!r}; known: {', '.join(known)}")
+
+
+def load_setup(name_or_path: str | Path) -> Setup:
+    path = resolve_simulation(name_or_path)
+    f = Fields(load_yaml(path))
+    if not isinstance(f.doc.data, dict):
+        raise InputError("expected a mapping at the top level", path=path, line=1)
+    base = path.resolve().parent
+    world = load_world((base / f.text("domain", "../domain")).resolve())
+    operators = load_operators((base / f.text("operators", "../operators")).resolve())
+    experiment = _experiment(f, path, world, operators)
+    return Setup(experiment=experiment, world=world, operator=operators[experiment.operator])
+
+
+def _experiment(f: Fields, path: Path, world: World, operators: dict[str, Operator]) -> Experiment:
+    name = f.text("experiment")
+    op_name = f.text("operator")
+    if op_name not in operators:
+        raise f.error("operator", f"unknown operator {op_name!r}; known: {', '.join(operators)}")
+    obj = f.text("object")
+    if obj not in world.objects:
+        raise f.error("object", f"unknown object {obj!r}; known: {', '.join(world.objects)}")
+    scene_raw = f.raw("scene")
+    if not isinstance(scene_raw, list) or not scene_raw:
+        raise f.error("scene", "expected a non-empty list of surfaces and containers")
+    scene = []
+    for i, item in enumerate(scene_raw):
+        body = f.text(f"scene.{i}")
+        if body not in world.surfaces and body not in world.containers:
+            raise f.error(f"scene.{i}", f"unknown surface or container {body!r}")
+        if body in world.containers and world.containers[body].stands_on not in scene_raw:
+            raise f.error(f"scene.{i}", f"container {body!r} stands on "
+                                        f"{world.containers[body].stands_on!r}, which is not in the scene")
+        scene.append(body)
+    target = f.text("target")
+    if target not in scene:
+        raise f.error("target", f"target {target!r} is not in the scene {scene}")
+    operator = operators[op_name]
+    target_type = operator.parameters[-1][1] if operator.parameters else ""
+    is_container = target in world.containers
+    if target_type in ("surface", "container") and (target_type == "container") != is_container:
+        raise f.error("target", f"operator {op_name} expects a {target_type}, "
+                                f"but {target!r} is a {'container' if is_container else 'surface'}")
+    release = f.mapping("release")
+    unknown = [k for k in release if k not in PARAMETERS]
+    if unknown:
+        raise f.error(f"release.{unknown[0]}", f"unknown parameter; expected {', '.join(PARAMETERS)}")
+    values = {k: f.number(f"release.{k}") for k in PARAMETERS if k in release}
+    for k in ("x", "y", "z"):
+        if k not in values:
+            raise f.error(f"release.{k}", "missing required key")
+    return Experiment(name=name, operator=op_name, object=obj, target=target, scene=tuple(scene),
+                      size=f.text("size", "middle", choices=SIZE_CATEGORIES),
+                      release=Release.from_mapping(values),
+                      max_time=f.number("max_time", world.physics.max_time, positive=True),
+                      description=f.text("description", ""), source=str(path))

@@ -1,0 +1,155 @@
+"""Load ``domain/*.yaml`` into one validated, immutable ``World``."""
+from __future__ import annotations
+
+from pathlib import Path
+
+from sbaes.errors import InputError
+from sbaes.io.fields import Fields
+from sbaes.io.yamlfile import load_yaml
+from sbaes.model.world import (SHAPES, SYMMETRIES, Container, Geometry, Material, ObjectSpec,
+                               Physics, Robot, Surface, World)
+
+_SECTIONS = ("physics", "floor", "surfaces", "containers", "objects", "robot")
+
+
+def load_world(domain_dir: str | Path) -> World:
+    """Read every YAML file in ``domain_dir``; each top-level section may appear once."""
+    domain_dir = Path(domain_dir)
+    if not domain_dir.is_dir():
+        raise InputError("domain folder not found", path=domain_dir)
+    sections: dict[str, tuple[Fields, str]] = {}
+    for path in sorted(domain_dir.glob("*.yaml")):
+        fields = Fields(load_yaml(path))
+        data = fields.doc.data
+        if data is None:
+            continue
+        if not isinstance(data, dict):
+            raise InputError("expected a mapping of sections at the top level", path=path, line=1)
+        for section in data:
+            if section not in _SECTIONS:
+                raise fields.error(str(section), f"unknown section; expected one of {', '.join(_SECTIONS)}")
+            if section in sections:
+                other = sections[section][0].doc.path
+                raise fields.error(section, f"section already defined in {other}")
+            sections[section] = (fields, section)
+    for section in ("physics", "surfaces", "objects", "robot"):
+        if section not in sections:
+            raise InputError(f"no YAML file defines the '{section}' section", path=domain_dir)
+
+    physics = _physics(sections["physics"][0])
+    floor = _material(sections["floor"][0], "floor") if "floor" in sections \
+        else Material(0.6, 0.2)
+    surfaces = _named(sections["surfaces"][0], "surfaces", _surface)
+    containers = _named(sections["containers"][0], "containers",
+                        lambda f, k, n: _container(f, k, n, surfaces)) if "containers" in sections else {}
+    objects = _named(sections["objects"][0], "objects", _object)
+    robot = _robot(sections["robot"][0], objects)
+    clash = set(surfaces) & set(containers)
+    if clash:
+        raise InputError(f"name used for both a surface and a container: {sorted(clash)}", path=domain_dir)
+    return World(surfaces=surfaces, containers=containers, objects=objects, robot=robot,
+                 physics=physics, floor=floor, source=str(domain_dir))
+
+
+def _named(fields: Fields, section: str, build):
+    entries = fields.mapping(section)
+    if not entries:
+        raise fields.error(section, "expected at least one entry")
+    return {str(name): build(fields, f"{section}.{name}", str(name)) for name in entries}
+
+
+def _material(f: Fields, key: str) -> Material:
+    return Material(lateral_friction=f.number(f"{key}.lateral_friction", minimum=0.0),
+                    restitution=f.number(f"{key}.restitution", minimum=0.0, maximum=1.0),
+                    rolling_friction=f.number(f"{key}.rolling_friction", 0.0, minimum=0.0),
+                    spinning_friction=f.number(f"{key}.spinning_friction", 0.0, minimum=0.0))
+
+
+def _surface(f: Fields, key: str, name: str) -> Surface:
+    f.mapping(key)
+    return Surface(name=name, top_centre=f.vector(f"{key}.top_centre", 3),
+                   size=f.vector(f"{key}.size", 2, positive=True),
+                   thickness=f.number(f"{key}.thickness", positive=True),
+                   tilt_rpy=f.vector(f"{key}.tilt_rpy", 3, [0.0, 0.0, 0.0]),
+                   material=_material(f, key))
+
+
+def _container(f: Fields, key: str, name: str, surfaces: dict[str, Surface]) -> Container:
+    f.mapping(key)
+    stands_on = f.text(f"{key}.stands_on")
+    if stands_on not in surfaces:
+        raise f.error(f"{key}.stands_on", f"unknown surface {stands_on!r}; known: {', '.join(surfaces)}")
+    surface = surfaces[stands_on]
+    if surface.tilted:
+        raise f.error(f"{key}.stands_on", f"a container must stand on a level surface; {stands_on!r} is tilted")
+    position = f.vector(f"{key}.position", 2)
+    return Container(name=name, inner=f.vector(f"{key}.inner", 3, positive=True),
+                     wall=f.number(f"{key}.wall", positive=True), stands_on=stands_on,
+                     position=position, material=_material(f, key),
+                     base_z=surface.height_at(*position))
+
+
+def _object(f: Fields, key: str, name: str) -> ObjectSpec:
+    f.mapping(key)
+    shape = f.text(f"{key}.shape", choices=SHAPES)
+    if shape == "box":
+        size = f.vector(f"{key}.size", 3, positive=True)
+        geometry = Geometry("box", tuple(s / 2 for s in size))
+    else:
+        radius = f.number(f"{key}.radius", positive=True)
+        geometry = Geometry("cylinder", (radius, radius, f.number(f"{key}.length", positive=True) / 2))
+    symmetry = f.text(f"{key}.symmetry", "none", choices=SYMMETRIES)
+    if symmetry == "cube" and (shape != "box" or len(set(geometry.half_extents)) != 1):
+        raise f.error(f"{key}.symmetry", "symmetry 'cube' needs a box with three equal sides")
+    if symmetry == "cylinder" and shape != "cylinder":
+        raise f.error(f"{key}.symmetry", "symmetry 'cylinder' needs shape 'cylinder'")
+    return ObjectSpec(name=name, geometry=geometry, symmetry=symmetry,
+                      density=f.number(f"{key}.density", positive=True), material=_material(f, key))
+
+
+def _robot(f: Fields, objects: dict[str, ObjectSpec]) -> Robot:
+    f.mapping("robot")
+    graspable = {}
+    for shape in f.mapping("robot.graspable"):
+        if shape not in SHAPES:
+            raise f.error(f"robot.graspable.{shape}", f"unknown shape; expected one of {', '.join(SHAPES)}")
+        lo, hi = f.interval(f"robot.graspable.{shape}")
+        if lo <= 0:
+            raise f.error(f"robot.graspable.{shape}", f"graspable extents must be positive, got {lo:g}")
+        graspable[shape] = (lo, hi)
+    for name, spec in objects.items():
+        shape = spec.geometry.shape
+        if shape not in graspable:
+            raise f.error("robot.graspable", f"no graspable range for shape {shape!r} of object {name!r}")
+        lo, hi = graspable[shape]
+        extent = spec.geometry.largest_extent
+        if not lo <= extent <= hi:
+            raise f.error(f"robot.graspable.{shape}",
+                          f"inconsistent sizes: object {name!r} has largest extent {extent:g} m, "
+                          f"outside the graspable range [{lo:g}, {hi:g}]")
+    workspace = {axis: f.interval(f"robot.workspace.{axis}") for axis in ("x", "y", "z")}
+    return Robot(name=f.text("robot.name", "robot"), graspable=graspable,
+                 release_clearance=f.interval("robot.release_clearance"), workspace=workspace)
+
+
+def _physics(f: Fields) -> Physics:
+    f.mapping("physics")
+    steps = f.raw("physics.time_steps")
+    if not isinstance(steps, list) or not steps:
+        raise f.error("physics.time_steps", "expected a non-empty list of {up_to_extent, step}")
+    rules = []
+    for i in range(len(steps)):
+        rules.append((f.number(f"physics.time_steps.{i}.up_to_extent", positive=True),
+                      f.number(f"physics.time_steps.{i}.step", positive=True, maximum=0.02)))
+    if [r[0] for r in rules] != sorted(r[0] for r in rules):
+        raise f.error("physics.time_steps", "entries must be in ascending up_to_extent")
+    return Physics(gravity=f.vector("physics.gravity", 3),
+                   solver_iterations=int(f.number("physics.solver_iterations", positive=True)),
+                   time_steps=tuple(rules),
+                   collision_margin=f.number("physics.collision_margin", minimum=0.0),
+                   contact_tolerance=f.number("physics.contact_tolerance", minimum=0.0),
+                   rest_speed=f.number("physics.rest.speed", positive=True),
+                   rest_window=f.number("physics.rest.window", positive=True),
+                   max_time=f.number("physics.max_time", positive=True),
+                   upright_tolerance=f.number("physics.upright_tolerance", positive=True),
+                   support_normal=f.number("physics.support_normal", minimum=0.0, maximum=1.0))

@@ -1,0 +1,116 @@
+"""Checking a learned region on fresh simulations.
+
+A region claims "success rate > threshold inside me".  The honest check is to
+draw new releasing states uniformly inside it, simulate them, and look at the
+Wilson score interval of the observed success rate: the region passes when
+the interval's lower bound reaches the threshold.
+"""
+from __future__ import annotations
+
+import math
+from collections.abc import Callable, Mapping, Sequence
+from dataclasses import dataclass
+
+import numpy as np
+
+from sbaes.errors import SbaesValueError
+from sbaes.learn.base import DEFAULT_PARAMETERS, check_limits
+from sbaes.learn.region import Region
+
+
+def wilson(successes, n, z: float = 1.96):
+    """Wilson score interval ``(lo, hi)`` for ``successes`` out of ``n``.
+
+    Works elementwise on arrays; ``n == 0`` gives the uninformative (0, 1).
+    Preferred over the normal interval because it stays inside [0, 1] and is
+    well behaved for rates near 0 or 1, which is where safe cells live.
+    """
+    s = np.asarray(successes, dtype=np.float64)
+    nn = np.asarray(n, dtype=np.float64)
+    if np.any(s < 0) or np.any(s > nn):
+        raise SbaesValueError("wilson needs 0 <= successes <= n.")
+    with np.errstate(invalid="ignore", divide="ignore"):
+        p = np.where(nn > 0, s / nn, 0.0)
+        z2 = z * z
+        denom = 1.0 + z2 / nn
+        centre = (p + z2 / (2.0 * nn)) / denom
+        half = z * np.sqrt(p * (1.0 - p) / nn + z2 / (4.0 * nn * nn)) / denom
+        lo = np.where(nn > 0, np.clip(centre - half, 0.0, 1.0), 0.0)
+        hi = np.where(nn > 0, np.clip(centre + half, 0.0, 1.0), 1.0)
+    if lo.ndim == 0:
+        return float(lo), float(hi)
+    return lo, hi
+
+
+@dataclass(frozen=True, slots=True)
+class ValidationResult:
+    """Fresh-sample check of a region: ``passed`` iff the Wilson lower bound >= threshold."""
+
+    n: int
+    successes: int
+    success_rate: float
+    wilson95: tuple[float, float]
+    threshold: float
+    passed: bool
+
+    def to_dict(self) -> dict:
+        """The ``validation`` entry of ``safe_region.json``."""
+        return {"n": self.n, "success_rate": self.success_rate,
+                "wilson95": list(self.wilson95), "threshold": self.threshold,
+                "passed": self.passed}
+
+
+def _summarise(labels, n: int, threshold: float) -> ValidationResult:
+    lab = np.asarray(labels)
+    if lab.shape != (n,):
+        raise SbaesValueError(f"simulate must return {n} labels; got shape {lab.shape}.")
+    ok = lab if lab.dtype == np.bool_ else (lab == 1)
+    k = int(np.count_nonzero(ok))
+    lo, hi = wilson(k, n) if n else (0.0, 1.0)
+    rate = k / n if n else math.nan
+    return ValidationResult(n, k, rate, (lo, hi), threshold, bool(n > 0 and lo >= threshold))
+
+
+def validate_region(region: Region, simulate: Callable[[np.ndarray], np.ndarray], n: int,
+                    rng: np.random.Generator, *, threshold: float = 0.9,
+                    parameters: Sequence[str] = DEFAULT_PARAMETERS) -> ValidationResult:
+    """Draw ``n`` states uniformly inside ``region`` and simulate them.
+
+    ``simulate(states)`` gets an (n, len(parameters)) array and returns labels
+    (+1/-1 or bools).  An empty region yields ``n = 0`` and ``passed = False``.
+    """
+    if region.is_empty():
+        return ValidationResult(0, 0, math.nan, (0.0, 1.0), threshold, False)
+    states = region.sample(n, rng, parameters)
+    return _summarise(simulate(states), n, threshold)
+
+
+def validate_predicate(predict: Callable[[np.ndarray], np.ndarray],
+                       limits: Mapping[str, Sequence[float]],
+                       simulate: Callable[[np.ndarray], np.ndarray], n: int,
+                       rng: np.random.Generator, *, threshold: float = 0.9,
+                       parameters: Sequence[str] = DEFAULT_PARAMETERS,
+                       max_draws: int = 50_000_000) -> ValidationResult:
+    """As :func:`validate_region` for any learned set given by ``predict``.
+
+    States are drawn uniformly in ``limits`` and kept where ``predict`` is
+    true (rejection sampling), so sets that are not unions of boxes (an
+    ellipsoid, a KDE level set) are validated the same way.
+    """
+    parameters = tuple(parameters)
+    lim = check_limits(limits, parameters)
+    lo = np.array([lim[p][0] for p in parameters])
+    hi = np.array([lim[p][1] for p in parameters])
+    kept, drawn = [], 0
+    have = 0
+    batch = max(10_000, 4 * n)
+    while have < n and drawn < max_draws:
+        pts = lo + rng.random((batch, len(parameters))) * (hi - lo)
+        drawn += batch
+        sel = pts[np.asarray(predict(pts), dtype=bool)]
+        kept.append(sel)
+        have += sel.shape[0]
+    if have == 0:
+        return ValidationResult(0, 0, math.nan, (0.0, 1.0), threshold, False)
+    states = np.concatenate(kept)[:n]
+    return _summarise(simulate(states), states.shape[0], threshold)

@@ -1,0 +1,80 @@
+"""Ground and solve clingo programs with facts added from Python.
+
+Programs stay in ``.lp`` files; Python only adds facts (through the backend, never
+by formatting program text) and reads atoms back.  A logic file may not run
+scripts: ``#script`` (and ``#include``, which could pull one in) is refused
+with an error naming the file and line.
+"""
+from __future__ import annotations
+
+import os
+from functools import lru_cache
+from pathlib import Path
+from typing import Iterable, Sequence
+
+import clingo
+from clingo import ast
+
+from sbaes.errors import InputError, LogicError
+
+
+@lru_cache(maxsize=64)
+def _checked(path: str, mtime: float) -> str:
+    """Parse ``path`` once per modification time and refuse scripts."""
+    problems: list[InputError] = []
+
+    def visit(stm: ast.AST) -> None:
+        if stm.ast_type in (ast.ASTType.Script,):
+            loc = stm.location.begin
+            problems.append(InputError("logic files may not run scripts (#script)",
+                                       path=path, line=loc.line, column=loc.column))
+
+    messages: list[str] = []
+    try:
+        ast.parse_files([path], visit, logger=lambda code, msg: messages.append(msg))
+    except RuntimeError:
+        raise LogicError(_first(messages) or f"{path}: syntax error") from None
+    if problems:
+        raise problems[0]
+    with open(path, encoding="utf-8") as fh:
+        for number, line in enumerate(fh, 1):
+            if line.lstrip().startswith("#include"):
+                raise InputError("logic files may not #include others; list the file instead",
+                                 path=path, line=number, column=line.index("#") + 1)
+    return path
+
+
+def check_program(path: str | Path) -> Path:
+    """Validate one logic file (syntax, no scripts); return its path."""
+    path = Path(path)
+    if not path.is_file():
+        raise InputError("logic file not found", path=path)
+    return Path(_checked(str(path.resolve()), os.path.getmtime(path)))
+
+
+def _first(messages: Sequence[str]) -> str:
+    return " ".join(messages[0].split()) if messages else ""
+
+
+def solve(programs: Iterable[str | Path], facts: Iterable[clingo.Symbol],
+          arguments: Sequence[str] = ()) -> list[clingo.Symbol]:
+    """The shown atoms of the single answer set of ``programs`` plus ``facts``."""
+    messages: list[str] = []
+    ctl = clingo.Control(["--warn=none", *arguments],
+                         logger=lambda code, msg: messages.append(msg), message_limit=20)
+    files = [check_program(p) for p in programs]
+    try:
+        for path in files:
+            ctl.load(str(path))
+        with ctl.backend() as backend:
+            for fact in facts:
+                backend.add_rule([backend.add_atom(fact)])
+        ctl.ground([("base", [])])
+    except RuntimeError:
+        raise LogicError(_first(messages) or "clingo failed to ground the programs") from None
+    shown: list[clingo.Symbol] = []
+    result = ctl.solve(on_model=lambda model: shown.extend(model.symbols(shown=True)))
+    if not result.satisfiable:
+        names = ", ".join(p.name for p in files)
+        raise LogicError(f"the programs {names} have no answer set for these facts")
+    return shown

@@ -1,0 +1,40 @@
+"""Planning operators of releasing actions, as read from ``operators/*.pddl``."""
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+
+@dataclass(frozen=True, slots=True)
+class Literal:
+    """A (possibly negated) atom over operator variables, e.g. ``(not (held ?o))``."""
+
+    predicate: str
+    args: tuple[str, ...]
+    positive: bool = True
+
+    def ground(self, binding: dict[str, str]) -> "Literal":
+        return Literal(self.predicate, tuple(binding.get(a, a) for a in self.args), self.positive)
+
+    def __str__(self) -> str:
+        atom = f"{self.predicate}({','.join(a.lstrip('?') for a in self.args)})" if self.args \
+            else self.predicate
+        return atom if self.positive else f"not {atom}"
+
+
+@dataclass(frozen=True, slots=True)
+class Operator:
+    """A releasing operator: typed parameters, the continuous releasing state,
+    preconditions and effects."""
+
+    name: str
+    parameters: tuple[tuple[str, str], ...]      # (?var, type)
+    release: tuple[str, ...]                     # continuous releasing-state parameters
+    precondition: tuple[Literal, ...]
+    effect: tuple[Literal, ...]
+    source: str = ""
+
+    def bind(self, *args: str) -> dict[str, str]:
+        """Map the operator's variables to constants, in parameter order."""
+        if len(args) != len(self.parameters):
+            raise ValueError(f"{self.name} takes {len(self.parameters)} arguments, got {len(args)}")
+        return {var: arg for (var, _), arg in zip(self.parameters, args)}

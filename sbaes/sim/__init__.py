@@ -1,0 +1,1 @@
+"""The simulator: the only sub-package that imports pybullet."""

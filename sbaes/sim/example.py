@@ -1,0 +1,26 @@
+"""The example simulation of an experiment: release once, record first and last state."""
+from __future__ import annotations
+
+from sbaes.io.experiments import Setup
+from sbaes.model.experiment import Release
+from sbaes.sim.scene import build_scene
+from sbaes.sim.settle import settle
+from sbaes.sim.state import Trajectory
+
+
+def simulate_release(setup: Setup, release: Release | None = None, size: str | float | None = None,
+                     *, record_every: float | None = None) -> Trajectory:
+    """Simulate one release (the experiment's example by default) in a fresh world."""
+    exp = setup.experiment
+    phys = setup.world.physics
+    scene = build_scene(setup.world, exp.scene, exp.object, exp.size if size is None else size)
+    try:
+        scene.release(release or exp.release)
+        start = scene.state(held=True)
+        result = settle(scene, rest_speed=phys.rest_speed, window=phys.rest_window,
+                        max_time=exp.max_time, record_every=record_every)
+        end = scene.state(window_speeds=result.window_speeds)
+    finally:
+        scene.physics.close()
+    return Trajectory(start=start, end=end, status=result.status, settle_time=result.time,
+                      frames=result.frames)

@@ -1,0 +1,150 @@
+"""A small interface over one pybullet DIRECT client.
+
+Only this module (and its siblings in ``sbaes.sim``) touches pybullet; it owns
+the client id, so several worlds can live in one process without interfering.
+"""
+from __future__ import annotations
+
+import math
+
+import numpy as np
+from sbaes.sim._bullet import pybullet as p
+
+from sbaes.errors import PhysicsError
+from sbaes.model.world import Geometry, Material
+
+
+class Physics:
+    """One pybullet world stepped at a fixed time step."""
+
+    def __init__(self, time_step: float, solver_iterations: int,
+                 gravity: tuple[float, float, float] = (0.0, 0.0, -9.81)) -> None:
+        self.client = p.connect(p.DIRECT)
+        if self.client < 0:
+            raise PhysicsError("could not start a pybullet DIRECT client")
+        self.time_step = time_step
+        self.time = 0.0
+        p.setGravity(*gravity, physicsClientId=self.client)
+        # Deterministic pair ordering keeps trajectories identical across runs.
+        p.setPhysicsEngineParameter(fixedTimeStep=time_step, numSolverIterations=solver_iterations,
+                                    numSubSteps=0, deterministicOverlappingPairs=1,
+                                    physicsClientId=self.client)
+
+    # -- building -----------------------------------------------------------------
+    def _body(self, collision: int, mass: float, position, orientation, material: Material,
+              margin: float | None) -> int:
+        if collision < 0:
+            raise PhysicsError("pybullet refused a collision shape")
+        body = p.createMultiBody(baseMass=mass, baseCollisionShapeIndex=collision,
+                                 basePosition=position, baseOrientation=orientation,
+                                 useMaximalCoordinates=True, physicsClientId=self.client)
+        kwargs = dict(lateralFriction=material.lateral_friction, restitution=material.restitution,
+                      rollingFriction=material.rolling_friction,
+                      spinningFriction=material.spinning_friction, physicsClientId=self.client)
+        if margin is not None:
+            kwargs["collisionMargin"] = margin
+        p.changeDynamics(body, -1, **kwargs)
+        return body
+
+    def add_plane(self, material: Material) -> int:
+        shape = p.createCollisionShape(p.GEOM_PLANE, physicsClientId=self.client)
+        return self._body(shape, 0.0, (0, 0, 0), (0, 0, 0, 1), material, None)
+
+    def add_box(self, half_extents, position, orientation=(0, 0, 0, 1), *, mass: float = 0.0,
+                material: Material, margin: float | None = None) -> int:
+        shape = p.createCollisionShape(p.GEOM_BOX, halfExtents=list(half_extents),
+                                       physicsClientId=self.client)
+        return self._body(shape, mass, position, orientation, material, margin)
+
+    def add_object(self, geometry: Geometry, position, orientation, *, mass: float,
+                   material: Material, margin: float | None = None) -> int:
+        if geometry.shape == "cylinder":
+            shape = p.createCollisionShape(p.GEOM_CYLINDER, radius=geometry.radius,
+                                           height=geometry.length, physicsClientId=self.client)
+        else:
+            shape = p.createCollisionShape(p.GEOM_BOX, halfExtents=list(geometry.half_extents),
+                                           physicsClientId=self.client)
+        return self._body(shape, mass, position, orientation, material, margin)
+
+    def add_compound(self, parts, *, material: Material) -> int:
+        """A static body made of boxes given as (half extents, world centre)."""
+        shape = p.createCollisionShapeArray(
+            shapeTypes=[p.GEOM_BOX] * len(parts),
+            halfExtents=[list(h) for h, _ in parts],
+            collisionFramePositions=[list(c) for _, c in parts],
+            physicsClientId=self.client)
+        return self._body(shape, 0.0, (0, 0, 0), (0, 0, 0, 1), material, None)
+
+    # -- running ------------------------------------------------------------------
+    def step(self, n: int = 1) -> None:
+        for _ in range(n):
+            p.stepSimulation(physicsClientId=self.client)
+        self.time += n * self.time_step
+
+    def reset_pose(self, body: int, position, orientation) -> None:
+        p.resetBasePositionAndOrientation(body, position, orientation, physicsClientId=self.client)
+        p.resetBaseVelocity(body, (0, 0, 0), (0, 0, 0), physicsClientId=self.client)
+
+    # -- reading ------------------------------------------------------------------
+    def pose(self, body: int) -> tuple[tuple[float, ...], tuple[float, ...]]:
+        pos, orn = p.getBasePositionAndOrientation(body, physicsClientId=self.client)
+        if not all(math.isfinite(v) for v in pos):
+            raise PhysicsError(f"the simulation diverged (body {body} at {pos}); "
+                               "try a smaller time step in domain/physics.yaml")
+        return pos, orn
+
+    def velocity(self, body: int) -> tuple[tuple[float, ...], tuple[float, ...]]:
+        return p.getBaseVelocity(body, physicsClientId=self.client)
+
+    def aabb(self, body: int):
+        return p.getAABB(body, physicsClientId=self.client)
+
+    def closest(self, a: int, b: int, distance: float):
+        """Points of a and b closer than ``distance``: (normal on b towards a, distance)."""
+        return [(pt[7], pt[8]) for pt in
+                p.getClosestPoints(a, b, distance, physicsClientId=self.client)]
+
+    def ray_down(self, start, length: float = 10.0) -> tuple[int, float] | None:
+        """First body hit straight below ``start`` and the hit height, or None.
+
+        A ray that starts inside a convex body does not hit that body, so a ray
+        from an object's centre finds what lies beneath it."""
+        end = (start[0], start[1], start[2] - length)
+        hit = p.rayTest(start, end, physicsClientId=self.client)[0]
+        if hit[0] < 0:
+            return None
+        return hit[0], hit[3][2]
+
+    def close(self) -> None:
+        if self.client >= 0:
+            p.disconnect(physicsClientId=self.client)
+            self.client = -1
+
+    def __enter__(self) -> "Physics":
+        return self
+
+    def __exit__(self, *exc) -> None:
+        self.close()
+
+
+def quaternion(rpy) -> tuple[float, float, float, float]:
+    return p.getQuaternionFromEuler(list(rpy))
+
+
+def rotation(orientation) -> np.ndarray:
+    return np.asarray(p.getMatrixFromQuaternion(orientation)).reshape(3, 3)
+
+
+def point_speed(linear, angular, half_diagonal: float) -> float:
+    """Upper bound of the speed of any point of the body (size-aware rest test)."""
+    return math.sqrt(sum(v * v for v in linear)) + math.sqrt(sum(w * w for w in angular)) * half_diagonal
+
+
+def tilt(orientation, symmetry: str) -> float:
+    """Angle between the object's symmetry axis and the vertical (either end up)."""
+    r = rotation(orientation)
+    if symmetry == "cube":
+        cos = max(abs(r[2, i]) for i in range(3))   # any face down is the same die
+    else:
+        cos = abs(r[2, 2])
+    return math.acos(min(1.0, cos))
