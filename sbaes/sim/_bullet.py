@@ -1,7 +1,8 @@
-"""Import pybullet without its build-time banner on standard output.
+"""Import pybullet without its build-time banner.
 
-The banner is printed by the C extension straight to file descriptor 1, so it
-would corrupt ``--json`` output; we point fd 1 at /dev/null for the import.
+The C extension prints the banner straight to a file descriptor, which would
+clutter every message of the command line; we point fds 1 and 2 at /dev/null
+for the import only.
 """
 from __future__ import annotations
 
@@ -11,14 +12,17 @@ import sys
 
 def _quiet_import():
     sys.stdout.flush()
-    saved = os.dup(1)
+    sys.stderr.flush()
+    saved = {fd: os.dup(fd) for fd in (1, 2)}
     try:
         with open(os.devnull, "w") as null:
-            os.dup2(null.fileno(), 1)
+            for fd in saved:
+                os.dup2(null.fileno(), fd)
             import pybullet
     finally:
-        os.dup2(saved, 1)
-        os.close(saved)
+        for fd, copy in saved.items():
+            os.dup2(copy, fd)
+            os.close(copy)
     return pybullet
 
 
