@@ -29,6 +29,11 @@ def _checked(path: str, mtime: float) -> str:
             problems.append(InputError("logic files may not run scripts (#script)",
                                        path=path, line=loc.line, column=loc.column))
 
+    with open(path, encoding="utf-8") as fh:
+        for number, line in enumerate(fh, 1):
+            if line.lstrip().startswith("#include"):
+                raise InputError("logic files may not #include others; list the file instead",
+                                 path=path, line=number, column=line.index("#") + 1)
     messages: list[str] = []
     try:
         ast.parse_files([path], visit, logger=lambda code, msg: messages.append(msg))
@@ -36,11 +41,6 @@ def _checked(path: str, mtime: float) -> str:
         raise LogicError(_first(messages) or f"{path}: syntax error") from None
     if problems:
         raise problems[0]
-    with open(path, encoding="utf-8") as fh:
-        for number, line in enumerate(fh, 1):
-            if line.lstrip().startswith("#include"):
-                raise InputError("logic files may not #include others; list the file instead",
-                                 path=path, line=number, column=line.index("#") + 1)
     return path
 
 

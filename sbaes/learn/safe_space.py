@@ -1,0 +1,93 @@
+"""FIND-SAFE-STATE-SPACE (Algorithm 1): one safe region per size, then their intersection.
+
+The three size categories (smallest graspable, actual, largest graspable
+object of the same shape) are learned independently (lines 1-8); the region
+safe for *every* graspable scale is their intersection (line 9).  Each size
+may have its own sampling box (e.g. the release height depends on the size),
+so limits are given per size; the intersection also intersects the limits.
+"""
+from __future__ import annotations
+
+from collections.abc import Mapping, Sequence
+from dataclasses import dataclass, field
+from typing import Any
+
+from sbaes.errors import SbaesValueError
+from sbaes.learn.base import SIZES, LearnerMixin, clone
+from sbaes.learn.findhist import FindHist
+from sbaes.learn.region import Region, intersect_all
+
+
+@dataclass(frozen=True, slots=True)
+class SafeSpace:
+    """Result of FIND-SAFE-STATE-SPACE.
+
+    ``regions`` maps each size and ``"all"`` (the intersection) to a Region;
+    ``weights`` maps each size to its WEIGHT-INDEXES; ``learners`` holds the
+    fitted learner per size for diagnostics.
+    """
+
+    regions: dict[str, Region]
+    weights: dict[str, dict[str, float]]
+    threshold: float
+    samples: dict[str, int]
+    learners: dict[str, Any] = field(repr=False, default_factory=dict)
+
+    @property
+    def all(self) -> Region:
+        return self.regions["all"]
+
+    def regions_dict(self) -> dict[str, Any]:
+        """The ``regions`` object of ``safe_region.json`` (DESIGN.md)."""
+        return {name: r.to_dict() for name, r in self.regions.items()}
+
+
+def find_safe_state_space(samples: Mapping[str, tuple[Any, Any]],
+                          limits: Mapping[str, Any], *, threshold: float = 0.9,
+                          learner: LearnerMixin | None = None,
+                          sizes: Sequence[str] | None = None) -> SafeSpace:
+    """Algorithm 1.
+
+    Parameters
+    ----------
+    samples:
+        ``{size: (X, y)}`` per size category (Algorithm 1, line 2).
+    limits:
+        Either one dict ``name -> (lo, hi)`` shared by all sizes, or
+        ``{size: limits}`` per size.
+    threshold:
+        Desired success probability; overrides the learner's own threshold.
+    learner:
+        A prototype learner (default ``FindHist()``); it is cloned per size.
+    sizes:
+        Sizes to use, in order (default: those of ``samples``, in the order
+        small, middle, large first).
+    """
+    if not samples:
+        raise SbaesValueError("find_safe_state_space needs samples for at least one size.")
+    if sizes is None:
+        sizes = [s for s in SIZES if s in samples] + [s for s in samples if s not in SIZES]
+    if "all" in sizes:
+        raise SbaesValueError('"all" is reserved for the intersection; rename that size.')
+    proto = learner if learner is not None else FindHist()
+    per_size_limits = all(s in limits for s in sizes) and all(
+        isinstance(limits[s], Mapping) for s in sizes)
+    regions: dict[str, Region] = {}
+    weights: dict[str, dict[str, float]] = {}
+    learners: dict[str, Any] = {}
+    counts: dict[str, int] = {}
+    for size in sizes:                                        # Algorithm 1, line 1
+        if size not in samples:
+            raise SbaesValueError(f"no samples for size {size!r}; have {sorted(samples)}.")
+        X, y = samples[size]                                  # line 2
+        lim = limits[size] if per_size_limits else limits
+        est = clone(proto)
+        if "threshold" in est.get_params():
+            est.set_params(threshold=threshold)
+        est.fit(X, y, lim)                                    # lines 3-7
+        regions[size] = est.region_
+        weights[size] = dict(getattr(est, "weights_", {}))
+        learners[size] = est
+        counts[size] = int(len(y))
+    regions["all"] = intersect_all(regions[s] for s in sizes)  # line 9
+    return SafeSpace(regions, weights, float(threshold), counts, learners)
