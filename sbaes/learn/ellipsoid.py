@@ -7,8 +7,10 @@ approximation:
 
 1. only the parameters WEIGHT-INDEXES finds relevant are used (Jorgensen et
    al. assume two relevant parameters; irrelevant ones are free);
-2. the centre is the densest-positive spot: the mean of the positives in the
-   trusted HyperGrid cell with the highest success rate;
+2. the centre is the densest-positive spot: among the trusted HyperGrid
+   cells whose success rate is statistically as high as the best one's
+   (overlapping Wilson intervals), the cell nearest to their common centroid;
+   the centre is the mean of the positives in it;
 3. the ellipsoid is axis-aligned in normalised units, with semi-axes
    proportional to the spread (std) of the positives per parameter;
 4. it grows from the centre until it touches the first negative sample
@@ -34,6 +36,7 @@ from sbaes.learn.base import (DEFAULT_PARAMETERS, LearnerMixin, check_in_limits,
                               parameter_names, unit_float_closed_open)
 from sbaes.learn.grid import HyperGrid
 from sbaes.learn.region import Box, Region
+from sbaes.learn.validation import wilson
 from sbaes.learn.weights import normalise, weight_indexes
 
 
@@ -84,7 +87,10 @@ class EnclosingEllipsoid(LearnerMixin):
         cols = [params.index(d) for d in dims]
         U = normalise(X, lim, params)[:, cols]
 
-        # Centre: mean of the positives in the best trusted cell.
+        # Centre: the densest-positive spot.  Cells whose rate cannot be told
+        # apart from the best one (Wilson intervals overlap) are candidates;
+        # the centre is the positives' mean in the candidate cell nearest to
+        # the centroid of all candidates' positives (robust to label noise).
         grid = HyperGrid.from_samples({d: lim[d] for d in dims}, dims, X.shape[0])
         flat = grid.flat_index(U)
         tot = np.bincount(flat, minlength=grid.n_cells())
@@ -92,10 +98,15 @@ class EnclosingEllipsoid(LearnerMixin):
         trusted = tot >= self.min_count
         if not trusted.any():
             trusted = tot > 0
-        score = np.where(trusted, pos / np.maximum(tot, 1), -1.0)
-        best = int(np.lexsort((-pos, -score))[0])
-        in_best = (flat == best) & positive
-        centre = U[in_best].mean(axis=0) if in_best.any() else U[positive].mean(axis=0)
+        lower, upper = wilson(pos, tot)
+        best_lower = float(np.max(np.where(trusted, lower, -1.0)))
+        cand = trusted & (upper >= best_lower) & (pos > 0)
+        in_cand = cand[flat] & positive
+        centroid = U[in_cand].mean(axis=0)
+        cells = np.nonzero(cand)[0]
+        cell_centres = (np.column_stack(np.unravel_index(cells, grid.bins)) + 0.5) / np.array(grid.bins)
+        best = int(cells[np.argmin(((cell_centres - centroid) ** 2).sum(axis=1))])
+        centre = U[(flat == best) & positive].mean(axis=0)
 
         # Shape: spread of the positives; radius: grow until the criterion breaks.
         scale = U[positive].std(axis=0)

@@ -41,7 +41,7 @@ class KDESuccess(LearnerMixin):
         Kernel std in normalised units (fraction of each limit span); None for
         Scott's rule per parameter.
     grid_points:
-        Grid points per relevant parameter; None for up to 64, fewer in high
+        Grid points per relevant parameter; None for up to 32, fewer in high
         dimension (at most 2**20 cells).
     alpha, min_effect:
         WEIGHT-INDEXES settings for choosing the relevant parameters.
@@ -91,7 +91,7 @@ class KDESuccess(LearnerMixin):
             self._fitted = True
             return self
         d = len(dims)
-        g = self.grid_points or max(2, min(64, int(math.floor(_MAX_GRID_CELLS ** (1.0 / d)))))
+        g = self.grid_points or max(2, min(32, int(math.floor(_MAX_GRID_CELLS ** (1.0 / d)))))
         grid = HyperGrid(dims, {q: lim[q] for q in dims}, (g,) * d)
         U = normalise(X, lim, params)[:, [params.index(q) for q in dims]]
         flat = grid.flat_index(U)
