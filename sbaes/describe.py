@@ -6,7 +6,7 @@ from pathlib import Path
 
 from sbaes.io.experiments import Setup
 from sbaes.logic import PROGRAMS
-from sbaes.logic.facts import atoms_by_state, parameter_facts, state_facts
+from sbaes.logic.facts import atoms_by_state, parameter_facts, scene_facts, state_facts
 from sbaes.logic.solver import solve
 from sbaes.sim.example import simulate_release
 from sbaes.sim.state import SimState, Trajectory
@@ -37,6 +37,7 @@ class Description:
 def sentences(states: dict[str, SimState], physics) -> dict[str, list[str]]:
     """The vocabulary's atoms for each named state, in one solve."""
     facts = parameter_facts(physics)
+    facts += sorted(set().union(*(scene_facts(s) for s in states.values())))
     for sid, state in states.items():
         facts += state_facts(state, sid)
     found = atoms_by_state(solve([VOCABULARY], facts))

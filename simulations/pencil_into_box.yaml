@@ -8,3 +8,4 @@ scene: [table, box]
 size: middle
 release: {x: 0.0, y: 0.0, z: 0.8415, roll: 0.0, pitch: 0.0, yaw: 0.0}
 max_time: 3.0
+reduce_symmetry: true            # the paper's experiment 3: orientation limits by symmetry

@@ -94,4 +94,12 @@ def _experiment(f: Fields, path: Path, world: World, operators: dict[str, Operat
                       size=f.text("size", "middle", choices=SIZE_CATEGORIES),
                       release=Release.from_mapping(values),
                       max_time=f.number("max_time", world.physics.max_time, positive=True),
+                      reduce_symmetry=_flag(f, "reduce_symmetry"),
                       description=f.text("description", ""), source=str(path))
+
+
+def _flag(f: Fields, key: str) -> bool:
+    value = f.raw(key, False)
+    if not isinstance(value, bool):
+        raise f.error(key, f"expected true or false, got {value!r}")
+    return value

@@ -7,9 +7,9 @@ from sbaes.errors import InputError
 from sbaes.io.fields import Fields
 from sbaes.io.yamlfile import load_yaml
 from sbaes.model.world import (SHAPES, SYMMETRIES, Container, Geometry, Material, ObjectSpec,
-                               Physics, Robot, Surface, World)
+                               LimitSettings, Physics, Robot, Surface, World)
 
-_SECTIONS = ("physics", "floor", "surfaces", "containers", "objects", "robot")
+_SECTIONS = ("physics", "floor", "surfaces", "containers", "objects", "robot", "limits")
 
 
 def load_world(domain_dir: str | Path) -> World:
@@ -47,8 +47,14 @@ def load_world(domain_dir: str | Path) -> World:
     clash = set(surfaces) & set(containers)
     if clash:
         raise InputError(f"name used for both a surface and a container: {sorted(clash)}", path=domain_dir)
+    limits = LimitSettings()
+    if "limits" in sections:
+        f = sections["limits"][0]
+        f.mapping("limits")
+        limits = LimitSettings(edge_margin=f.number("limits.edge_margin", minimum=0.0),
+                               container_margin=f.number("limits.container_margin", minimum=0.0))
     return World(surfaces=surfaces, containers=containers, objects=objects, robot=robot,
-                 physics=physics, floor=floor, source=str(domain_dir))
+                 physics=physics, floor=floor, limits=limits, source=str(domain_dir))
 
 
 def _named(fields: Fields, section: str, build):

@@ -24,13 +24,20 @@ def parameter_facts(physics: Physics) -> list[Symbol]:
             _f("right_angle", to_fact(math.pi / 2))]
 
 
+def scene_facts(state: SimState) -> list[Symbol]:
+    """Facts that are the same in every state of one scene: kinds and cavities."""
+    out = [_f("kind", body.name, body.kind) for body in state.bodies]
+    for name, ((x1, x2), (y1, y2), (z1, z2)) in state.cavities.items():
+        out.append(_f("cavity", name, *(to_fact(v) for v in (x1, y1, z1, x2, y2, z2))))
+    return out
+
+
 def state_facts(state: SimState, sid: Symbol | str) -> list[Symbol]:
     """The primitive facts of one state, every atom tagged with the state id ``sid``."""
     s = sid if isinstance(sid, Symbol) else Function(sid)
     o = state.object
     out = [_f("state", s), _f("released", s, o), _f("tilt", s, o, to_fact(state.tilt))]
     for body in state.bodies:
-        out.append(_f("kind", s, body.name, body.kind))
         out.append(_f("pos", s, body.name, *(to_fact(v) for v in body.position)))
     for contact in state.contacts:
         out.append(_f("contact", s, o, contact.other, to_fact(contact.normal_z)))
@@ -40,8 +47,6 @@ def state_facts(state: SimState, sid: Symbol | str) -> list[Symbol]:
         out.append(_f("speed", s, o, k, to_fact(speed)))
     if state.held:
         out.append(_f("grasped", s, o))
-    for name, ((x1, x2), (y1, y2), (z1, z2)) in state.cavities.items():
-        out.append(_f("cavity", s, name, *(to_fact(v) for v in (x1, y1, z1, x2, y2, z2))))
     return out
 
 

@@ -57,5 +57,6 @@ class Experiment:
     size: str
     release: Release
     max_time: float
+    reduce_symmetry: bool = False    # the paper's symmetry reduction of the orientation limits
     description: str = ""
     source: str = ""

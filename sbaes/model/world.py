@@ -212,6 +212,14 @@ class Physics:
 
 
 @dataclass(frozen=True, slots=True)
+class LimitSettings:
+    """Margins by which release limits reach past the target (failures get sampled)."""
+
+    edge_margin: float = 0.1
+    container_margin: float = 0.03
+
+
+@dataclass(frozen=True, slots=True)
 class World:
     surfaces: dict[str, Surface]
     containers: dict[str, Container]
@@ -219,6 +227,7 @@ class World:
     robot: Robot
     physics: Physics
     floor: Material
+    limits: LimitSettings = LimitSettings()
     source: str = ""
     extra: dict = field(default_factory=dict)
 

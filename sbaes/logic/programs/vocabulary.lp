@@ -6,14 +6,15 @@
 %
 % Primitive facts, extracted from the simulator by sbaes.logic.facts; all
 % integers (mm, mrad, mm/s, thousandths of a unit vector):
-%   state(S).                 released(S, O).        kind(S, B, K).  K: object surface container floor
+%   state(S).                 released(S, O).
+%   kind(B, K).               K: object surface container floor (the same in every state)
 %   pos(S, B, X, Y, Z).       centre of mass of body B
 %   contact(S, O, B, N).      O touches B; N = z of the contact normal from B towards O
 %   support(S, O, B, G).      B is the first body straight below O, G the vertical gap to it
 %   tilt(S, O, T).            angle of O's symmetry axis against the vertical
 %   speed(S, O, K, V).        peak point speed of O in the K-th fifth of the rest window
 %   grasped(S, O).            O is still in the gripper
-%   cavity(S, C, X1, Y1, Z1, X2, Y2, Z2).  the inner volume of container C
+%   cavity(C, X1, Y1, Z1, X2, Y2, Z2).     the inner volume of (static) container C
 % Parameters (facts from domain/physics.yaml):
 %   rest_speed(V).  upright_tolerance(T).  support_normal(N).  right_angle(A).
 
@@ -24,16 +25,16 @@ holds(S, touching(O, B)) :- contact(S, O, B, _).
 % Resting on a support: touching it with a contact normal within the support
 % slope of the vertical (a wall or an edge does not carry the object).
 holds(S, on(O, B))       :- contact(S, O, B, N), support_normal(Min), N >= Min,
-                            kind(S, B, K), K != floor, not grasped(S, O).
+                            kind(B, K), K != floor, not grasped(S, O).
 
-holds(S, on_floor(O))    :- contact(S, O, B, _), kind(S, B, floor).
+holds(S, on_floor(O))    :- contact(S, O, B, _), kind(B, floor).
 
 % Straight above: the first body below the object, with a gap between them.
-holds(S, above(O, B))    :- support(S, O, B, G), G > 0, kind(S, B, K), K != floor.
+holds(S, above(O, B))    :- support(S, O, B, G), G > 0, kind(B, K), K != floor.
 
 % Inside: the centre of mass lies within the container's inner volume.
 holds(S, inside(O, C))   :- released(S, O), pos(S, O, X, Y, Z),
-                            cavity(S, C, X1, Y1, Z1, X2, Y2, Z2),
+                            cavity(C, X1, Y1, Z1, X2, Y2, Z2),
                             X1 <= X, X <= X2, Y1 <= Y, Y <= Y2, Z1 <= Z, Z <= Z2.
 
 % At rest: the object has been observed over the whole rest window and its

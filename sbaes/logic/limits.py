@@ -1,0 +1,99 @@
+"""SBAES step 2: derive the limits of the releasing state with clingo rules.
+
+Python only states the domain as facts and reads ``limit/4`` atoms back; the
+rules live in ``programs/limits.lp``.
+"""
+from __future__ import annotations
+
+import math
+from pathlib import Path
+
+from clingo import Function, Number, Symbol, parse_term
+
+from sbaes.errors import InputError, LogicError
+from sbaes.io.experiments import Setup
+from sbaes.logic import PROGRAMS
+from sbaes.logic.solver import solve
+from sbaes.model.experiment import PARAMETERS
+from sbaes.model.world import SIZE_CATEGORIES
+from sbaes.units import from_fact, to_fact
+
+LIMITS_PROGRAM = PROGRAMS / "limits.lp"
+
+Limits = dict[str, dict[str, tuple[float, float]]]
+
+
+def _f(name: str, *args) -> Symbol:
+    return Function(name, [a if isinstance(a, Symbol) else
+                           Number(a) if isinstance(a, int) else Function(a) for a in args])
+
+
+def domain_facts(setup: Setup, end_atoms: tuple[str, ...] = ()) -> list[Symbol]:
+    """The domain knowledge the limit rules reason over, as integer facts."""
+    world, exp = setup.world, setup.experiment
+    spec = world.objects[exp.object]
+    facts = [_f("released", exp.object), _f("target", exp.target), _f("symmetry", spec.symmetry),
+             _f("pi", to_fact(math.pi)), _f("half_pi", to_fact(math.pi / 2)),
+             _f("upright_tolerance", to_fact(world.physics.upright_tolerance)),
+             _f("edge_margin", to_fact(world.limits.edge_margin)),
+             _f("container_margin", to_fact(world.limits.container_margin)),
+             _f("clearance", *(to_fact(v) for v in world.robot.release_clearance))]
+    if exp.reduce_symmetry:
+        facts.append(Function("reduce_symmetry"))
+    for axis, (lo, hi) in world.robot.workspace.items():
+        facts.append(_f("workspace", axis, to_fact(lo), to_fact(hi)))
+    for size, geometry in world.sizes(exp.object).items():
+        facts += [_f("size", size), _f("bounding_radius", size, to_fact(geometry.half_diagonal))]
+    if exp.target in world.surfaces:
+        surface = world.surfaces[exp.target]
+        corners = surface_corners(surface)
+        facts.append(_f("surface", exp.target))
+        for i, axis in enumerate("xy"):
+            facts.append(_f("footprint", exp.target, axis, to_fact(min(c[i] for c in corners)),
+                            to_fact(max(c[i] for c in corners))))
+        facts.append(_f("top_height", exp.target, to_fact(min(c[2] for c in corners)),
+                        to_fact(max(c[2] for c in corners))))
+    else:
+        facts.append(_f("container", exp.target))
+        for axis, (lo, hi) in zip("xyz", world.containers[exp.target].cavity):
+            facts.append(_f("cavity", exp.target, axis, to_fact(lo), to_fact(hi)))
+    for atom in end_atoms:
+        facts.append(Function("end", [parse_term(atom)]))
+    return facts
+
+
+def surface_corners(surface) -> list[tuple[float, float, float]]:
+    """World coordinates of the four corners of a surface's top face."""
+    r = surface.rotation
+    hx, hy = surface.size[0] / 2, surface.size[1] / 2
+    return [tuple(float(v) for v in surface.top_centre + r[:, 0] * sx * hx + r[:, 1] * sy * hy)
+            for sx in (-1, 1) for sy in (-1, 1)]
+
+
+def derive_limits(setup: Setup, end_atoms: tuple[str, ...] = (),
+                  program: Path = LIMITS_PROGRAM) -> Limits:
+    """Per size category, the interval of each releasing-state parameter (SI)."""
+    found: dict[str, dict[str, list[tuple[float, float]]]] = {}
+    for sym in solve([program], domain_facts(setup, end_atoms)):
+        if sym.name != "limit" or len(sym.arguments) != 4:
+            continue
+        size, param, lo, hi = sym.arguments
+        found.setdefault(size.name, {}).setdefault(param.name, []).append(
+            (from_fact(lo.number), from_fact(hi.number)))
+    limits: Limits = {}
+    for size in SIZE_CATEGORIES:
+        per = found.get(size, {})
+        limits[size] = {}
+        for param in PARAMETERS:
+            values = per.get(param, [])
+            if len(values) != 1:
+                what = "no" if not values else f"{len(values)} conflicting"
+                raise LogicError(f"{program}: {what} limit/4 atoms for {size} {param} "
+                                 f"in experiment {setup.experiment.name}")
+            lo, hi = values[0]
+            if lo > hi:
+                raise InputError(f"empty limits for {size} {param}: [{lo:g}, {hi:g}]; the target "
+                                 f"{setup.experiment.target!r} lies outside the robot's workspace "
+                                 "or release clearance", path=setup.experiment.source, key=param)
+            limits[size][param] = (lo, hi)
+    return limits
