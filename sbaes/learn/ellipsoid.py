@@ -122,7 +122,10 @@ class EnclosingEllipsoid(LearnerMixin):
             bad = (np.cumsum(neg_sorted) > self.tolerance * count) & (count >= self.min_count)
             hits = np.nonzero(bad)[0]
             k = int(hits[0]) if hits.size else rho.size
-        radius = float(rho[order[k]]) if k < rho.size else float(rho.max()) * (1 + 1e-9)
+        # The boundary passes through the first offending sample; shrink by a
+        # hair so rounding in ``predict`` never puts that sample inside.
+        radius = (float(rho[order[k]]) * (1 - 1e-9) if k < rho.size
+                  else float(rho.max()) * (1 + 1e-9))
 
         span = np.array([lim[d][1] - lim[d][0] for d in dims])
         lo = np.array([lim[d][0] for d in dims])

@@ -414,7 +414,12 @@ class Region:
                 lo[:, j] = [b[p][0] for b in self.boxes]
                 hi[:, j] = [b[p][1] for b in self.boxes]
         near = np.clip(x[None, :], lo, hi)
-        d = np.sqrt((((near - x[None, :]) / scale) ** 2).sum(axis=1))
+        v = np.abs(near - x[None, :]) / scale
+        vmax = v.max(axis=1)
+        with np.errstate(invalid="ignore", divide="ignore"):
+            # scaled by the largest component so tiny shifts do not underflow to 0
+            d = np.where(vmax > 0, vmax * np.sqrt(((v / np.where(vmax > 0, vmax, 1.0)[:, None]) ** 2)
+                                                  .sum(axis=1)), 0.0)
         i = int(np.argmin(d))
         return near[i], i, float(d[i])
 

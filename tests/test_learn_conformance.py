@@ -1,0 +1,74 @@
+"""One contract for every learner in LEARNERS (as scikit-learn's estimator_checks)."""
+import copy
+
+import numpy as np
+import pytest
+
+from sbaes.errors import NotFittedError, SbaesValueError
+from sbaes.learn import LEARNERS, Region
+from sbaes.learn.synthetic import SyntheticTask
+
+P4 = ("x", "y", "z", "roll")
+TASK = SyntheticTask(parameters=P4)
+X, Y = TASK.sample(30_000, np.random.default_rng(20))
+PTS = TASK.draw(2_000, np.random.default_rng(21))
+
+
+@pytest.fixture(params=sorted(LEARNERS))
+def cls(request):
+    return LEARNERS[request.param]
+
+
+def test_fit_returns_self_and_learned_attributes(cls):
+    est = cls(parameters=P4)
+    assert est.fit(X, Y, TASK.limits) is est
+    assert isinstance(est.region_, Region)
+    assert set(est.best_state_) == set(P4)
+    assert est.best_state_ is not None and np.all(np.isfinite(list(est.best_state_.values())))
+    # the best state is safe by the ground truth on this easy task
+    best = np.array([[est.best_state_[p] for p in P4]])
+    assert TASK.truth(best)[0]
+
+
+def test_predict_before_fit_raises(cls):
+    with pytest.raises(NotFittedError, match=f"This {cls.__name__} instance is not fitted yet"):
+        cls(parameters=P4).predict(PTS)
+
+
+def test_hyperparameters_unchanged_by_fit(cls):
+    est = cls(parameters=P4)
+    before = copy.deepcopy(est.get_params())
+    est.fit(X, Y, TASK.limits)
+    assert est.get_params() == before
+    assert all(not k.endswith("_") for k in before)
+
+
+def test_init_stores_only(cls):
+    # no validation in __init__: a bad value is accepted there and rejected by fit
+    name = next(iter(cls._parameter_constraints))
+    est = cls(**{name: "bad", "parameters": P4}) if name != "parameters" else cls(parameters="bad")
+    with pytest.raises(SbaesValueError, match=rf"The '{name}' parameter of {cls.__name__} must be"):
+        est.fit(X, Y, TASK.limits)
+
+
+def test_deterministic(cls):
+    a = cls(parameters=P4).fit(X, Y, TASK.limits)
+    b = cls(parameters=P4).fit(X, Y, TASK.limits)
+    np.testing.assert_array_equal(a.predict(PTS), b.predict(PTS))
+    assert a.region_.to_dict() == b.region_.to_dict()
+    assert a.best_state_ == b.best_state_
+
+
+def test_predict_shape_and_dtype(cls):
+    est = cls(parameters=P4).fit(X, Y, TASK.limits)
+    out = est.predict(PTS)
+    assert out.shape == (PTS.shape[0],) and out.dtype == np.bool_
+    assert est.predict(PTS[:0]).shape == (0,)
+    with pytest.raises(SbaesValueError, match="4 columns"):
+        est.predict(PTS[:, :2])
+
+
+def test_region_inside_learned_set(cls):
+    # exported region_ never claims states predict rejects
+    est = cls(parameters=P4).fit(X, Y, TASK.limits)
+    assert not np.any(est.region_.contains(PTS, P4) & ~est.predict(PTS))
