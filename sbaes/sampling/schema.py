@@ -1,0 +1,135 @@
+"""The table every labeller returns for a chunk, and the check the store applies to it.
+
+One row per release: the run and size it belongs to, its sample id, the
+releasing state, the label, the final pose, how long it took to settle, and
+how the simulation ended (``STATUSES``).
+"""
+from __future__ import annotations
+
+from collections.abc import Sequence
+
+import numpy as np
+import pyarrow as pa
+import pyarrow.compute as pc
+
+from sbaes.errors import StoreError
+from sbaes.sampling.sampler import PARAMETERS, ChunkTask
+
+STATUSES = ("ok", "timeout", "diverged", "skipped")
+FINAL_POSE = ("final_x", "final_y", "final_z", "final_qx", "final_qy", "final_qz", "final_qw")
+STATUS_TYPE = pa.dictionary(pa.int8(), pa.string())
+
+RESULT_SCHEMA = pa.schema(
+    [pa.field("run_id", pa.string(), nullable=False),
+     pa.field("size", pa.string(), nullable=False),
+     pa.field("sample_id", pa.int64(), nullable=False)]
+    + [pa.field(name, pa.float64(), nullable=False) for name in PARAMETERS]
+    + [pa.field("label", pa.int8(), nullable=False)]
+    + [pa.field(name, pa.float64(), nullable=False) for name in FINAL_POSE]
+    + [pa.field("settle_time", pa.float32(), nullable=False),
+       pa.field("status", STATUS_TYPE, nullable=False)])
+
+_STATUS_DICTIONARY = pa.array(STATUSES, pa.string())
+
+
+def status_array(statuses: Sequence[str] | np.ndarray | pa.Array) -> pa.DictionaryArray:
+    """Statuses encoded against the fixed dictionary ``STATUSES`` (so every chunk shares it)."""
+    values = pa.array(statuses, pa.string()) if not isinstance(statuses, pa.Array) else statuses
+    if pa.types.is_dictionary(values.type):
+        values = values.cast(pa.string())
+    indices = pc.index_in(values, value_set=_STATUS_DICTIONARY)
+    if indices.null_count:
+        bad = sorted(set(pc.filter(values, pc.is_null(indices)).to_pylist()), key=str)
+        raise StoreError(f"status values must be one of {list(STATUSES)}; got {bad}")
+    return pa.DictionaryArray.from_arrays(indices.cast(pa.int8()), _STATUS_DICTIONARY)
+
+
+def result_table(task: ChunkTask, states: np.ndarray, labels: np.ndarray, final_pose: np.ndarray,
+                 settle_time: np.ndarray, status: Sequence[str] | np.ndarray) -> pa.Table:
+    """Build a chunk's result table in ``RESULT_SCHEMA`` from numpy arrays.
+
+    Parameters
+    ----------
+    task:
+        The chunk; supplies run id, size and sample ids.
+    states:
+        (count, 6) releasing states, normally ``task.states()``.
+    labels:
+        (count,) +1 (success) or -1 (failure).
+    final_pose:
+        (count, 7) final position and quaternion ``x y z qx qy qz qw``.
+    settle_time:
+        (count,) seconds simulated until at rest (or until the time-out).
+    status:
+        (count,) one of ``STATUSES`` per release.
+    """
+    n = task.count
+    states = np.asarray(states, dtype=np.float64).reshape(n, len(PARAMETERS))
+    final_pose = np.asarray(final_pose, dtype=np.float64).reshape(n, len(FINAL_POSE))
+    columns = {"run_id": pa.array([task.run_id] * n, pa.string()),
+               "size": pa.array([task.size] * n, pa.string()),
+               "sample_id": pa.array(task.sample_ids())}
+    columns.update({name: pa.array(states[:, i]) for i, name in enumerate(PARAMETERS)})
+    columns["label"] = pa.array(np.asarray(labels).astype(np.int8).reshape(n))
+    columns.update({name: pa.array(final_pose[:, i]) for i, name in enumerate(FINAL_POSE)})
+    columns["settle_time"] = pa.array(np.asarray(settle_time, dtype=np.float32).reshape(n))
+    columns["status"] = status_array(list(status) if isinstance(status, np.ndarray) else status)
+    return pa.Table.from_pydict(columns, schema=RESULT_SCHEMA)
+
+
+def validate_result(table: pa.Table, where: str, task: ChunkTask | None = None) -> pa.Table:
+    """Check a chunk table against ``RESULT_SCHEMA`` (and ``task``, if given); return it canonical.
+
+    ``where`` names the chunk file in every message. With a task, the run id,
+    size, sample ids, row count and releasing states must be the task's own,
+    which catches a labeller that returns another chunk or reorders rows.
+    Raises ``StoreError`` naming the offending column.
+    """
+    def fail(column: str, problem: str) -> StoreError:
+        return StoreError(f"chunk file {where}: column '{column}' {problem}")
+
+    if not isinstance(table, pa.Table):
+        raise StoreError(f"chunk file {where}: expected a pyarrow Table, got {type(table).__name__}")
+    names = table.column_names
+    for f in RESULT_SCHEMA:
+        if f.name not in names:
+            raise fail(f.name, "is missing")
+        actual = table.schema.field(f.name).type
+        if actual != f.type:
+            raise fail(f.name, f"has type {actual}, expected {f.type}")
+    extra = [name for name in names if name not in RESULT_SCHEMA.names]
+    if extra:
+        raise fail(extra[0], f"is not part of the result schema (expected only {RESULT_SCHEMA.names})")
+    if len(set(names)) != len(names):
+        raise fail(next(n for n in names if names.count(n) > 1), "appears more than once")
+    table = table.select(RESULT_SCHEMA.names)
+    for name in RESULT_SCHEMA.names:
+        if table.column(name).null_count:
+            raise fail(name, f"has {table.column(name).null_count} null values")
+
+    labels = table.column("label")
+    if len(table) and not pc.all(pc.is_in(labels, value_set=pa.array([-1, 1], pa.int8()))).as_py():
+        raise fail("label", "must hold only +1 and -1")
+    status = table.column("status").combine_chunks()
+    try:
+        status = status_array(status)
+    except StoreError as exc:
+        raise fail("status", str(exc)) from None
+
+    if task is not None:
+        if len(table) != task.count:
+            raise fail("sample_id", f"has {len(table)} rows, expected {task.count} ({task.name})")
+        for column, expected in (("run_id", task.run_id), ("size", task.size)):
+            values = table.column(column)
+            if len(table) and not pc.all(pc.equal(values, expected)).as_py():
+                raise fail(column, f"must be {expected!r} in every row")
+        ids = table.column("sample_id").to_numpy()
+        if not np.array_equal(ids, task.sample_ids()):
+            raise fail("sample_id", f"must be {task.start_id}..{task.stop_id - 1} in order ({task.name})")
+        states = task.states()
+        for i, name in enumerate(PARAMETERS):
+            if not np.array_equal(table.column(name).to_numpy(), states[:, i]):
+                raise fail(name, f"does not match the sampled states of {task.name}")
+
+    columns = [table.column(n).combine_chunks() for n in RESULT_SCHEMA.names[:-1]] + [status]
+    return pa.Table.from_arrays(columns, schema=RESULT_SCHEMA)
