@@ -237,11 +237,11 @@ class Region:
     __and__ = intersect
 
     def union(self, other: "Region") -> "Region":
-        """Points in either region, over the union of dims (limits must agree)."""
-        if dict(self.limits) != dict(other.limits):
-            limits = {**other.limits, **self.limits}
-        else:
-            limits = dict(self.limits)
+        """Points in either region, over the union of dims.
+
+        Limits are this region's, completed by ``other``'s for parameters only it has.
+        """
+        limits = {**other.limits, **self.limits}
         dims = tuple(self.dims) + tuple(d for d in other.dims if d not in self.dims)
         a = Region(self.dims, self.boxes, limits).extended(dims)
         b = Region(other.dims, other.boxes, limits).extended(dims)
