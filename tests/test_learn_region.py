@@ -189,3 +189,15 @@ def test_sample_is_uniform_in_union():
 def test_from_dict_errors(data, message):
     with pytest.raises(SbaesValueError, match=message):
         Region.from_dict(data, LIM)
+
+
+def test_union_and_largest_box_fallback():
+    a = R("x", ((0.0, 0.25),))
+    b = R("y", ((0.5, 1.0),))
+    u = a | b
+    assert u.dims == ("x", "y")
+    inside = u.contains(PTS, PARAMS)
+    np.testing.assert_array_equal(inside, a.contains(PTS, PARAMS) | b.contains(PTS, PARAMS))
+    assert u.fraction() == pytest.approx(0.25 + 0.5 - 0.125)
+    assert u.largest_box(max_work=1).volume() == pytest.approx(0.5)   # a listed box
+    assert u.largest_box().volume() == pytest.approx(0.5)

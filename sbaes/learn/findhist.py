@@ -269,6 +269,8 @@ class FindHist(LearnerMixin):
 
         The first call fixes limits and HyperGrid: from ``bins=`` if it covers
         every parameter, else from ``n_samples`` (the expected total).
+        ``fit`` and ``fit_chunks`` end a running stream: a later
+        ``partial_fit`` starts a new one.
         """
         if getattr(self, "_stream", None) is None:
             self._validate_params()

@@ -355,13 +355,15 @@ class Region:
         comps = sorted((sorted(c) for c in nx.connected_components(g)), key=lambda c: c[0])
         return [Region(self.dims, tuple(self.boxes[i] for i in c), self.limits) for c in comps]
 
-    def largest_box(self) -> Box | None:
+    def largest_box(self, max_work: int = 500_000) -> Box | None:
         """The largest single axis-aligned box inside the region (over its dims).
 
         Exact on the grid of box edges: every maximal box inside a union of
         boxes has its faces on box edges, so searching sub-boxes of the
-        elementary cell grid finds the optimum.  Fine for modest box counts.
-        ``None`` for an empty region.
+        elementary cell grid finds the optimum.  Fine for modest box counts;
+        when the search would exceed about ``max_work`` steps (many boxes in
+        many dims) the largest listed box is returned
+        instead.  ``None`` for an empty region.
         """
         if not self.boxes:
             return None
@@ -370,6 +372,10 @@ class Region:
         edges = {d: np.unique(np.concatenate([[b[d][0] for b in self.boxes],
                                               [b[d][1] for b in self.boxes]]))
                  for d in self.dims}
+        shape = [len(edges[d]) - 1 for d in self.dims]
+        work = shape[-1] * math.prod(g * (g + 1) // 2 for g in shape[:-1])
+        if work > max_work:
+            return max(self.boxes, key=lambda b: b.volume())
         mask = self._cover_mask(edges)
         widths = [np.diff(edges[d]) for d in self.dims]
         _, ranges = _largest_true_box(mask, widths)
