@@ -3,6 +3,7 @@ from __future__ import annotations
 
 import argparse
 import json
+import os
 import sys
 from pathlib import Path
 from typing import Callable, Sequence
@@ -52,6 +53,83 @@ def _describe(args: argparse.Namespace) -> int:
         print("  start: " + ", ".join(description.start))
         print("  end:   " + ", ".join(description.end))
         print(f"  written to {path}")
+    return 0
+
+
+def _limits_args(parser: argparse.ArgumentParser) -> None:
+    _simulation(parser)
+    parser.add_argument("--json", action="store_true", help="print the limits as JSON (SI units)")
+    parser.add_argument("--out", metavar="DIR", help="run directory (default runs/<experiment>/)")
+
+
+@verb("limits", "derive the limits of the releasing state per size category", _limits_args)
+def _limits(args: argparse.Namespace) -> int:
+    from sbaes.io.experiments import load_setup
+    from sbaes.pipeline import ensure_description, limits_step, postcondition, run_dir_for
+
+    setup = load_setup(args.simulation)
+    run_dir = run_dir_for(setup, args.out)
+    limits = limits_step(setup, run_dir)
+    if args.json:
+        print(json.dumps({size: {p: list(v) for p, v in per.items()} for size, per in limits.items()}))
+        return 0
+    post = postcondition(setup, ensure_description(setup, run_dir))
+    print(f"{setup.experiment.name}: limits of the releasing state (m, rad)")
+    for size, per in limits.items():
+        print(f"  {size:<6} " + "  ".join(f"{p} [{lo:.4g}, {hi:.4g}]" for p, (lo, hi) in per.items()))
+    print("  success requires: " + ", ".join(post.required)
+          + ("; and not " + ", ".join(post.forbidden) if post.forbidden else ""))
+    print(f"  written to {run_dir / 'limits.json'}")
+    return 0
+
+
+def _positive_int(text: str) -> int:
+    try:
+        value = int(text)
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"expected a whole number, got {text!r}") from None
+    if value < 1:
+        raise argparse.ArgumentTypeError(f"expected a number >= 1, got {value}")
+    return value
+
+
+def _seed(text: str) -> int:
+    try:
+        value = int(text)
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"expected a whole number, got {text!r}") from None
+    if value < 0:
+        raise argparse.ArgumentTypeError(f"expected a seed >= 0, got {value}")
+    return value
+
+
+def _label_options(parser: argparse.ArgumentParser) -> None:
+    parser.add_argument("--samples", type=_positive_int, required=True, metavar="N",
+                        help="releases per size category")
+    parser.add_argument("--seed", type=_seed, default=0, help="the run's seed (default 0)")
+    parser.add_argument("--workers", type=_positive_int, default=os.cpu_count() or 1,
+                        help="worker processes (default: one per core)")
+    parser.add_argument("--executor", choices=("local", "ray"), default="local")
+    parser.add_argument("--address", help="address of a running Ray cluster (with --executor ray)")
+    parser.add_argument("--out", metavar="DIR", help="run directory (default runs/<experiment>/)")
+
+
+def _label_args(parser: argparse.ArgumentParser) -> None:
+    _simulation(parser)
+    _label_options(parser)
+
+
+@verb("label", "simulate random releases and label them by the postconditions", _label_args)
+def _label(args: argparse.Namespace) -> int:
+    from sbaes.io.experiments import load_setup
+    from sbaes.pipeline import label_step, run_dir_for
+
+    setup = load_setup(args.simulation)
+    run_dir = run_dir_for(setup, args.out)
+    summary = label_step(setup, run_dir, samples=args.samples, seed=args.seed,
+                         workers=args.workers, executor=args.executor, address=args.address)
+    print(summary.line())
+    print(f"samples in {run_dir / 'samples'}")
     return 0
 
 

@@ -4,6 +4,7 @@ from __future__ import annotations
 from dataclasses import dataclass
 from pathlib import Path
 
+from sbaes.errors import InputError
 from sbaes.io.experiments import Setup
 from sbaes.logic import PROGRAMS
 from sbaes.logic.facts import atoms_by_state, parameter_facts, scene_facts, state_facts
@@ -12,6 +13,8 @@ from sbaes.sim.example import simulate_release
 from sbaes.sim.state import SimState, Trajectory
 
 VOCABULARY = PROGRAMS / "vocabulary.lp"
+SHOW = PROGRAMS / "describe.lp"
+SHOW_DESCRIPTION = PROGRAMS / "description_show.lp"
 
 
 @dataclass(frozen=True, slots=True)
@@ -39,8 +42,8 @@ def sentences(states: dict[str, SimState], physics) -> dict[str, list[str]]:
     facts = parameter_facts(physics)
     facts += sorted(set().union(*(scene_facts(s) for s in states.values())))
     for sid, state in states.items():
-        facts += state_facts(state, sid)
-    found = atoms_by_state(solve([VOCABULARY], facts))
+        facts.extend(state_facts(state, sid))
+    found = atoms_by_state(solve([VOCABULARY, SHOW], facts))
     return {sid: found.get(sid, []) for sid in states}
 
 
@@ -58,3 +61,14 @@ def write_description(description: Description, out_dir: Path) -> Path:
     tmp.write_text(description.to_lp(), encoding="utf-8")
     tmp.replace(path)
     return path
+
+
+def read_description(path: Path) -> tuple[tuple[str, ...], tuple[str, ...]]:
+    """The start and end atoms of a ``description.lp`` (parsed by clingo, scripts refused)."""
+    shown = solve([path, SHOW_DESCRIPTION])
+    start = sorted(str(s.arguments[0]) for s in shown if s.name == "start")
+    end = sorted(str(s.arguments[0]) for s in shown if s.name == "end")
+    if not end:
+        raise InputError("the description has no end(...) facts; run 'sbaes describe' again",
+                         path=path)
+    return tuple(start), tuple(end)

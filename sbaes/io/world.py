@@ -1,6 +1,7 @@
 """Load ``domain/*.yaml`` into one validated, immutable ``World``."""
 from __future__ import annotations
 
+import re
 from pathlib import Path
 
 from sbaes.errors import InputError
@@ -9,6 +10,7 @@ from sbaes.io.yamlfile import load_yaml
 from sbaes.model.world import (SHAPES, SYMMETRIES, Container, Geometry, Material, ObjectSpec,
                                LimitSettings, Physics, Robot, Surface, World)
 
+_NAME = re.compile(r"^[a-z][a-z0-9_]*$")
 _SECTIONS = ("physics", "floor", "surfaces", "containers", "objects", "robot", "limits")
 
 
@@ -61,7 +63,12 @@ def _named(fields: Fields, section: str, build):
     entries = fields.mapping(section)
     if not entries:
         raise fields.error(section, "expected at least one entry")
-    return {str(name): build(fields, f"{section}.{name}", str(name)) for name in entries}
+    for name in entries:
+        # Names become constants of the logic programs.
+        if not isinstance(name, str) or not _NAME.match(name) or name == "floor":
+            raise fields.error(f"{section}.{name}", "a name must be lower-case letters, digits "
+                                                    "and '_', start with a letter, and not be 'floor'")
+    return {name: build(fields, f"{section}.{name}", name) for name in entries}
 
 
 def _material(f: Fields, key: str) -> Material:

@@ -1,8 +1,14 @@
-"""Primitive facts of simulator states, as clingo symbols (integers only)."""
+"""Primitive facts of simulator states (integers only).
+
+Facts are built once as plain tuples ``(name, arg, ...)`` (ints and constant
+names) and rendered either as clingo symbols or, for batches of thousands of
+states, as fact text that clingo parses in C: building one CFFI symbol per
+argument costs more than grounding the whole batch.
+"""
 from __future__ import annotations
 
 import math
-from typing import Iterable
+from typing import Iterable, Iterator
 
 from clingo import Function, Number, Symbol
 
@@ -10,44 +16,67 @@ from sbaes.model.world import Physics
 from sbaes.sim.state import SimState
 from sbaes.units import to_fact
 
-
-def _f(name: str, *args) -> Symbol:
-    return Function(name, [a if isinstance(a, Symbol) else
-                           Number(a) if isinstance(a, int) else Function(a) for a in args])
+Fact = tuple  # (name, *args): args are int or a constant name
 
 
-def parameter_facts(physics: Physics) -> list[Symbol]:
+def parameter_facts(physics: Physics) -> list[Fact]:
     """The vocabulary's thresholds, from domain/physics.yaml."""
-    return [_f("rest_speed", to_fact(physics.rest_speed)),
-            _f("upright_tolerance", to_fact(physics.upright_tolerance)),
-            _f("support_normal", to_fact(physics.support_normal)),
-            _f("right_angle", to_fact(math.pi / 2))]
+    return [("rest_speed", to_fact(physics.rest_speed)),
+            ("upright_tolerance", to_fact(physics.upright_tolerance)),
+            ("support_normal", to_fact(physics.support_normal)),
+            ("right_angle", to_fact(math.pi / 2))]
 
 
-def scene_facts(state: SimState) -> list[Symbol]:
+def scene_facts(state: SimState) -> list[Fact]:
     """Facts that are the same in every state of one scene: kinds and cavities."""
-    out = [_f("kind", body.name, body.kind) for body in state.bodies]
+    out: list[Fact] = [("kind", body.name, body.kind) for body in state.bodies]
     for name, ((x1, x2), (y1, y2), (z1, z2)) in state.cavities.items():
-        out.append(_f("cavity", name, *(to_fact(v) for v in (x1, y1, z1, x2, y2, z2))))
+        out.append(("cavity", name, *(to_fact(v) for v in (x1, y1, z1, x2, y2, z2))))
     return out
 
 
-def state_facts(state: SimState, sid: Symbol | str) -> list[Symbol]:
+def state_facts(state: SimState, sid: int | str) -> Iterator[Fact]:
     """The primitive facts of one state, every atom tagged with the state id ``sid``."""
-    s = sid if isinstance(sid, Symbol) else Function(sid)
     o = state.object
-    out = [_f("state", s), _f("released", s, o), _f("tilt", s, o, to_fact(state.tilt))]
+    yield ("state", sid)
+    yield ("released", sid, o)
+    yield ("tilt", sid, o, to_fact(state.tilt))
     for body in state.bodies:
-        out.append(_f("pos", s, body.name, *(to_fact(v) for v in body.position)))
+        yield ("pos", sid, body.name, *(to_fact(v) for v in body.position))
     for contact in state.contacts:
-        out.append(_f("contact", s, o, contact.other, to_fact(contact.normal_z)))
+        yield ("contact", sid, o, contact.other, to_fact(contact.normal_z))
     if state.support is not None:
-        out.append(_f("support", s, o, state.support[0], to_fact(state.support[1])))
+        yield ("support", sid, o, state.support[0], to_fact(state.support[1]))
     for k, speed in enumerate(state.window_speeds):
-        out.append(_f("speed", s, o, k, to_fact(speed)))
+        yield ("speed", sid, o, k, to_fact(speed))
     if state.held:
-        out.append(_f("grasped", s, o))
-    return out
+        yield ("grasped", sid, o)
+
+
+def observation_facts(state: SimState, sid: int) -> Iterator[Fact]:
+    """A settled sample in the compact form: one ``observed/7`` fact plus its
+    contacts and support (the vocabulary derives the rest)."""
+    o = state.object
+    x, y, z = state.bodies[0].position
+    peak = max(state.window_speeds) if state.window_speeds else 0.0
+    yield ("observed", sid, o, to_fact(x), to_fact(y), to_fact(z), to_fact(state.tilt),
+           to_fact(peak))
+    for contact in state.contacts:
+        yield ("contact", sid, o, contact.other, to_fact(contact.normal_z))
+    if state.support is not None:
+        yield ("support", sid, o, state.support[0], to_fact(state.support[1]))
+
+
+def to_symbol(fact: Fact) -> Symbol:
+    name, *args = fact
+    return Function(name, [a if isinstance(a, Symbol) else Number(a) if isinstance(a, int)
+                           else Function(a) for a in args])
+
+
+def to_text(facts: Iterable[Fact]) -> str:
+    """Facts as ASP text; constants are checked names, so no text can inject rules."""
+    return "".join(f"{f[0]}({','.join(map(str, f[1:]))}).\n" if len(f) > 1 else f"{f[0]}.\n"
+                   for f in facts)
 
 
 def atoms_by_state(symbols: Iterable[Symbol]) -> dict[str, list[str]]:

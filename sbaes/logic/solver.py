@@ -56,9 +56,17 @@ def _first(messages: Sequence[str]) -> str:
     return " ".join(messages[0].split()) if messages else ""
 
 
-def solve(programs: Iterable[str | Path], facts: Iterable[clingo.Symbol],
+def solve(programs: Iterable[str | Path], facts: Iterable = (),
           arguments: Sequence[str] = ()) -> list[clingo.Symbol]:
-    """The shown atoms of the single answer set of ``programs`` plus ``facts``."""
+    """The shown atoms of the single answer set of ``programs`` plus ``facts``.
+
+    ``facts`` are clingo symbols or fact tuples (``sbaes.logic.facts``); tuples
+    go in as one block of fact text, which is much faster for big batches."""
+    from sbaes.logic.facts import to_text
+
+    symbols, tuples = [], []
+    for fact in facts:
+        (symbols if isinstance(fact, clingo.Symbol) else tuples).append(fact)
     messages: list[str] = []
     ctl = clingo.Control(["--warn=none", *arguments],
                          logger=lambda code, msg: messages.append(msg), message_limit=20)
@@ -66,8 +74,10 @@ def solve(programs: Iterable[str | Path], facts: Iterable[clingo.Symbol],
     try:
         for path in files:
             ctl.load(str(path))
+        if tuples:
+            ctl.add("base", [], to_text(tuples))
         with ctl.backend() as backend:
-            for fact in facts:
+            for fact in symbols:
                 backend.add_rule([backend.add_atom(fact)])
         ctl.ground([("base", [])])
     except RuntimeError:

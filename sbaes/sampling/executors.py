@@ -50,7 +50,7 @@ class Executor(abc.ABC):
         """Stop workers at once, abandoning running tasks (used on Ctrl-C); idempotent."""
         self.close()
 
-    def __enter__(self):
+    def __enter__(self) -> Executor:
         return self
 
     def __exit__(self, exc_type, exc, tb) -> None:

@@ -58,13 +58,19 @@ class Physics:
 
     def add_object(self, geometry: Geometry, position, orientation, *, mass: float,
                    material: Material, margin: float | None = None) -> int:
+        """The released object: never put to sleep, and without linear damping so
+        that its free fall is the textbook one (and can be computed ahead)."""
         if geometry.shape == "cylinder":
             shape = p.createCollisionShape(p.GEOM_CYLINDER, radius=geometry.radius,
                                            height=geometry.length, physicsClientId=self.client)
         else:
             shape = p.createCollisionShape(p.GEOM_BOX, halfExtents=list(geometry.half_extents),
                                            physicsClientId=self.client)
-        return self._body(shape, mass, position, orientation, material, margin)
+        body = self._body(shape, mass, position, orientation, material, margin)
+        p.changeDynamics(body, -1, linearDamping=0.0,
+                         activationState=p.ACTIVATION_STATE_DISABLE_SLEEPING,
+                         physicsClientId=self.client)
+        return body
 
     def add_compound(self, parts, *, material: Material) -> int:
         """A static body made of boxes given as (half extents, world centre)."""
@@ -81,9 +87,22 @@ class Physics:
             p.stepSimulation(physicsClientId=self.client)
         self.time += n * self.time_step
 
-    def reset_pose(self, body: int, position, orientation) -> None:
+    def reset_pose(self, body: int, position, orientation, linear=(0, 0, 0)) -> None:
         p.resetBasePositionAndOrientation(body, position, orientation, physicsClientId=self.client)
-        p.resetBaseVelocity(body, (0, 0, 0), (0, 0, 0), physicsClientId=self.client)
+        p.resetBaseVelocity(body, linear, (0, 0, 0), physicsClientId=self.client)
+
+    def filter_collisions(self, body: int, group: int, mask: int) -> None:
+        """Bodies collide only if each one's group meets the other's mask."""
+        p.setCollisionFilterGroupMask(body, -1, group, mask, physicsClientId=self.client)
+
+    def contacts(self, body: int):
+        """Contact points of ``body``: (other body, normal on other towards body, distance)."""
+        return [(pt[2], pt[7], pt[8]) for pt in
+                p.getContactPoints(bodyA=body, physicsClientId=self.client)]
+
+    def overlaps(self, a: int, b: int) -> bool:
+        """Whether a and b interpenetrate."""
+        return any(pt[8] < 0 for pt in p.getClosestPoints(a, b, 0.0, physicsClientId=self.client))
 
     # -- reading ------------------------------------------------------------------
     def pose(self, body: int) -> tuple[tuple[float, ...], tuple[float, ...]]:
@@ -104,13 +123,14 @@ class Physics:
         return [(pt[7], pt[8]) for pt in
                 p.getClosestPoints(a, b, distance, physicsClientId=self.client)]
 
-    def ray_down(self, start, length: float = 10.0) -> tuple[int, float] | None:
-        """First body hit straight below ``start`` and the hit height, or None.
+    def ray_down(self, start, length: float = 10.0, mask: int = -1) -> tuple[int, float] | None:
+        """First body whose group meets ``mask`` straight below ``start``, and the hit height.
 
         A ray that starts inside a convex body does not hit that body, so a ray
         from an object's centre finds what lies beneath it."""
         end = (start[0], start[1], start[2] - length)
-        hit = p.rayTest(start, end, physicsClientId=self.client)[0]
+        hit = p.rayTestBatch([start], [end], collisionFilterMask=mask,
+                             physicsClientId=self.client)[0]
         if hit[0] < 0:
             return None
         return hit[0], hit[3][2]

@@ -15,8 +15,16 @@
 %   speed(S, O, K, V).        peak point speed of O in the K-th fifth of the rest window
 %   grasped(S, O).            O is still in the gripper
 %   cavity(C, X1, Y1, Z1, X2, Y2, Z2).     the inner volume of (static) container C
+%   observed(S, O, X, Y, Z, T, V).         compact form for batches: centre, tilt and peak
+%                                          speed over the window in one fact (clingo parses
+%                                          one wide fact faster than four narrow ones)
 % Parameters (facts from domain/physics.yaml):
 %   rest_speed(V).  upright_tolerance(T).  support_normal(N).  right_angle(A).
+
+released(S, O)          :- observed(S, O, _, _, _, _, _).
+pos(S, O, X, Y, Z)      :- observed(S, O, X, Y, Z, _, _).
+tilt(S, O, T)           :- observed(S, O, _, _, _, T, _).
+speed(S, O, 0, V)       :- observed(S, O, _, _, _, _, V).
 
 holds(S, held(O))        :- grasped(S, O).
 
@@ -48,4 +56,3 @@ holds(S, at_rest(O))     :- observed(S, O), not moving(S, O), not grasped(S, O).
 holds(S, upright(O))     :- tilt(S, O, T), upright_tolerance(Tol), T <= Tol.
 holds(S, lying(O))       :- tilt(S, O, T), upright_tolerance(Tol), right_angle(A), T >= A - Tol.
 
-#show holds/2.

@@ -1,0 +1,89 @@
+"""SBAES step 3, inside a worker: simulate one chunk of releases and label it.
+
+``label_chunk`` is the labeller the sample store's orchestration calls for each
+chunk (in-process, in a process pool or on Ray).  It reloads the experiment
+once per process, draws the chunk's states from its seed, runs them through a
+fresh batched engine, and labels the end states with one clingo solve.
+"""
+from __future__ import annotations
+
+import time
+from dataclasses import dataclass, field
+from functools import lru_cache
+
+import numpy as np
+import pyarrow as pa
+
+from sbaes.io.experiments import Setup, load_setup
+from sbaes.logic.postconditions import Postcondition
+from sbaes.sampling.sampler import ChunkTask
+from sbaes.sampling.schema import result_table
+from sbaes.sim.engine import BatchEngine, EngineSettings
+
+# The engine also reports "overlap" (a release that starts inside a body); the
+# store's status vocabulary calls every release that was not simulated "skipped".
+_STORE_STATUS = {"overlap": "skipped"}
+
+
+@dataclass(frozen=True, slots=True)
+class LabelConfig:
+    """What a worker needs besides the chunk: the experiment and how to simulate it."""
+
+    simulation: str                       # path of simulations/<experiment>.yaml
+    end_atoms: tuple[str, ...]            # the example's end sentence
+    engine: EngineSettings = field(default_factory=EngineSettings)
+
+
+@lru_cache(maxsize=8)
+def _context(simulation: str, end_atoms: tuple[str, ...]) -> tuple[Setup, Postcondition]:
+    setup = load_setup(simulation)
+    exp = setup.experiment
+    post = Postcondition.compile(setup.operator, exp.object, exp.target, end_atoms,
+                                 setup.world.physics)
+    return setup, post
+
+
+@dataclass(slots=True)
+class ChunkTiming:
+    simulate: float = 0.0
+    check: float = 0.0
+
+
+LAST_TIMING = ChunkTiming()  # of the last chunk in this process, for the benchmark
+
+
+def label_states(config: LabelConfig, size: str | float, states: np.ndarray,
+                 ids: np.ndarray | None = None):
+    """Simulate and label releasing states; returns (labels, BatchResult, failures)."""
+    setup, post = _context(config.simulation, config.end_atoms)
+    exp = setup.experiment
+    settings = config.engine
+    if settings.skip_misses and not (post.mentions("on", exp.object, exp.target)
+                                     or post.mentions("inside", exp.object, exp.target)):
+        # Skipping releases that miss every body is sound only if success needs the target.
+        settings = EngineSettings(**{**_asdict(settings), "skip_misses": False})
+    t0 = time.perf_counter()
+    with BatchEngine(setup.world, exp.scene, exp.object, size, settings,
+                     max_time=exp.max_time, target=exp.target) as engine:
+        result = engine.run(states)
+        scene = engine.scene_state()
+    t1 = time.perf_counter()
+    labels, failures = post.check(result.end_states, scene,
+                                  ids=None if ids is None else [int(i) for i in ids])
+    LAST_TIMING.simulate, LAST_TIMING.check = t1 - t0, time.perf_counter() - t1
+    ok = np.array([s == "ok" for s in result.status])
+    labels = np.where(ok, labels, -1).astype(np.int8)   # a timeout is a failure
+    return labels, result, failures
+
+
+def _asdict(settings: EngineSettings) -> dict:
+    return {name: getattr(settings, name) for name in settings.__dataclass_fields__}
+
+
+def label_chunk(task: ChunkTask) -> pa.Table:
+    """The labeller for one chunk: the store's result table."""
+    config: LabelConfig = task.config
+    states = task.states()
+    labels, result, _ = label_states(config, task.size, states, task.sample_ids())
+    status = [_STORE_STATUS.get(s, s) for s in result.status]
+    return result_table(task, states, labels, result.final, result.settle_time, status)
