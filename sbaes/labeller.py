@@ -20,10 +20,6 @@ from sbaes.sampling.sampler import ChunkTask
 from sbaes.sampling.schema import result_table
 from sbaes.sim.engine import BatchEngine, EngineSettings
 
-# The engine also reports "overlap" (a release that starts inside a body); the
-# store's status vocabulary calls every release that was not simulated "skipped".
-_STORE_STATUS = {"overlap": "skipped"}
-
 
 @dataclass(frozen=True, slots=True)
 class LabelConfig:
@@ -85,5 +81,4 @@ def label_chunk(task: ChunkTask) -> pa.Table:
     config: LabelConfig = task.config
     states = task.states()
     labels, result, _ = label_states(config, task.size, states, task.sample_ids())
-    status = [_STORE_STATUS.get(s, s) for s in result.status]
-    return result_table(task, states, labels, result.final, result.settle_time, status)
+    return result_table(task, states, labels, result.final, result.settle_time, result.status)

@@ -87,6 +87,11 @@ def bins_spec() -> Constraint:
     return Constraint("None, an int in the range [2, inf) or a dict of such ints by parameter", ok)
 
 
+def one_of(*choices: str) -> Constraint:
+    """One of the given strings."""
+    return Constraint(" or ".join(repr(c) for c in choices), lambda v: v in choices)
+
+
 def parameter_names() -> Constraint:
     def ok(v: Any) -> bool:
         return (isinstance(v, (tuple, list)) and len(v) > 0

@@ -26,8 +26,9 @@ import numpy as np
 from sbaes.errors import SbaesValueError
 from sbaes.learn.base import (DEFAULT_PARAMETERS, LearnerMixin, bins_spec, boolean,
                               check_in_limits, check_limits, check_X, check_y,
-                              int_at_least, nonneg_float, open_unit_float, parameter_names)
-from sbaes.learn.grid import HyperGrid
+                              int_at_least, nonneg_float, one_of, open_unit_float,
+                              parameter_names)
+from sbaes.learn.grid import SAMPLES_PER_BIN, HyperGrid, default_bins
 from sbaes.learn.region import Region
 from sbaes.learn.validation import wilson
 from sbaes.learn.weights import WeightAccumulator, WeightIndexes, normalise, weight_indexes
@@ -147,8 +148,17 @@ class FindHist(LearnerMixin):
     threshold:
         Desired success probability inside the safe region (Algorithm 1).
     bins:
-        Bins per parameter: None for the paper's ">= 50 samples per bin" rule,
-        an int for all parameters, or a dict by parameter name.
+        Bins per parameter: None for the ``grid`` rule, an int for all
+        parameters, or a dict by parameter name.
+    grid:
+        How many bins when ``bins`` is None.  ``"paper"``: the histogram over
+        *all* parameters holds ``samples_per_bin`` samples per cell on average
+        (``b = floor((m / 50) ** (1 / n))``, the paper's rule).  ``"adaptive"``:
+        the same rule applied to the histogram FIND-HIST actually builds at each
+        step (``n`` = its number of dims), so a 2-D region learned from 6-D
+        samples gets the resolution its samples support.
+    samples_per_bin:
+        The average cell population the rule aims for (the paper: 50).
     min_count:
         Hyper-rectangles with fewer samples are not trusted (neither safe nor
         counted in Algorithm 3, line 7).
@@ -164,6 +174,8 @@ class FindHist(LearnerMixin):
     _parameter_constraints = {
         "threshold": open_unit_float(),
         "bins": bins_spec(),
+        "grid": one_of("paper", "adaptive"),
+        "samples_per_bin": int_at_least(1),
         "min_count": int_at_least(1),
         "certified": boolean(),
         "alpha": open_unit_float(),
@@ -172,11 +184,14 @@ class FindHist(LearnerMixin):
     }
 
     def __init__(self, threshold: float = 0.9, bins: int | Mapping[str, int] | None = None,
+                 grid: str = "paper", samples_per_bin: int = SAMPLES_PER_BIN,
                  min_count: int = 30, certified: bool = False, alpha: float = 1e-3,
                  min_effect: float = 0.02,
                  parameters: Sequence[str] = DEFAULT_PARAMETERS) -> None:
         self.threshold = threshold
         self.bins = bins
+        self.grid = grid
+        self.samples_per_bin = samples_per_bin
         self.min_count = min_count
         self.certified = certified
         self.alpha = alpha
@@ -199,10 +214,11 @@ class FindHist(LearnerMixin):
         # Algorithm 1, lines 3-4: split by label, WEIGHT-INDEXES.
         wi = weight_indexes(X, positive, lim, params, alpha=self.alpha, min_effect=self.min_effect)
         # Algorithm 1, line 5: partition the space of AllSamples_size.
-        grid = HyperGrid.from_samples(lim, params, X.shape[0], self._bins())
+        grid_for = self._grid_rule(lim, X.shape[0])
         U = normalise(X, lim, params)
 
         def histogram(dims: tuple[str, ...]) -> tuple[np.ndarray, np.ndarray]:
+            grid = grid_for(dims)
             shape = grid.bins_of(dims)
             cols = [params.index(d) for d in dims]
             flat = grid.flat_index(U[:, cols], dims)
@@ -211,7 +227,7 @@ class FindHist(LearnerMixin):
             pos = np.bincount(flat[positive], minlength=n).reshape(shape)
             return pos, tot
 
-        return self._finish(wi, grid, histogram, lim, X.shape[0])
+        return self._finish(wi, grid_for, histogram, lim, X.shape[0])
 
     def fit_chunks(self, chunks: Iterable[tuple[Any, Any]] | Callable[[], Iterable[tuple[Any, Any]]],
                    limits: Mapping[str, Sequence[float]], *,
@@ -237,6 +253,7 @@ class FindHist(LearnerMixin):
         else:
             source = lambda: iter(chunks)  # noqa: E731
         if source is None:
+            self._require_fixed_grid("fit_chunks with a one-shot iterator")
             if not self._grid_fixed() and n_samples is None:
                 raise SbaesValueError(
                     "fit_chunks got a one-shot iterator, so it can read the samples only "
@@ -254,14 +271,26 @@ class FindHist(LearnerMixin):
         if stream.m == 0:
             raise SbaesValueError("FindHist.fit_chunks got no samples.")
         wi = stream.weights.result(params, alpha=self.alpha, min_effect=self.min_effect)
-        grid = HyperGrid.from_samples(lim, params, stream.m, self._bins())
-        # Pass 2: one histogram on all non-zero-weight dims; Algorithm 3's
-        # candidates are its marginals.
-        hist = _HistAccumulator(grid, wi.order()[:wi.nonzero()])
+        grid_for = self._grid_rule(lim, stream.m)
+        order, k = wi.order(), wi.nonzero()
+        # Pass 2: Algorithm 3's candidates are the prefixes of the weight order.
+        # On one grid they are all marginals of one histogram; an adaptive grid
+        # needs one histogram per prefix (each of about m / samples_per_bin cells).
+        if self.grid == "adaptive" and not self._grid_fixed():
+            hists = {d: _HistAccumulator(grid_for(order[:d]), order[:d]) for d in range(1, k + 1)}
+        else:
+            full = _HistAccumulator(grid_for(order[:k]), order[:k])
+            hists = {d: full for d in range(1, k + 1)}
+        hists[0] = _HistAccumulator(grid_for(()), ())
         for X, y in source():
             U, positive = self._chunk(X, y, lim)
-            hist.update(U, positive)
-        return self._finish(wi, grid, hist.marginal, lim, stream.m)
+            for h in {id(h): h for h in hists.values()}.values():
+                h.update(U, positive)
+
+        def histogram(dims: tuple[str, ...]) -> tuple[np.ndarray, np.ndarray]:
+            return hists[len(dims)].marginal(dims)
+
+        return self._finish(wi, grid_for, histogram, lim, stream.m)
 
     def partial_fit(self, X: Any, y: Any, limits: Mapping[str, Sequence[float]], *,
                     n_samples: int | None = None) -> "FindHist":
@@ -274,6 +303,7 @@ class FindHist(LearnerMixin):
         """
         if getattr(self, "_stream", None) is None:
             self._validate_params()
+            self._require_fixed_grid("partial_fit")
         self._accumulate(X, y, check_limits(limits, tuple(self.parameters)), n_samples)
         return self._finish_stream()
 
@@ -281,6 +311,38 @@ class FindHist(LearnerMixin):
 
     def _bins(self):
         return dict(self.bins) if isinstance(self.bins, Mapping) else self.bins
+
+    def _grid_rule(self, lim: dict, m: int) -> Callable[[tuple[str, ...]], HyperGrid]:
+        """The HyperGrid for the histogram over ``dims`` (Algorithm 1, line 5)."""
+        params = tuple(self.parameters)
+        if self.grid == "paper" or self._grid_fixed():
+            rule = default_bins(m, len(params), self.samples_per_bin)
+            bins = self._bins()
+            if bins is None:
+                bins = rule
+            elif isinstance(bins, Mapping):
+                bins = {p: bins.get(p, rule) for p in params}
+            fixed = HyperGrid.from_samples(lim, params, m, bins)
+            return lambda dims: fixed
+        cache: dict[int, HyperGrid] = {}
+
+        def grid_for(dims: tuple[str, ...]) -> HyperGrid:
+            d = len(dims)
+            if d not in cache:
+                rule = default_bins(m, max(d, 1), self.samples_per_bin)
+                bins = self._bins()
+                per = {p: (bins.get(p, rule) if isinstance(bins, Mapping) else rule)
+                       for p in params}
+                cache[d] = HyperGrid.from_samples(lim, params, m, per)
+            return cache[d]
+        return grid_for
+
+    def _require_fixed_grid(self, where: str) -> None:
+        if self.grid == "adaptive" and not self._grid_fixed():
+            raise SbaesValueError(
+                f"{where} cannot use grid='adaptive': the grid depends on the weights, "
+                "which are known only after all samples are seen; use fit, fit_chunks with "
+                "a re-iterable source, or grid='paper'.")
 
     def _grid_fixed(self) -> bool:
         if self.bins is None:
@@ -325,10 +387,14 @@ class FindHist(LearnerMixin):
                                    min_effect=self.min_effect)
         return self._finish(wi, stream.hist.grid, stream.hist.marginal, stream.limits, stream.m)
 
-    def _finish(self, wi: WeightIndexes, grid: HyperGrid, histogram: Histogram,
+    def _finish(self, wi: WeightIndexes, grid_for, histogram: Histogram,
                 lim: dict, m: int) -> "FindHist":
+        if isinstance(grid_for, HyperGrid):
+            fixed = grid_for
+            grid_for = lambda dims: fixed  # noqa: E731
         # Algorithm 1, line 6: FIND-HIST.
         res = find_hist(wi, histogram, float(self.threshold), int(self.min_count))
+        grid = grid_for(res.dims)
         # Algorithm 1, line 7: extract HR with F > threshold (trusted cells only).
         if self.certified:
             lower, _ = wilson(res.positives, res.counts)

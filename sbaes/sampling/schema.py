@@ -15,7 +15,7 @@ import pyarrow.compute as pc
 from sbaes.errors import StoreError
 from sbaes.sampling.sampler import PARAMETERS, ChunkTask
 
-STATUSES = ("ok", "timeout", "diverged", "skipped")
+STATUSES = ("ok", "timeout", "diverged", "skipped", "overlap")
 FINAL_POSE = ("final_x", "final_y", "final_z", "final_qx", "final_qy", "final_qz", "final_qw")
 STATUS_TYPE = pa.dictionary(pa.int8(), pa.string())
 
