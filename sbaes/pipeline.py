@@ -9,18 +9,28 @@ from __future__ import annotations
 import dataclasses
 import json
 import os
+from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
+
+import numpy as np
 
 from sbaes.describe import Description, describe, read_description, write_description
 from sbaes.errors import InputError
 from sbaes.io.experiments import Setup
 from sbaes.labeller import LabelConfig, label_chunk
+from sbaes.learn.findhist import FindHist
+from sbaes.learn.region import intersect_all, regions_to_dict
 from sbaes.logic.limits import Limits, derive_limits
 from sbaes.logic.postconditions import Postcondition
 from sbaes.sampling.executors import make_executor
+from sbaes.model.experiment import PARAMETERS
+from sbaes.model.world import SIZE_CATEGORIES
+from sbaes.safe_region import FORMAT, report, scene_block
 from sbaes.sampling.labelling import LabelSummary, label_run
+from sbaes.sampling.store import SampleStore
 from sbaes.sim.engine import EngineSettings
+from sbaes.validate import held_out_extents, pooled, size_key, validate
 
 DEFAULT_CHUNK = 2000
 LABELLER_VERSION = "sbaes.engine/1"
@@ -109,3 +119,115 @@ def label_step(setup: Setup, run_dir: Path, *, samples: int, seed: int = 0, work
                          labeller_config=config,
                          config_for_hash=label_config_hash(setup, post, engine),
                          executor=pool, progress=progress)
+
+
+# -- step 4: learn ---------------------------------------------------------------
+
+@dataclass(frozen=True, slots=True)
+class LearnOptions:
+    threshold: float = 0.9
+    certified: bool = False
+    grid: str = "adaptive"
+    samples_per_bin: int = 50
+    min_count: int = 30
+    validation_samples: int = 2000
+    seed: int = 0
+    workers: int = 1
+    executor: str = "local"
+    address: str | None = None
+
+
+@dataclass(frozen=True, slots=True)
+class LearnResult:
+    path: Path
+    report_path: Path
+    document: dict
+    passed: bool
+
+
+def _chunks(store, size: str):
+    columns = list(PARAMETERS) + ["label"]
+
+    def source():
+        for table in store.iter_chunks(size, columns):
+            X = np.column_stack([table.column(p).to_numpy() for p in PARAMETERS])
+            yield X, table.column("label").to_numpy()
+    return source
+
+
+def learn_step(setup: Setup, run_dir: Path, options: LearnOptions = LearnOptions(),
+               engine: EngineSettings = EngineSettings()) -> LearnResult:
+    """WEIGHT-INDEXES + FIND-HIST per size, the intersection, validation, the documents."""
+    exp, world = setup.experiment, setup.world
+    store = SampleStore(run_dir)
+    if not store.exists:
+        raise InputError("holds no labelled samples; run 'sbaes label' (or 'sbaes run') first",
+                         path=run_dir)
+    description = ensure_description(setup, run_dir)
+    limits = limits_step(setup, run_dir)
+    post = postcondition(setup, description)
+    counts = store.counts()
+    learners, regions, history = {}, {}, {}
+    for size in SIZE_CATEGORIES:
+        if not counts.get(size):
+            raise InputError(f"holds no samples of the {size} size", path=run_dir / "samples")
+        learner = FindHist(threshold=options.threshold, certified=options.certified,
+                           grid=options.grid, samples_per_bin=options.samples_per_bin,
+                           min_count=options.min_count)
+        learner.fit_chunks(_chunks(store, size), limits[size])   # Algorithm 1, lines 2-7
+        learners[size], regions[size] = learner, learner.region_
+        history[size] = [(s.dims, s.max_rate) for s in learner.history_]
+    regions["all"] = intersect_all(regions[s] for s in SIZE_CATEGORIES)   # Algorithm 1, line 9
+
+    geometries = world.sizes(exp.object)
+    extents = held_out_extents(*(geometries[s].largest_extent for s in SIZE_CATEGORIES))
+    config = LabelConfig(simulation=str(Path(exp.source).resolve()), end_atoms=description.end,
+                         engine=engine)
+    validation = {}
+    with make_executor(options.executor, options.workers, options.address) as pool:
+        for size in SIZE_CATEGORIES:
+            validation[size] = pooled(validate(
+                regions[size], [size], config, n=options.validation_samples,
+                threshold=options.threshold, seed=options.seed, executor=pool), options.threshold)
+        validation["all"] = pooled(validate(
+            regions["all"], [*SIZE_CATEGORIES, *extents], config, n=options.validation_samples,
+            threshold=options.threshold, seed=options.seed + 1, executor=pool), options.threshold)
+
+    recall = {}
+    for size in SIZE_CATEGORIES:
+        inside = positives = 0
+        for X, y in _chunks(store, size)():
+            pos = y == 1
+            positives += int(pos.sum())
+            inside += int(regions["all"].contains(X[pos], PARAMETERS).sum())
+        recall[size] = inside / positives if positives else float("nan")
+
+    common = {p: (max(limits[s][p][0] for s in SIZE_CATEGORIES),
+                  min(limits[s][p][1] for s in SIZE_CATEGORIES)) for p in PARAMETERS}
+    box = regions["all"].largest_box()
+    extra = {size_key(e): world.geometry(exp.object, e) for e in extents}
+    doc = {
+        "format": FORMAT,
+        "experiment": exp.name, "operator": exp.operator, "object": exp.object,
+        "target": exp.target, "threshold": options.threshold,
+        "certified": options.certified, "grid": options.grid,
+        "samples_per_bin": options.samples_per_bin, "min_count": options.min_count,
+        "parameters": list(PARAMETERS),
+        "limits": {p: list(v) for p, v in common.items()},
+        "limits_by_size": {s: {p: list(v) for p, v in limits[s].items()} for s in SIZE_CATEGORIES},
+        "weights": learners["middle"].weights_,
+        "weights_by_size": {s: learners[s].weights_ for s in SIZE_CATEGORIES},
+        "regions": regions_to_dict(regions),
+        "coverage": {name: r.fraction() for name, r in regions.items()},
+        "largest_box": None if box is None else {d: list(v) for d, v in box.bounds.items()},
+        "recall": recall,
+        "samples": counts,
+        "validation": validation,
+        "scene": scene_block(setup, post, engine, extra),
+    }
+    path = write_json(run_dir / "safe_region.json", doc)
+    report_path = run_dir / "report.md"
+    tmp = report_path.with_name(".report.md.tmp")
+    tmp.write_text(report(doc, history, recall), encoding="utf-8")
+    tmp.replace(report_path)
+    return LearnResult(path, report_path, doc, bool(validation["all"]["passed"]))

@@ -1,0 +1,77 @@
+"""Validate a learned region on fresh releases simulated inside it.
+
+Never the training samples: the states are drawn anew, uniformly inside the
+region, at each size category and at held-out sizes between small and large
+(the paper claims the intersection is safe for every graspable size).
+"""
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+
+from sbaes.labeller import LabelConfig, label_states
+from sbaes.learn.region import Region
+from sbaes.learn.validation import ValidationResult, wilson
+from sbaes.model.experiment import PARAMETERS
+from sbaes.sampling.executors import Executor
+
+VALIDATION_STREAM = 7_000_000  # spawn key offset: validation draws never meet training draws
+CHUNK = 1000
+
+
+@dataclass(frozen=True, slots=True)
+class _Job:
+    config: LabelConfig
+    size: str | float
+    states: np.ndarray
+
+
+def _simulate(job: _Job) -> np.ndarray:
+    labels, _, _ = label_states(job.config, job.size, job.states)
+    return labels
+
+
+def held_out_extents(small: float, middle: float, large: float) -> list[float]:
+    """Largest extents halfway between the size categories (7.5 and 12.5 mm for dice)."""
+    return [(small + middle) / 2, (middle + large) / 2]
+
+
+def size_key(size: str | float) -> str:
+    return size if isinstance(size, str) else f"{size:.4g}"
+
+
+def validate(region: Region, sizes: list[str | float], config: LabelConfig, *, n: int,
+             threshold: float, seed: int, executor: Executor) -> dict[str, ValidationResult]:
+    """Success rate and Wilson interval of ``n`` fresh releases inside ``region`` per size."""
+    if region.is_empty():
+        return {size_key(s): ValidationResult(0, 0, float("nan"), (0.0, 0.0), threshold, False)
+                for s in sizes}
+    jobs = []
+    for k, size in enumerate(sizes):
+        rng = np.random.default_rng(np.random.SeedSequence(seed, spawn_key=(VALIDATION_STREAM, k)))
+        states = region.sample(n, rng, PARAMETERS)
+        for start in range(0, n, CHUNK):
+            jobs.append((size_key(size), _Job(config, size, states[start:start + CHUNK])))
+    successes = {size_key(s): 0 for s in sizes}
+    for job, labels in executor.map_unordered(_simulate, [j for _, j in jobs]):
+        successes[size_key(job.size)] += int(np.sum(labels == 1))
+    out = {}
+    for size in sizes:
+        key = size_key(size)
+        rate = successes[key] / n
+        lo, hi = wilson(successes[key], n)
+        out[key] = ValidationResult(n, successes[key], rate, (float(lo), float(hi)), threshold,
+                                    bool(lo >= threshold))
+    return out
+
+
+def pooled(results: dict[str, ValidationResult], threshold: float) -> dict:
+    """All sizes together, with each size's entry; passed only if every size passed."""
+    n = sum(r.n for r in results.values())
+    s = sum(r.successes for r in results.values())
+    lo, hi = wilson(s, n) if n else (0.0, 0.0)
+    return {"n": n, "success_rate": s / n if n else float("nan"),
+            "wilson95": [float(lo), float(hi)], "threshold": threshold,
+            "passed": bool(n) and all(r.passed for r in results.values()),
+            "by_size": {k: r.to_dict() for k, r in results.items()}}
