@@ -18,3 +18,5 @@ surfaces:
     tilt_rpy: [0.0, 0.7853981634, 0.0]   # 45 deg about y: the top falls towards +x
     lateral_friction: 1.2          # rubber mat: a die only stays on 45 deg if mu > 1
     restitution: 0.1
+    rolling_friction: 0.002        # m; the soft mat absorbs tumbling (docs/experiments.md)
+    spinning_friction: 0.002

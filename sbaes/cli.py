@@ -133,6 +133,91 @@ def _label(args: argparse.Namespace) -> int:
     return 0
 
 
+def _threshold(text: str) -> float:
+    try:
+        value = float(text)
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"expected a number in (0, 1), got {text!r}") from None
+    if not 0 < value < 1:
+        raise argparse.ArgumentTypeError(f"expected a number in (0, 1), got {value:g}")
+    return value
+
+
+def _learn_options(parser: argparse.ArgumentParser) -> None:
+    parser.add_argument("--threshold", type=_threshold, default=0.9,
+                        help="desired success probability inside the region (default 0.9)")
+    parser.add_argument("--certified", action="store_true",
+                        help="a cell is safe only if the Wilson 95%% lower bound of its success "
+                             "rate exceeds the threshold")
+    parser.add_argument("--grid", choices=("adaptive", "paper"), default="adaptive",
+                        help="bins per dimension: 'paper' fits all six parameters, 'adaptive' "
+                             "the dims FIND-HIST uses at each step (default)")
+    parser.add_argument("--validation-samples", type=_positive_int, default=2000, metavar="N",
+                        help="fresh releases simulated inside each region and size (default 2000)")
+
+
+def _learn_args(parser: argparse.ArgumentParser) -> None:
+    _simulation(parser)
+    parser.add_argument("--run", metavar="DIR", help="run directory (default runs/<experiment>/)")
+    parser.add_argument("--workers", type=_positive_int, default=os.cpu_count() or 1)
+    parser.add_argument("--seed", type=_seed, default=0, help="seed of the validation draws")
+    _learn_options(parser)
+
+
+def _learn_report(result, run_dir: Path) -> int:
+    doc = result.document
+    print(f"{doc['experiment']}: safe region over ({', '.join(doc['regions']['all']['dims'])}), "
+          f"{len(doc['regions']['all']['boxes'])} boxes, {doc['coverage']['all']:.1%} of the limits")
+    v = doc["validation"]["all"]
+    print(f"  validation inside the intersection: {v['success_rate']:.3f} "
+          f"(Wilson 95% [{v['wilson95'][0]:.3f}, {v['wilson95'][1]:.3f}]) over {v['n']} releases "
+          f"at {len(v['by_size'])} sizes: {'passed' if result.passed else 'FAILED'}")
+    print(f"  written to {result.path} and {result.report_path}")
+    if not result.passed:
+        print("sbaes: the learned region failed validation; see the report", file=sys.stderr)
+    return 0 if result.passed else 1
+
+
+def _options(args: argparse.Namespace):
+    from sbaes.pipeline import LearnOptions
+    return LearnOptions(threshold=args.threshold, certified=args.certified, grid=args.grid,
+                        validation_samples=args.validation_samples, seed=args.seed,
+                        workers=args.workers, executor=getattr(args, "executor", "local"),
+                        address=getattr(args, "address", None))
+
+
+@verb("learn", "learn the safe region from the labelled samples (WEIGHT-INDEXES + FIND-HIST)",
+      _learn_args)
+def _learn(args: argparse.Namespace) -> int:
+    from sbaes.io.experiments import load_setup
+    from sbaes.pipeline import learn_step, run_dir_for
+
+    setup = load_setup(args.simulation)
+    run_dir = run_dir_for(setup, args.run)
+    return _learn_report(learn_step(setup, run_dir, _options(args)), run_dir)
+
+
+def _run_args(parser: argparse.ArgumentParser) -> None:
+    _simulation(parser)
+    _label_options(parser)
+    _learn_options(parser)
+
+
+@verb("run", "describe, limits, label, learn and export in one go, resuming what exists", _run_args)
+def _run(args: argparse.Namespace) -> int:
+    from sbaes.io.experiments import load_setup
+    from sbaes.pipeline import ensure_description, label_step, learn_step, run_dir_for
+
+    setup = load_setup(args.simulation)
+    run_dir = run_dir_for(setup, args.out)
+    description = ensure_description(setup, run_dir)
+    print(f"{setup.experiment.name}: example ends in " + ", ".join(description.end))
+    summary = label_step(setup, run_dir, samples=args.samples, seed=args.seed,
+                         workers=args.workers, executor=args.executor, address=args.address)
+    print(summary.line())
+    return _learn_report(learn_step(setup, run_dir, _options(args)), run_dir)
+
+
 def build_parser() -> argparse.ArgumentParser:
     parser = argparse.ArgumentParser(
         prog="sbaes", description="Learn safe releasing regions from an example simulation.")

@@ -12,3 +12,7 @@ size: middle
 # orientation = tilt (pitch 45 deg) composed with a 45 deg turn about the slope normal
 release: {x: 0.004243, y: 0.0, z: 0.744243, roll: 0.615480, pitch: 0.523599, yaw: 0.955317}
 max_time: 3.0
+# The gripper holds the die face-parallel to the slope, corner downhill (as in the
+# example), within this many radians about each axis: a die dropped in a random
+# orientation on a 45 degree slope practically never stays (docs/experiments.md).
+orientation_tolerance: 0.25

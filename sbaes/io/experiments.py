@@ -95,6 +95,10 @@ def _experiment(f: Fields, path: Path, world: World, operators: dict[str, Operat
                       release=Release.from_mapping(values),
                       max_time=f.number("max_time", world.physics.max_time, positive=True),
                       reduce_symmetry=_flag(f, "reduce_symmetry"),
+                      orientation_tolerance=(f.number("orientation_tolerance", positive=True,
+                                                      maximum=3.1416)
+                                             if f.raw("orientation_tolerance", None) is not None
+                                             else None),
                       description=f.text("description", ""), source=str(path))
 
 

@@ -40,6 +40,10 @@ def domain_facts(setup: Setup, end_atoms: tuple[str, ...] = ()) -> list[Symbol]:
              _f("clearance", *(to_fact(v) for v in world.robot.release_clearance))]
     if exp.reduce_symmetry:
         facts.append(Function("reduce_symmetry"))
+    if exp.orientation_tolerance is not None:
+        facts.append(_f("orientation_tolerance", to_fact(exp.orientation_tolerance)))
+        for name, angle in zip(("roll", "pitch", "yaw"), exp.release.rpy):
+            facts.append(_f("example_angle", name, to_fact(angle)))
     for axis, (lo, hi) in world.robot.workspace.items():
         facts.append(_f("workspace", axis, to_fact(lo), to_fact(hi)))
     for size, geometry in world.sizes(exp.object).items():

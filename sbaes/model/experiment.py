@@ -58,5 +58,6 @@ class Experiment:
     release: Release
     max_time: float
     reduce_symmetry: bool = False    # the paper's symmetry reduction of the orientation limits
+    orientation_tolerance: float | None = None  # grasp holds the example's orientation within this
     description: str = ""
     source: str = ""

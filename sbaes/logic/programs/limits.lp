@@ -9,6 +9,9 @@
 %   workspace(A, Lo, Hi).  clearance(Lo, Hi).    the robot's reach and release heights
 %   edge_margin(M).  container_margin(M).        how far limits reach past the target
 %   symmetry(S).  reduce_symmetry.               the object's symmetry; the experiment asks to use it
+%   example_angle(P, A).  orientation_tolerance(T).  the example's orientation, and how far the
+%                                                robot's grasp may turn from it (if it holds the
+%                                                object in a known pose, as on the inclined table)
 %   released(O).  end(P).                        the example's end sentence (description.lp)
 %   pi(P).  half_pi(H).  upright_tolerance(T).
 % Derived: limit(Sz, Parameter, Lo, Hi).
@@ -35,10 +38,13 @@ span(Sz, z, F + R + C1, Rim + R + C2) :- target(T), container(T), cavity(T, z, F
 limit(Sz, A, Lo, Hi) :- span(Sz, A, L, H), workspace(A, W1, W2),
                         Lo = #max { L; W1 }, Hi = #min { H; W2 }.
 
-% Orientation: a full turn about each axis, unless the experiment asks for the
-% paper's symmetry reduction (its experiment 3).
-reduced(P) :- angle(P), reduce_symmetry, symmetry(S), S != none.
-limit(Sz, P, -Pi, Pi) :- size(Sz), angle(P), pi(Pi), not reduced(P).
+% Orientation: around the example's when the grasp fixes it; else a full turn
+% about each axis, unless the experiment asks for the paper's symmetry
+% reduction (its experiment 3).
+held_pose :- orientation_tolerance(_).
+limit(Sz, P, A - T, A + T) :- size(Sz), example_angle(P, A), orientation_tolerance(T).
+reduced(P) :- angle(P), reduce_symmetry, symmetry(S), S != none, not held_pose.
+limit(Sz, P, -Pi, Pi) :- size(Sz), angle(P), pi(Pi), not reduced(P), not held_pose.
 
 % A cube looks the same after a quarter turn about a face normal.
 limit(Sz, P, 0, H) :- size(Sz), reduced(P), symmetry(cube), half_pi(H).
