@@ -37,10 +37,15 @@ class Description:
         return "\n".join(lines) + "\n"
 
 
-def sentences(states: dict[str, SimState], physics) -> dict[str, list[str]]:
-    """The vocabulary's atoms for each named state, in one solve."""
+def sentences(states: dict[str, SimState], physics,
+              scene: SimState | None = None) -> dict[str, list[str]]:
+    """The vocabulary's atoms for each named state, in one solve.
+
+    ``scene`` supplies the static facts (kinds, cavities) when the states carry
+    only the object, as the batched engine's end states do."""
     facts = parameter_facts(physics)
-    facts += sorted(set().union(*(scene_facts(s) for s in states.values())))
+    sources = [*states.values(), *([scene] if scene is not None else [])]
+    facts += sorted(set().union(*(scene_facts(s) for s in sources)))
     for sid, state in states.items():
         facts.extend(state_facts(state, sid))
     found = atoms_by_state(solve([VOCABULARY, SHOW], facts))

@@ -63,8 +63,7 @@ class _Slot:
     index: int = -1
     body: int = -1
     group: int = 0
-    start_time: float = 0.0     # simulated time at which this release began
-    sim_start: float = 0.0      # world time at which simulation took over from free fall
+    start_step: int = 0         # world step at which this release began (free fall included)
     speeds: deque = field(default_factory=deque)
 
 
@@ -214,8 +213,7 @@ class BatchEngine:
                     continue
                 ph.reset_pose(slot.body, (x, y, z_start[i]), orn, (0.0, 0.0, v_start[i]))
                 slot.index = i
-                slot.start_time = ph.time - steps[i] * self.time_step
-                slot.sim_start = ph.time
+                slot.start_step = ph.steps - int(steps[i])
                 slot.speeds = deque(maxlen=self.window_checks)
                 return True
             return False
@@ -237,7 +235,7 @@ class BatchEngine:
                 status[i] = outcome
                 pos, orn = ph.pose(slot.body) if outcome != "diverged" else ((np.nan,) * 3, (np.nan,) * 4)
                 final[i] = (*pos, *orn)
-                settle_time[i] = ph.time - slot.start_time
+                settle_time[i] = (ph.steps - slot.start_step) * self.time_step
                 if outcome != "diverged":
                     end_states[i] = self._end_state(slot)
                 ph.reset_pose(slot.body, (0, 0, 100.0 + cell), (0, 0, 0, 1))
@@ -259,7 +257,7 @@ class BatchEngine:
             return "ok"
         if pos[2] < self._target_floor or self._beside_container(pos):
             return "ok"            # plainly failed; the check sees it still moving
-        if self.physics.time - slot.start_time >= self.max_time:
+        if (self.physics.steps - slot.start_step) * self.time_step >= self.max_time:
             return "timeout"
         return None
 
@@ -293,7 +291,8 @@ class BatchEngine:
         window = tuple(max(speeds[k:k + part]) for k in range(0, len(speeds), part))[:WINDOW_PARTS] \
             if speeds else ()
         body = BodyState(self.spec.name, "object", tuple(pos), tuple(orn), ((0, 0, 0), (0, 0, 0)))
-        return SimState(time=ph.time - slot.start_time, object=self.spec.name, bodies=(body,),
+        return SimState(time=(ph.steps - slot.start_step) * self.time_step, object=self.spec.name,
+                        bodies=(body,),
                         contacts=contacts, support=support, tilt=tilt(orn, self.spec.symmetry),
                         window_speeds=window)
 

@@ -24,6 +24,7 @@ class Physics:
             raise PhysicsError("could not start a pybullet DIRECT client")
         self.time_step = time_step
         self.time = 0.0
+        self.steps = 0  # integer step count: exact elapsed times, whatever the history
         p.setGravity(*gravity, physicsClientId=self.client)
         # Deterministic pair ordering keeps trajectories identical across runs.
         p.setPhysicsEngineParameter(fixedTimeStep=time_step, numSolverIterations=solver_iterations,
@@ -86,6 +87,7 @@ class Physics:
         for _ in range(n):
             p.stepSimulation(physicsClientId=self.client)
         self.time += n * self.time_step
+        self.steps += n
 
     def reset_pose(self, body: int, position, orientation, linear=(0, 0, 0)) -> None:
         p.resetBasePositionAndOrientation(body, position, orientation, physicsClientId=self.client)

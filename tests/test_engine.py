@@ -1,0 +1,101 @@
+"""The batched engine and the batched postcondition check against the one-at-a-time path."""
+from __future__ import annotations
+
+import numpy as np
+import pytest
+
+from sbaes.describe import sentences
+from sbaes.labeller import LabelConfig, label_states
+from sbaes.model.experiment import Release
+from sbaes.pipeline import ensure_description, postcondition
+from sbaes.sim.engine import BatchEngine, EngineSettings
+from sbaes.sim.example import simulate_release
+
+
+def _releases(n, seed=5, spread=0.38):
+    rng = np.random.default_rng(seed)
+    return np.column_stack([rng.uniform(-spread, spread, n), rng.uniform(-spread, spread, n),
+                            rng.uniform(0.76, 1.0, n), rng.uniform(-3, 3, (n, 3))])
+
+
+@pytest.fixture(scope="module")
+def die(setups, tmp_path_factory):
+    setup = setups["die_on_table"]
+    description = ensure_description(setup, tmp_path_factory.mktemp("run"))
+    return setup, description, postcondition(setup, description)
+
+
+def test_a_release_ends_the_same_in_any_cell_and_after_any_history(die):
+    setup, _, _ = die
+    states = _releases(60, spread=0.25)
+    with BatchEngine(setup.world, setup.experiment.scene, "die", "middle",
+                     EngineSettings(cells=6), target="table") as engine:
+        many = engine.run(states)
+    for i in (0, 29, 59):
+        with BatchEngine(setup.world, setup.experiment.scene, "die", "middle",
+                         EngineSettings(cells=1), target="table") as engine:
+            alone = engine.run(states[i:i + 1])
+        assert np.array_equal(alone.final[0], many.final[i])
+        assert alone.settle_time[0] == many.settle_time[i]
+
+
+def test_batched_labels_equal_per_state_description(die):
+    """One clingo solve over the batch gives what describing each end state alone gives."""
+    setup, description, post = die
+    states = _releases(120)
+    with BatchEngine(setup.world, setup.experiment.scene, "die", "middle",
+                     EngineSettings(skip_misses=False), target="table") as engine:
+        result = engine.run(states)
+        scene = engine.scene_state()
+    labels, _ = post.check(result.end_states, scene)
+    physics = setup.world.physics
+    per_state = []
+    for state in result.end_states:
+        atoms = set(sentences({"s": state}, physics, scene)["s"])
+        ok = set(post.required) <= atoms and not (set(post.forbidden) & atoms)
+        per_state.append(1 if ok else -1)
+    assert list(labels) == per_state
+    assert 0.2 < np.mean(labels == 1) < 0.9        # a mixed set of successes and failures
+
+
+def test_engine_agrees_with_the_example_simulation_on_clear_cases(die):
+    setup, description, _ = die
+    config = LabelConfig(simulation=setup.experiment.source, end_atoms=description.end)
+    clear = np.array([[0.0, 0.0, 0.76, 0.0, 0.0, 0.0],      # low over the centre
+                      [0.1, -0.1, 0.77, 0.2, 0.1, 0.0],
+                      [0.36, 0.0, 0.8, 0.0, 0.0, 0.0],       # past the edge
+                      [0.0, -0.39, 0.9, 1.0, 0.5, 0.2]])
+    labels, _, _ = label_states(config, "middle", clear)
+    assert list(labels) == [1, 1, -1, -1]
+    for row, label in zip(clear, labels):
+        tr = simulate_release(setup, Release(*row))
+        atoms = set(sentences({"e": tr.end}, setup.world.physics)["e"])
+        assert ("on(die,table)" in atoms) == (label == 1)
+
+
+def test_free_fall_shortcut_keeps_the_outcome(die):
+    setup, _, _ = die
+    states = _releases(20, spread=0.2)
+    finals = []
+    for free_fall in (True, False):
+        with BatchEngine(setup.world, setup.experiment.scene, "die", "middle",
+                         EngineSettings(free_fall=free_fall), target="table") as engine:
+            finals.append(engine.run(states))
+    fast, slow = finals
+    # The hand-over state is Bullet's own, so contacts start identically; only the
+    # phase of the 5 ms rest checks differs.
+    assert np.allclose(fast.final[:, :3], slow.final[:, :3], atol=2e-3)
+
+
+def test_release_starting_inside_the_table_is_an_overlap_failure(die):
+    setup, description, _ = die
+    config = LabelConfig(simulation=setup.experiment.source, end_atoms=description.end)
+    labels, result, _ = label_states(config, "middle", np.array([[0.0, 0.0, 0.735, 0, 0, 0]]))
+    assert result.status == ["overlap"] and labels[0] == -1
+
+
+def test_release_missing_every_body_is_skipped_as_a_failure(die):
+    setup, description, _ = die
+    config = LabelConfig(simulation=setup.experiment.source, end_atoms=description.end)
+    labels, result, _ = label_states(config, "middle", np.array([[0.39, 0.39, 0.9, 0, 0, 0]]))
+    assert result.status == ["skipped"] and labels[0] == -1

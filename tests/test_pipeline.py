@@ -1,0 +1,100 @@
+"""The pipeline over a run directory: label (reproducible, resumable) and learn."""
+from __future__ import annotations
+
+import json
+
+import numpy as np
+import pyarrow as pa
+import pytest
+
+from sbaes.cli import main
+from sbaes.io.safe_region import load_safe_region
+from sbaes.pipeline import LearnOptions, label_step, learn_step
+from sbaes.sampling.store import SampleStore
+
+
+def _table(run_dir):
+    store = SampleStore(run_dir)
+    return pa.concat_tables([store.read(s) for s in ("small", "middle", "large")])
+
+
+def test_one_seed_gives_identical_samples_with_one_and_two_workers(setups, tmp_path):
+    setup = setups["die_on_table"]
+    label_step(setup, tmp_path / "one", samples=240, seed=4, workers=1, chunk_size=80)
+    label_step(setup, tmp_path / "two", samples=240, seed=4, workers=2, chunk_size=80)
+    one, two = _table(tmp_path / "one"), _table(tmp_path / "two")
+    assert one.num_rows == 720
+    assert one.equals(two)
+    labels = one.column("label").to_numpy()
+    assert 0.2 < np.mean(labels == 1) < 0.9
+
+
+@pytest.mark.ray
+def test_ray_gives_the_same_samples(setups, tmp_path):
+    pytest.importorskip("ray")
+    setup = setups["die_on_table"]
+    label_step(setup, tmp_path / "local", samples=120, seed=9, workers=1, chunk_size=60)
+    label_step(setup, tmp_path / "ray", samples=120, seed=9, workers=2, executor="ray",
+               chunk_size=60)
+    assert _table(tmp_path / "local").equals(_table(tmp_path / "ray"))
+
+
+def test_label_rerun_does_nothing_and_says_so(tmp_path, capsys):
+    args = ["label", "die_on_table", "--samples", "60", "--seed", "1", "--workers", "1",
+            "--out", str(tmp_path)]
+    assert main(args) == 0
+    capsys.readouterr()
+    assert main(args) == 0
+    assert "nothing to do" in capsys.readouterr().out
+
+
+def test_limits_json_prints_si_limits_per_size(tmp_path, capsys):
+    assert main(["limits", "die_on_table", "--json", "--out", str(tmp_path)]) == 0
+    limits = json.loads(capsys.readouterr().out)
+    assert set(limits) == {"small", "middle", "large"}
+    for size, per in limits.items():
+        assert per["x"][0] < -0.3 and per["x"][1] > 0.3      # reaches past the table edge
+        assert per["z"][0] > 0.74
+    assert limits["small"]["z"][0] < limits["large"]["z"][0]
+
+
+@pytest.fixture(scope="module")
+def learned(setups, tmp_path_factory):
+    setup = setups["die_on_table"]
+    run_dir = tmp_path_factory.mktemp("learned")
+    label_step(setup, run_dir, samples=4000, seed=3, workers=2)
+    result = learn_step(setup, run_dir, LearnOptions(validation_samples=300, workers=2))
+    return run_dir, result
+
+
+def test_learned_region_excludes_the_edge_and_includes_the_centre(learned):
+    run_dir, result = learned
+    region = load_safe_region(run_dir / "safe_region.json")
+    assert set(region.all.dims) >= {"x", "y"}
+    probe = {"x": np.array([0.0, 0.35, -0.35, 0.0]), "y": np.array([0.0, 0.0, 0.0, 0.36]),
+             "z": np.full(4, 0.8), "roll": np.zeros(4), "pitch": np.zeros(4), "yaw": np.zeros(4)}
+    assert list(region.all.contains(probe)) == [True, False, False, False]
+
+
+def test_learned_document_follows_the_contract(learned):
+    run_dir, result = learned
+    doc = json.loads((run_dir / "safe_region.json").read_text())
+    assert doc["format"] == "sbaes.safe_region/1"
+    assert doc["parameters"] == ["x", "y", "z", "roll", "pitch", "yaw"]
+    assert set(doc["regions"]) == {"small", "middle", "large", "all"}
+    assert doc["regions"]["all"]["boxes"]
+    assert doc["weights"]["roll"] == 0.0 and doc["weights"]["x"] > doc["weights"]["z"]
+    assert set(doc["validation"]["all"]["by_size"]) == {"small", "middle", "large",
+                                                         "0.0075", "0.0125"}
+    assert doc["validation"]["all"]["passed"] == result.passed
+    scene = doc["scene"]
+    assert {b["name"] for b in scene["bodies"]} == {"floor", "table"}
+    assert set(scene["object"]["sizes"]) >= {"small", "middle", "large"}
+    assert "on(die,table)" in scene["success"]["required"]
+    assert "Validation" in (run_dir / "report.md").read_text()
+
+
+def test_learn_without_samples_is_a_clear_error(tmp_path, capsys):
+    code = main(["learn", "die_on_table", "--run", str(tmp_path)])
+    assert code == 2
+    assert "holds no labelled samples" in capsys.readouterr().err
