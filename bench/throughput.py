@@ -1,0 +1,151 @@
+"""Labelling throughput and fidelity on die_on_table (issue: labelling at scale).
+
+For each die size: releases labelled per second by a naive loop (one world,
+one die, reset the pose, step a fixed 1 s, read the final pose) and by the
+engine, both over the default number of workers; their ratio; the share of
+labelling time spent in the clingo postcondition check; peak memory; and the
+engine's fidelity against a reference at a 4x finer step with 200 solver
+iterations, beside the agreement of two references (4x and 8x) with each other.
+
+    python bench/throughput.py [--releases N] [--fidelity N] [--workers W] [--json]
+"""
+from __future__ import annotations
+
+import argparse
+import json
+import os
+import resource
+import sys
+import tempfile
+import time
+from concurrent.futures import ProcessPoolExecutor
+from multiprocessing import get_context
+from pathlib import Path
+
+import numpy as np
+
+from sbaes.io.experiments import load_setup
+from sbaes.labeller import LAST_TIMING, LabelConfig, label_states
+from sbaes.pipeline import ensure_description, label_step
+from sbaes.sampling.sampler import chunk_rng, sample_uniform
+from sbaes.sampling.store import SampleStore
+from sbaes.sim.engine import EngineSettings
+from sbaes.sim.physics import quaternion
+from sbaes.sim.scene import build_scene
+
+SIZES = ("small", "middle", "large")
+EXPERIMENT = "die_on_table"
+
+
+def _naive(args) -> int:
+    """One world, one die: reset, step a fixed 1 s, read the pose."""
+    size, states = args
+    setup = load_setup(EXPERIMENT)
+    scene = build_scene(setup.world, setup.experiment.scene, "die", size)
+    steps = round(1.0 / scene.physics.time_step)
+    for row in states:
+        scene.physics.reset_pose(scene.object_id, tuple(row[:3]), quaternion(row[3:]))
+        scene.physics.step(steps)
+        scene.physics.pose(scene.object_id)
+    scene.physics.close()
+    return len(states)
+
+
+def naive_rate(size, states, workers) -> float:
+    parts = np.array_split(states, workers)
+    start = time.perf_counter()
+    with ProcessPoolExecutor(workers, mp_context=get_context("forkserver")) as pool:
+        done = sum(pool.map(_naive, [(size, p) for p in parts]))
+    return done / (time.perf_counter() - start)
+
+
+def engine_rates(setup, releases, workers, out: Path) -> dict[str, float]:
+    """Releases/s of a real labelling run, per size (each size labelled on its own)."""
+    rates = {}
+    for size in SIZES:
+        run_dir = out / size
+        start = time.perf_counter()
+        label_step(setup, run_dir, samples=releases, seed=11, workers=workers, progress=False)
+        rates[size] = releases / (time.perf_counter() - start)
+    return rates
+
+
+def fidelity(setup, config, size, n, seed=21) -> dict[str, float]:
+    limits = json.loads((Path(config.run_dir) / "limits.json").read_text())[size]
+    states = sample_uniform({k: tuple(v) for k, v in limits.items()}, n, chunk_rng(seed, 0, 0))
+    base = LabelConfig(config.simulation, config.end_atoms)
+    dt = setup.world.physics.time_step(setup.world.sizes("die")[size])
+    engine, _, _ = label_states(base, size, states)
+    refs = []
+    for factor in (4, 8):
+        fine = LabelConfig(config.simulation, config.end_atoms,
+                           EngineSettings(time_step=dt / factor, solver_iterations=200))
+        refs.append(label_states(fine, size, states)[0])
+    return {"success_rate": float(np.mean(engine == 1)),
+            "reference_success_rate": float(np.mean(refs[0] == 1)),
+            "agreement": float(np.mean(engine == refs[0])),
+            "reference_floor": float(np.mean(refs[0] == refs[1]))}
+
+
+class _Config:
+    def __init__(self, simulation, end_atoms, run_dir):
+        self.simulation, self.end_atoms, self.run_dir = simulation, end_atoms, run_dir
+
+
+def main() -> int:
+    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser.add_argument("--releases", type=int, default=10000, help="engine releases per size")
+    parser.add_argument("--naive", type=int, default=1000, help="naive-loop releases per size")
+    parser.add_argument("--fidelity", type=int, default=2000, help="fidelity releases per size")
+    parser.add_argument("--workers", type=int, default=os.cpu_count() or 1)
+    parser.add_argument("--json", action="store_true")
+    args = parser.parse_args()
+
+    setup = load_setup(EXPERIMENT)
+    with tempfile.TemporaryDirectory() as tmp:
+        tmp = Path(tmp)
+        description = ensure_description(setup, tmp / "ref")
+        from sbaes.pipeline import limits_step
+        limits = limits_step(setup, tmp / "ref")
+        config = _Config(str(Path(setup.experiment.source).resolve()), description.end, tmp / "ref")
+        rss_before = resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024
+        engine = engine_rates(setup, args.releases, args.workers, tmp)
+        rss_parent = resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024
+        rss_children = resource.getrusage(resource.RUSAGE_CHILDREN).ru_maxrss / 1024
+        # The check's share, measured in this process on one chunk per size.
+        shares = []
+        for size in SIZES:
+            states = sample_uniform(limits[size], 2000, chunk_rng(5, 0, 0))
+            label_states(LabelConfig(config.simulation, config.end_atoms), size, states)
+            shares.append(LAST_TIMING.check / (LAST_TIMING.check + LAST_TIMING.simulate))
+        sizes = {}
+        naive = {}
+        for size in SIZES:
+            states = sample_uniform(limits[size], args.naive, chunk_rng(6, 0, 0))
+            naive[size] = naive_rate(size, states, args.workers)
+            sizes[size] = {"engine_rate": engine[size], "naive_rate": naive[size],
+                           **fidelity(setup, config, size, args.fidelity)}
+    # Over the three sizes: total releases / total time.
+    engine_rate = 3 / sum(1 / engine[s] for s in SIZES)
+    naive_all = 3 / sum(1 / naive[s] for s in SIZES)
+    result = {"engine_rate": engine_rate, "naive_rate": naive_all, "ratio": engine_rate / naive_all,
+              "check_share": float(np.mean(shares)), "peak_rss_mb": max(rss_parent, rss_children),
+              "peak_rss_parent_mb": rss_parent, "rss_before_mb": rss_before,
+              "workers": args.workers, "releases_per_size": args.releases, "sizes": sizes}
+    if args.json:
+        print(json.dumps(result, indent=2))
+    else:
+        print(f"{'size':<8}{'engine/s':>10}{'naive/s':>10}{'success':>9}{'ref':>7}"
+              f"{'agree':>7}{'floor':>7}")
+        for size, r in sizes.items():
+            print(f"{size:<8}{r['engine_rate']:>10.0f}{r['naive_rate']:>10.0f}"
+                  f"{r['success_rate']:>9.3f}{r['reference_success_rate']:>7.3f}"
+                  f"{r['agreement']:>7.3f}{r['reference_floor']:>7.3f}")
+    print(f"engine {engine_rate:,.0f} releases/s vs naive {naive_all:,.0f}/s on {args.workers} "
+          f"workers (x{engine_rate / naive_all:.1f}); check {np.mean(shares):.1%} of labelling; "
+          f"peak RSS {max(rss_parent, rss_children):.0f} MB")
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())
