@@ -240,6 +240,8 @@ def main(argv: Sequence[str] | None = None) -> int:
         print("sbaes: interrupted; completed work is kept", file=sys.stderr)
         return 130
 
+from sbaes import cli_diagnose  # noqa: E402,F401  (registers diagnose, predict, plot)
+
 
 if __name__ == "__main__":
     sys.exit(main())
