@@ -54,7 +54,9 @@ def load_world(domain_dir: str | Path) -> World:
         f = sections["limits"][0]
         f.mapping("limits")
         limits = LimitSettings(edge_margin=f.number("limits.edge_margin", minimum=0.0),
-                               container_margin=f.number("limits.container_margin", minimum=0.0))
+                               container_margin=f.number("limits.container_margin", minimum=0.0),
+                               container_clearance=f.number("limits.container_clearance",
+                                                            minimum=0.0))
     return World(surfaces=surfaces, containers=containers, objects=objects, robot=robot,
                  physics=physics, floor=floor, limits=limits, source=str(domain_dir))
 

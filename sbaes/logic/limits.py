@@ -37,6 +37,7 @@ def domain_facts(setup: Setup, end_atoms: tuple[str, ...] = ()) -> list[Symbol]:
              _f("upright_tolerance", to_fact(world.physics.upright_tolerance)),
              _f("edge_margin", to_fact(world.limits.edge_margin)),
              _f("container_margin", to_fact(world.limits.container_margin)),
+             _f("container_clearance", to_fact(world.limits.container_clearance)),
              _f("clearance", *(to_fact(v) for v in world.robot.release_clearance))]
     if exp.reduce_symmetry:
         facts.append(Function("reduce_symmetry"))

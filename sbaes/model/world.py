@@ -217,6 +217,7 @@ class LimitSettings:
 
     edge_margin: float = 0.1
     container_margin: float = 0.03
+    container_clearance: float = 0.05
 
 
 @dataclass(frozen=True, slots=True)

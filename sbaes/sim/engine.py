@@ -65,6 +65,7 @@ class _Slot:
     group: int = 0
     start_step: int = 0         # world step at which this release began (free fall included)
     speeds: deque = field(default_factory=deque)
+    quiet: int = 0              # consecutive checks at or below the rest speed
 
 
 class BatchEngine:
@@ -128,6 +129,8 @@ class BatchEngine:
         for name in scene:
             self.kinds[name] = "container" if name in world.containers else "surface"
         self._target_floor = self._target_low()
+        self._container = self.target in self.cavities
+        self._rest_speed = world.physics.rest_speed
 
     def _target_low(self) -> float:
         """Height below which the object's centre has plainly fallen past the target."""
@@ -215,6 +218,7 @@ class BatchEngine:
                 slot.index = i
                 slot.start_step = ph.steps - int(steps[i])
                 slot.speeds = deque(maxlen=self.window_checks)
+                slot.quiet = 0
                 return True
             return False
 
@@ -253,9 +257,10 @@ class BatchEngine:
             return "diverged"
         pos = bullet.getBasePositionAndOrientation(slot.body, physicsClientId=client)[0]
         slot.speeds.append(speed)
-        if len(slot.speeds) == self.window_checks and max(slot.speeds) <= self.world.physics.rest_speed:
+        slot.quiet = slot.quiet + 1 if speed <= self._rest_speed else 0
+        if slot.quiet >= self.window_checks:
             return "ok"
-        if pos[2] < self._target_floor or self._beside_container(pos):
+        if pos[2] < self._target_floor or (self._container and self._beside_container(pos)):
             return "ok"            # plainly failed; the check sees it still moving
         if (self.physics.steps - slot.start_step) * self.time_step >= self.max_time:
             return "timeout"

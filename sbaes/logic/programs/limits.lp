@@ -8,6 +8,7 @@
 %   cavity(T, A, Lo, Hi).                        a container's inner volume, A in x, y, z
 %   workspace(A, Lo, Hi).  clearance(Lo, Hi).    the robot's reach and release heights
 %   edge_margin(M).  container_margin(M).        how far limits reach past the target
+%   container_clearance(C).                      how far above a container's rim releases start
 %   symmetry(S).  reduce_symmetry.               the object's symmetry; the experiment asks to use it
 %   example_angle(P, A).  orientation_tolerance(T).  the example's orientation, and how far the
 %                                                robot's grasp may turn from it (if it holds the
@@ -28,11 +29,13 @@ span(Sz, A, Lo - M, Hi + M) :- size(Sz), target(T), container(T), axis(A),
 
 % Height of the centre: from touching the lowest point of the target with the
 % object's bounding sphere (no orientation starts inside the target there) to
-% the release clearance above its highest point.
+% the release clearance above its highest point; into a container the robot
+% lowers the object, so at most the container clearance above the rim.
 span(Sz, z, Lo + R + C1, Hi + R + C2) :- target(T), surface(T), top_height(T, Lo, Hi),
                                          bounding_radius(Sz, R), clearance(C1, C2).
-span(Sz, z, F + R + C1, Rim + R + C2) :- target(T), container(T), cavity(T, z, F, Rim),
-                                         bounding_radius(Sz, R), clearance(C1, C2).
+span(Sz, z, F + R + C1, Rim + R + C) :- target(T), container(T), cavity(T, z, F, Rim),
+                                        bounding_radius(Sz, R), clearance(C1, _),
+                                        container_clearance(C).
 
 % Within the robot's reach.
 limit(Sz, A, Lo, Hi) :- span(Sz, A, L, H), workspace(A, W1, W2),
