@@ -241,6 +241,7 @@ def main(argv: Sequence[str] | None = None) -> int:
         return 130
 
 from sbaes import cli_diagnose  # noqa: E402,F401  (registers diagnose, predict, plot)
+from sbaes import cli_export  # noqa: E402,F401  (registers the export verb)
 
 
 if __name__ == "__main__":

@@ -1,0 +1,82 @@
+"""SBAES step 5 for planners: the learned safe region as ASP facts and PDDL.
+
+``export_all(setup, run_dir)`` reads ``RUN/safe_region.json`` and writes
+
+- ``safe_region.lp``: integer facts for ``sbaes/logic/programs/safe_release.lp``;
+- ``pddl/numeric_domain.pddl`` (union of boxes), ``pddl/numeric_box_domain.pddl``
+  (largest box only), ``pddl/numeric_problem.pddl``;
+- ``pddl/classical_domain.pddl``, ``pddl/classical_problem.pddl``, ``pddl/poses.json``
+  and the PDDLStream declaration ``pddl/stream.pddl``.
+
+Formats and use: docs/planning.md.
+"""
+from __future__ import annotations
+
+import json
+from dataclasses import dataclass
+from pathlib import Path
+
+from sbaes.export.asp import RULES, facts, get_asp, write_asp
+from sbaes.export.files import write_text
+from sbaes.export.model import QuantisedRegion, SafeRelease, inward
+from sbaes.export.pddl import (Action, Domain, PDDLWriter, Problem, Steps, classical_domain,
+                               named_poses, numeric_domain, poses_document, release_problem,
+                               stream_declaration)
+from sbaes.io.experiments import Setup
+from sbaes.io.safe_region import load_safe_region
+
+
+@dataclass(frozen=True, slots=True)
+class ExportResult:
+    release: SafeRelease
+    paths: tuple[Path, ...]
+
+    @property
+    def passed(self) -> bool:
+        return self.release.passed
+
+
+def load_release(setup: Setup, run_dir: str | Path) -> SafeRelease:
+    """The run's safe region, quantised, with the example release as reference pose."""
+    sr = load_safe_region(Path(run_dir) / "safe_region.json")
+    return SafeRelease.from_file(sr, setup.operator, setup.experiment.release.as_dict())
+
+
+def export_release(release: SafeRelease, run_dir: str | Path, *, poses_per_box: int = 1,
+                   seed: int = 0) -> ExportResult:
+    """Write every planner-facing file of one safe region into ``run_dir``."""
+    run_dir = Path(run_dir)
+    pddl = run_dir / "pddl"
+    name = release.experiment or release.operator.name
+    paths = [write_asp([release], run_dir / "safe_region.lp")]
+    for form, file in (("union", "numeric_domain.pddl"), ("largest", "numeric_box_domain.pddl")):
+        dom = numeric_domain(f"sbaes-{name}-numeric", [release], form=form)
+        paths.append(PDDLWriter(dom).write_domain(pddl / file))
+    problem = release_problem(release, "numeric", f"sbaes-{name}-numeric")
+    paths.append(PDDLWriter(problem=problem).write_problem(pddl / "numeric_problem.pddl"))
+    poses = named_poses([release], poses_per_box, seed)
+    writer = PDDLWriter(classical_domain(f"sbaes-{name}-classical", [release]),
+                        release_problem(release, "classical", f"sbaes-{name}-classical", poses))
+    paths.append(writer.write_domain(pddl / "classical_domain.pddl"))
+    paths.append(writer.write_problem(pddl / "classical_problem.pddl"))
+    paths.append(write_text(pddl / "stream.pddl", stream_declaration([release])))
+    paths.append(write_text(pddl / "poses.json",
+                            json.dumps(poses_document(poses), indent=2) + "\n"))
+    return ExportResult(release, tuple(paths))
+
+
+def export_run(setup: Setup, run_dir: str | Path, **options) -> ExportResult:
+    return export_release(load_release(setup, run_dir), run_dir, **options)
+
+
+def export_all(setup: Setup, run_dir: str | Path) -> list[Path]:
+    """Export the run's safe region for planners; the paths written (the ``run`` verb's
+    last step)."""
+    return list(export_run(setup, run_dir).paths)
+
+
+__all__ = ["Action", "Domain", "ExportResult", "PDDLWriter", "Problem", "QuantisedRegion", "RULES",
+           "SafeRelease", "Steps", "classical_domain", "export_all", "export_release",
+           "export_run", "facts", "get_asp", "inward", "load_release", "named_poses",
+           "numeric_domain", "poses_document", "release_problem", "stream_declaration",
+           "write_asp"]

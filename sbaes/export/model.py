@@ -1,0 +1,195 @@
+"""What the planner-facing exports are made of: learned regions on the integer grid.
+
+Every export (ASP facts, numeric PDDL, classical PDDL with named poses) is
+written from one :class:`SafeRelease`, whose boxes and limits are already
+rounded *inward* to millimetres and milliradians.  All forms therefore speak
+about exactly the same set, and that set lies inside the learned region.
+"""
+from __future__ import annotations
+
+import math
+import re
+from collections.abc import Mapping, Sequence
+from dataclasses import dataclass, field
+
+import numpy as np
+
+from sbaes.errors import SbaesValueError
+from sbaes.io.safe_region import SafeRegionFile
+from sbaes.learn.region import Box, Region
+from sbaes.model.experiment import PARAMETERS
+from sbaes.model.operator import Operator
+from sbaes.units import SCALE, from_fact
+
+SIZES = ("small", "middle", "large")
+# Float noise tolerated when snapping an edge to the integer grid (in mm / mrad):
+# 0.19999999999999996 m is the 200 mm edge, not 199 mm.
+_SNAP = 1e-6
+_NAME = re.compile(r"^[a-z][a-z0-9_]*$")
+
+Interval = tuple[int, int]
+
+
+def inward(lo: float, hi: float) -> Interval:
+    """An SI interval as the largest integer (mm / mrad) interval inside it."""
+    a, b = lo * SCALE, hi * SCALE
+    ra, rb = round(a), round(b)
+    ilo = ra if abs(a - ra) <= _SNAP else math.ceil(a)
+    ihi = rb if abs(b - rb) <= _SNAP else math.floor(b)
+    return int(ilo), int(ihi)
+
+
+@dataclass(frozen=True, slots=True)
+class QuantisedRegion:
+    """A region on the integer grid: boxes (dim -> (lo, hi)) over ``dims``, and limits.
+
+    Boxes are closed; a parameter outside ``dims`` is free within ``limits``.
+    Boxes that rounding leaves without interior are dropped.
+    """
+
+    dims: tuple[str, ...]
+    boxes: tuple[Mapping[str, Interval], ...]
+    limits: Mapping[str, Interval]
+
+    @classmethod
+    def from_region(cls, region: Region, parameters: Sequence[str] = PARAMETERS) -> "QuantisedRegion":
+        limits = {p: inward(*region.limits[p]) for p in parameters}
+        boxes = []
+        for box in region.boxes:
+            q = {}
+            for d in region.dims:
+                lo, hi = inward(*box[d])
+                llo, lhi = limits[d]
+                q[d] = (max(lo, llo), min(hi, lhi))
+            if all(lo < hi for lo, hi in q.values()):
+                boxes.append(q)
+        return cls(tuple(region.dims), tuple(boxes), limits)
+
+    def is_empty(self) -> bool:
+        return not self.boxes
+
+    def to_region(self) -> Region:
+        """The same set in SI units, as a :class:`Region` (for its algebra)."""
+        limits = {p: (from_fact(lo), from_fact(hi)) for p, (lo, hi) in self.limits.items()}
+        boxes = tuple(Box({d: (from_fact(b[d][0]), from_fact(b[d][1])) for d in self.dims})
+                      for b in self.boxes)
+        return Region(self.dims, boxes, limits)
+
+    def largest_box(self) -> Mapping[str, Interval] | None:
+        """The largest single box inside the region (its edges are already integers)."""
+        box = self.to_region().largest_box()
+        if box is None:
+            return None
+        return {d: inward(*box[d]) for d in self.dims}
+
+    def contains(self, point: Mapping[str, int]) -> bool:
+        """Membership of an integer state (mm / mrad), the rule of safe_release.lp."""
+        if any(not lo <= point[p] <= hi for p, (lo, hi) in self.limits.items()):
+            return False
+        return any(all(b[d][0] <= point[d] <= b[d][1] for d in self.dims) for b in self.boxes)
+
+
+@dataclass(frozen=True, slots=True)
+class SafeRelease:
+    """One learned safe region tied to its operator, object and target.
+
+    ``regions`` holds ``all`` and, when the file has them, the per-size regions,
+    each quantised.  ``reference`` (integers) gives the values of parameters a
+    box leaves free when a single pose is wanted: the example release, clipped to
+    the limits, or the centre of the limits.
+    """
+
+    experiment: str
+    operator: Operator
+    object: str
+    target: str
+    regions: Mapping[str, QuantisedRegion]
+    reference: Mapping[str, int]
+    threshold: float
+    passed: bool
+    source: str = ""
+    parameters: tuple[str, ...] = PARAMETERS
+    action: str = field(default="")
+
+    def __post_init__(self) -> None:
+        for what, name in (("operator", self.operator.name), ("object", self.object),
+                           ("target", self.target)):
+            if not _NAME.match(name):
+                raise SbaesValueError(f"The {what} name must be lower-case letters, digits and "
+                                      f"'_' to be an ASP and PDDL name. Got {name!r} instead.")
+        if "all" not in self.regions:
+            raise SbaesValueError("A SafeRelease needs the region 'all'.")
+        if len(self.operator.parameters) != 2:
+            raise SbaesValueError(f"Operator {self.operator.name} must take (object, target); "
+                                  f"it takes {len(self.operator.parameters)} parameters.")
+        if not self.action:
+            object.__setattr__(self, "action", self.operator.name)
+
+    @classmethod
+    def from_file(cls, sr: SafeRegionFile, operator: Operator,
+                  reference: Mapping[str, float] | None = None) -> "SafeRelease":
+        doc = sr.document
+        if doc.get("operator", operator.name) != operator.name:
+            raise SbaesValueError(f"{sr.path} was learned for operator {doc.get('operator')!r}, "
+                                  f"not {operator.name!r}.")
+        regions = {"all": QuantisedRegion.from_region(sr.all, sr.parameters)}
+        for size in SIZES:
+            if size in sr.regions:
+                regions[size] = QuantisedRegion.from_region(sr.regions[size], sr.parameters)
+        limits = regions["all"].limits
+        ref = {}
+        for p in sr.parameters:
+            lo, hi = limits[p]
+            value = (reference or {}).get(p)
+            ref[p] = (lo + hi) // 2 if value is None else int(np.clip(round(value * SCALE), lo, hi))
+        return cls(experiment=str(doc.get("experiment", "")), operator=operator,
+                   object=str(doc.get("object", "")), target=str(doc.get("target", "")),
+                   regions=regions, reference=ref, threshold=float(doc.get("threshold", 0.0)),
+                   passed=sr.passed, source=str(sr.path), parameters=tuple(sr.parameters))
+
+    @property
+    def region(self) -> QuantisedRegion:
+        return self.regions["all"]
+
+    @property
+    def object_var(self) -> str:
+        return self.operator.parameters[0][0]
+
+    @property
+    def target_var(self) -> str:
+        return self.operator.parameters[1][0]
+
+    @property
+    def target_type(self) -> str:
+        return self.operator.parameters[1][1]
+
+    def header(self) -> list[str]:
+        """Lines every exported file starts with (as comments): provenance and status."""
+        lines = [f"sbaes export of {self.experiment}: {self.operator.name}({self.object}, "
+                 f"{self.target}), threshold {self.threshold:g}",
+                 f"from {self.source}" if self.source else "",
+                 f"region 'all' over ({', '.join(self.region.dims)}): {len(self.region.boxes)} "
+                 f"boxes, rounded inward to mm / mrad"]
+        if not self.passed:
+            lines.append("WARNING: this region FAILED validation; releases inside it may not "
+                         "reach the threshold")
+        return [line for line in lines if line]
+
+    def poses(self, per_box: int = 1, seed: int = 0) -> list[dict[str, int]]:
+        """Named-pose candidates inside the region (integers): each box's centre on its
+        dims and the reference elsewhere, then ``per_box - 1`` uniform draws per box."""
+        region = self.region
+        rng = np.random.default_rng(seed)
+        out: list[dict[str, int]] = []
+        seen: set[tuple[int, ...]] = set()
+        for box in region.boxes:
+            draws = [{d: (lo + hi) // 2 for d, (lo, hi) in box.items()}]
+            for _ in range(per_box - 1):
+                draws.append({d: int(rng.integers(lo, hi + 1)) for d, (lo, hi) in box.items()})
+            for draw in draws:
+                pose = {p: draw.get(p, self.reference[p]) for p in self.parameters}
+                key = tuple(pose.values())
+                if key not in seen:
+                    seen.add(key)
+                    out.append(pose)
+        return out
