@@ -16,3 +16,4 @@ physics:
   max_time: 3.0                # s, a release not at rest by then timed out
   upright_tolerance: 0.5236    # rad (30 deg), main axis against the vertical
   support_normal: 0.5          # cos of the largest support slope (60 deg) for on/2
+  stay_tolerance: 0.005        # m another object may move and still stay where it was

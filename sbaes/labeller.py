@@ -60,7 +60,7 @@ def label_states(config: LabelConfig, size: str | float, states: np.ndarray,
         settings = EngineSettings(**{**_asdict(settings), "skip_misses": False})
     t0 = time.perf_counter()
     with BatchEngine(setup.world, exp.scene, exp.object, size, settings,
-                     max_time=exp.max_time, target=exp.target) as engine:
+                     max_time=exp.max_time, target=exp.target, clutter=exp.clutter) as engine:
         result = engine.run(states)
         scene = engine.scene_state()
     t1 = time.perf_counter()

@@ -22,7 +22,7 @@ from sbaes.labeller import LabelConfig, label_chunk
 from sbaes.learn.findhist import FindHist
 from sbaes.learn.region import intersect_all, regions_to_dict
 from sbaes.logic.limits import Limits, derive_limits
-from sbaes.logic.postconditions import Postcondition
+from sbaes.logic.postconditions import Postcondition, required_end_atoms
 from sbaes.sampling.executors import make_executor
 from sbaes.model.experiment import PARAMETERS
 from sbaes.model.world import SIZE_CATEGORIES
@@ -70,7 +70,8 @@ def limits_step(setup: Setup, run_dir: Path) -> Limits:
 
 def postcondition(setup: Setup, description: Description) -> Postcondition:
     exp = setup.experiment
-    return Postcondition.compile(setup.operator, exp.object, exp.target, description.end,
+    return Postcondition.compile(setup.operator, exp.object, exp.target,
+                                 required_end_atoms(exp, description.end),
                                  setup.world.physics)
 
 
@@ -111,7 +112,8 @@ def label_step(setup: Setup, run_dir: Path, *, samples: int, seed: int = 0, work
     limits = limits_step(setup, run_dir)
     post = postcondition(setup, description)
     config = LabelConfig(simulation=str(Path(setup.experiment.source).resolve()),
-                         end_atoms=description.end, engine=engine)
+                         end_atoms=required_end_atoms(setup.experiment, description.end),
+                         engine=engine)
     with make_executor(executor, workers, address) as pool:
         return label_run(run_dir, run_id=setup.experiment.name, experiment=setup.experiment.name,
                          limits_by_size=limits, samples_per_size=samples, seed=seed,
@@ -181,8 +183,8 @@ def learn_step(setup: Setup, run_dir: Path, options: LearnOptions = LearnOptions
 
     geometries = world.sizes(exp.object)
     extents = held_out_extents(*(geometries[s].largest_extent for s in SIZE_CATEGORIES))
-    config = LabelConfig(simulation=str(Path(exp.source).resolve()), end_atoms=description.end,
-                         engine=engine)
+    config = LabelConfig(simulation=str(Path(exp.source).resolve()),
+                         end_atoms=required_end_atoms(exp, description.end), engine=engine)
     validation = {}
     with make_executor(options.executor, options.workers, options.address) as pool:
         for size in SIZE_CATEGORIES:

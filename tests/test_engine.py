@@ -99,3 +99,36 @@ def test_release_missing_every_body_is_skipped_as_a_failure(die):
     config = LabelConfig(simulation=setup.experiment.source, end_atoms=description.end)
     labels, result, _ = label_states(config, "middle", np.array([[0.39, 0.39, 0.9, 0, 0, 0]]))
     assert result.status == ["skipped"] and labels[0] == -1
+
+
+@pytest.fixture(scope="module")
+def cluttered(tmp_path_factory):
+    from sbaes.io.experiments import load_setup
+    setup = load_setup("die_on_cluttered_table")
+    description = ensure_description(setup, tmp_path_factory.mktemp("clutter"))
+    return setup, description
+
+
+def test_cluttered_table_needs_the_can_to_stay(cluttered):
+    setup, description = cluttered
+    assert "stays(crisp_can)" in description.end
+    assert "stays(crisp_can)" in postcondition(setup, description).required
+
+
+def test_die_released_over_the_can_fails_and_beside_it_succeeds(cluttered):
+    setup, description = cluttered
+    config = LabelConfig(simulation=setup.experiment.source, end_atoms=description.end)
+    can_x, can_y = setup.experiment.clutter[0].position
+    states = np.array([[can_x, can_y, 1.0, 0.3, 0.2, 0.1],        # onto the can's top
+                       [can_x + 0.02, can_y, 1.0, 0.0, 0.0, 0.0],  # onto its rim
+                       [-0.15, -0.1, 0.77, 0.0, 0.0, 0.0]])        # well beside it
+    labels, result, failures = label_states(config, "middle", states, np.arange(3))
+    assert list(labels) == [-1, -1, 1]
+
+
+def test_keep_others_false_drops_stays(cluttered):
+    import dataclasses
+    setup, description = cluttered
+    loose = dataclasses.replace(setup, experiment=dataclasses.replace(setup.experiment,
+                                                                      keep_others=False))
+    assert "stays(crisp_can)" not in postcondition(loose, description).required

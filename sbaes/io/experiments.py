@@ -1,6 +1,7 @@
 """Load an example simulation (``simulations/<name>.yaml``) with its world and operator."""
 from __future__ import annotations
 
+import re
 from dataclasses import dataclass
 from pathlib import Path
 
@@ -9,11 +10,12 @@ from sbaes.io.fields import Fields
 from sbaes.io.operators import load_operators
 from sbaes.io.world import load_world
 from sbaes.io.yamlfile import load_yaml
-from sbaes.model.experiment import PARAMETERS, Experiment, Release
+from sbaes.model.experiment import PARAMETERS, Clutter, Experiment, Release
 from sbaes.model.operator import Operator
 from sbaes.model.world import SIZE_CATEGORIES, World
 
 PROJECT_ROOT = Path(__file__).resolve().parents[2]
+_NAME = re.compile(r"^[a-z][a-z0-9_]*$")
 
 
 @dataclass(frozen=True, slots=True)
@@ -90,6 +92,7 @@ def _experiment(f: Fields, path: Path, world: World, operators: dict[str, Operat
     for k in ("x", "y", "z"):
         if k not in values:
             raise f.error(f"release.{k}", "missing required key")
+    clutter = _clutter(f, world, scene, obj)
     return Experiment(name=name, operator=op_name, object=obj, target=target, scene=tuple(scene),
                       size=f.text("size", "middle", choices=SIZE_CATEGORIES),
                       release=Release.from_mapping(values),
@@ -99,11 +102,37 @@ def _experiment(f: Fields, path: Path, world: World, operators: dict[str, Operat
                                                       maximum=3.1416)
                                              if f.raw("orientation_tolerance", None) is not None
                                              else None),
+                      clutter=clutter, keep_others=_flag(f, "keep_others", True),
                       description=f.text("description", ""), source=str(path))
 
 
-def _flag(f: Fields, key: str) -> bool:
-    value = f.raw(key, False)
+def _clutter(f: Fields, world: World, scene: list[str], released: str) -> tuple[Clutter, ...]:
+    raw = f.raw("clutter", [])
+    if not isinstance(raw, list):
+        raise f.error("clutter", "expected a list of {object, surface, position}")
+    out, names = [], {released, "floor", *scene}
+    for i in range(len(raw)):
+        key = f"clutter.{i}"
+        f.mapping(key)
+        obj = f.text(f"{key}.object")
+        if obj not in world.objects:
+            raise f.error(f"{key}.object", f"unknown object {obj!r}; known: {', '.join(world.objects)}")
+        on = f.text(f"{key}.surface")
+        if on not in world.surfaces or on not in scene:
+            raise f.error(f"{key}.surface", f"expected a surface of the scene {scene}, got {on!r}")
+        if world.surfaces[on].tilted:
+            raise f.error(f"{key}.surface", f"clutter must stand on a level surface; {on!r} is tilted")
+        name = f.text(f"{key}.name", obj)
+        if not _NAME.match(name) or name in names:
+            raise f.error(f"{key}.name", f"expected a new lower-case name, got {name!r}")
+        names.add(name)
+        out.append(Clutter(name=name, object=obj, on=on, position=f.vector(f"{key}.position", 2),
+                           yaw=f.number(f"{key}.yaw", 0.0)))
+    return tuple(out)
+
+
+def _flag(f: Fields, key: str, default: bool = False) -> bool:
+    value = f.raw(key, default)
     if not isinstance(value, bool):
         raise f.error(key, f"expected true or false, got {value!r}")
     return value

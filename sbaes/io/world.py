@@ -167,4 +167,5 @@ def _physics(f: Fields) -> Physics:
                    rest_window=f.number("physics.rest.window", positive=True),
                    max_time=f.number("physics.max_time", positive=True),
                    upright_tolerance=f.number("physics.upright_tolerance", positive=True),
-                   support_normal=f.number("physics.support_normal", minimum=0.0, maximum=1.0))
+                   support_normal=f.number("physics.support_normal", minimum=0.0, maximum=1.0),
+                   stay_tolerance=f.number("physics.stay_tolerance", 0.005, positive=True))

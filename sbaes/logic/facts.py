@@ -24,7 +24,8 @@ def parameter_facts(physics: Physics) -> list[Fact]:
     return [("rest_speed", to_fact(physics.rest_speed)),
             ("upright_tolerance", to_fact(physics.upright_tolerance)),
             ("support_normal", to_fact(physics.support_normal)),
-            ("right_angle", to_fact(math.pi / 2))]
+            ("right_angle", to_fact(math.pi / 2)),
+            ("stay_tolerance", to_fact(physics.stay_tolerance))]
 
 
 def scene_facts(state: SimState) -> list[Fact]:
@@ -51,6 +52,8 @@ def state_facts(state: SimState, sid: int | str) -> Iterator[Fact]:
         yield ("speed", sid, o, k, to_fact(speed))
     if state.held:
         yield ("grasped", sid, o)
+    for name, distance in state.displacements:
+        yield ("moved", sid, name, to_fact(distance))
 
 
 def observation_facts(state: SimState, sid: int) -> Iterator[Fact]:
@@ -65,6 +68,8 @@ def observation_facts(state: SimState, sid: int) -> Iterator[Fact]:
         yield ("contact", sid, o, contact.other, to_fact(contact.normal_z))
     if state.support is not None:
         yield ("support", sid, o, state.support[0], to_fact(state.support[1]))
+    for name, distance in state.displacements:
+        yield ("moved", sid, name, to_fact(distance))
 
 
 def to_symbol(fact: Fact) -> Symbol:

@@ -24,6 +24,14 @@ POSTCONDITIONS = PROGRAMS / "postconditions.lp"
 VOCABULARY = PROGRAMS / "vocabulary.lp"
 
 
+def required_end_atoms(experiment, end: Sequence[str]) -> tuple[str, ...]:
+    """The example's end atoms a release must reproduce; ``keep_others: false``
+    drops the clutter's ``stays/1`` from them."""
+    if experiment.keep_others:
+        return tuple(end)
+    return tuple(a for a in end if not a.startswith("stays("))
+
+
 def _literal_term(predicate: str, args: Sequence[str]) -> Symbol:
     return Function(predicate, [Function(a) for a in args])
 

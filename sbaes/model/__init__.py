@@ -2,8 +2,8 @@
 from sbaes.model.world import (Container, Geometry, Material, ObjectSpec, Physics, Robot,
                                Surface, World, SIZE_CATEGORIES)
 from sbaes.model.operator import Literal, Operator
-from sbaes.model.experiment import Experiment, Release, PARAMETERS
+from sbaes.model.experiment import Clutter, Experiment, Release, PARAMETERS
 
 __all__ = ["Container", "Geometry", "Material", "ObjectSpec", "Physics", "Robot", "Surface",
-           "World", "SIZE_CATEGORIES", "Literal", "Operator", "Experiment", "Release",
+           "World", "SIZE_CATEGORIES", "Literal", "Operator", "Clutter", "Experiment", "Release",
            "PARAMETERS"]

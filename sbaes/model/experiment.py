@@ -46,6 +46,19 @@ class Release:
 
 
 @dataclass(frozen=True, slots=True)
+class Clutter:
+    """Another object already standing on a surface (the world has changed).
+
+    It is a free body: a release may knock it over, which ``stays/1`` notices."""
+
+    name: str
+    object: str
+    on: str
+    position: tuple[float, float]
+    yaw: float = 0.0
+
+
+@dataclass(frozen=True, slots=True)
 class Experiment:
     """Which world, object, target and operator, the example release, how long to run."""
 
@@ -59,5 +72,7 @@ class Experiment:
     max_time: float
     reduce_symmetry: bool = False    # the paper's symmetry reduction of the orientation limits
     orientation_tolerance: float | None = None  # grasp holds the example's orientation within this
+    clutter: tuple[Clutter, ...] = ()
+    keep_others: bool = True         # success also needs every clutter object to stay put
     description: str = ""
     source: str = ""

@@ -202,6 +202,7 @@ class Physics:
     max_time: float
     upright_tolerance: float
     support_normal: float
+    stay_tolerance: float = 0.005   # m a clutter object may move and still "stay"
 
     def time_step(self, geometry: Geometry) -> float:
         """The integration step for an object of this size (finer for small ones)."""
@@ -247,6 +248,13 @@ class World:
         return {"small": spec.geometry.scaled(lo / actual),
                 "middle": spec.geometry,
                 "large": spec.geometry.scaled(hi / actual)}
+
+    def clutter_pose(self, clutter) -> tuple[tuple[float, float, float], tuple[float, float, float]]:
+        """Centre and orientation (rpy) of a clutter object standing on its surface."""
+        x, y = clutter.position
+        geometry = self.objects[clutter.object].geometry
+        z = self.surfaces[clutter.on].height_at(x, y) + geometry.half_extents[2]
+        return (x, y, z), (0.0, 0.0, clutter.yaw)
 
     def geometry(self, object_name: str, size: str | float) -> Geometry:
         """The object at a size category or at a largest extent in metres."""

@@ -73,7 +73,8 @@ class BatchEngine:
 
     def __init__(self, world: World, scene: tuple[str, ...], object_name: str,
                  size: str | float, settings: EngineSettings = EngineSettings(),
-                 *, max_time: float | None = None, target: str | None = None) -> None:
+                 *, max_time: float | None = None, target: str | None = None,
+                 clutter: tuple = ()) -> None:
         self.world = world
         self.spec = world.objects[object_name]
         self.geometry: Geometry = world.geometry(object_name, size)
@@ -89,10 +90,10 @@ class BatchEngine:
                                  round(phys.rest_window / (self.check_steps * self.time_step)))
         self.radius = self.geometry.half_diagonal
         self.target = target
-        self._build(scene)
+        self._build(scene, clutter)
 
     # -- the world ----------------------------------------------------------------
-    def _build(self, scene: tuple[str, ...]) -> None:
+    def _build(self, scene: tuple[str, ...], clutter: tuple) -> None:
         ph, world = self.physics, self.world
         self.floor = ph.add_plane(world.floor)
         ph.filter_collisions(self.floor, FLOOR_GROUP, 0x7FFFFFFF)
@@ -101,9 +102,11 @@ class BatchEngine:
         self.cavities = {}
         self.slots: list[_Slot] = []
         self.cell_bodies: list[list[int]] = []
+        self.cell_clutter: list[list[tuple[str, int, tuple, tuple]]] = []
         for c in range(self.settings.cells):
             group = 1 << c
             self.cell_bodies.append([])
+            self.cell_clutter.append([])
             for name in scene:
                 if name in world.surfaces:
                     s = world.surfaces[name]
@@ -119,6 +122,20 @@ class BatchEngine:
                 if c == 0:
                     lo, hi = ph.aabb(body)
                     self.static_boxes.append((name, np.asarray(lo), np.asarray(hi)))
+            for item in clutter:
+                other = world.objects[item.object]
+                position, rpy = world.clutter_pose(item)
+                orn = quaternion(rpy)
+                body = ph.add_object(other.geometry, position, orn, mass=other.mass(),
+                                     material=other.material,
+                                     margin=world.physics.collision_margin)
+                ph.filter_collisions(body, group, group | FLOOR_GROUP)
+                self.names[body] = item.name
+                self.cell_bodies[c].append(body)
+                self.cell_clutter[c].append((item.name, body, position, orn))
+                if c == 0:
+                    lo, hi = ph.aabb(body)
+                    self.static_boxes.append((item.name, np.asarray(lo), np.asarray(hi)))
             obj = ph.add_object(self.geometry, (0, 0, 100.0 + c), (0, 0, 0, 1),
                                 mass=self.spec.mass(self.geometry), material=self.spec.material,
                                 margin=world.physics.collision_margin)
@@ -128,6 +145,8 @@ class BatchEngine:
         self.kinds = {"floor": "floor", self.spec.name: "object"}
         for name in scene:
             self.kinds[name] = "container" if name in world.containers else "surface"
+        for item in clutter:
+            self.kinds[item.name] = "obstacle"
         self._target_floor = self._target_low()
         self._container = self.target in self.cavities
         self._rest_speed = world.physics.rest_speed
@@ -209,6 +228,8 @@ class BatchEngine:
                 slot = self.slots[cell]
                 x, y = states[i, 0], states[i, 1]
                 orn = quaternion(states[i, 3:6])
+                for _, body, position, rest in self.cell_clutter[cell]:
+                    ph.reset_pose(body, position, rest)   # knocked over by the last release
                 ph.reset_pose(slot.body, (x, y, states[i, 2]), orn)
                 if any(ph.overlaps(slot.body, b) for b in self.cell_bodies[cell]):
                     status[i] = "overlap"
@@ -296,10 +317,13 @@ class BatchEngine:
         window = tuple(max(speeds[k:k + part]) for k in range(0, len(speeds), part))[:WINDOW_PARTS] \
             if speeds else ()
         body = BodyState(self.spec.name, "object", tuple(pos), tuple(orn), ((0, 0, 0), (0, 0, 0)))
+        cell = self.slots.index(slot)
+        moved = tuple((name, float(np.linalg.norm(np.subtract(ph.pose(b)[0], start))))
+                      for name, b, start, _ in self.cell_clutter[cell])
         return SimState(time=(ph.steps - slot.start_step) * self.time_step, object=self.spec.name,
                         bodies=(body,),
                         contacts=contacts, support=support, tilt=tilt(orn, self.spec.symmetry),
-                        window_speeds=window)
+                        window_speeds=window, displacements=moved)
 
     def close(self) -> None:
         self.physics.close()

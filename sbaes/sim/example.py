@@ -13,7 +13,8 @@ def simulate_release(setup: Setup, release: Release | None = None, size: str | f
     """Simulate one release (the experiment's example by default) in a fresh world."""
     exp = setup.experiment
     phys = setup.world.physics
-    scene = build_scene(setup.world, exp.scene, exp.object, exp.size if size is None else size)
+    scene = build_scene(setup.world, exp.scene, exp.object, exp.size if size is None else size,
+                        clutter=exp.clutter)
     try:
         scene.release(release or exp.release)
         start = scene.state(held=True)

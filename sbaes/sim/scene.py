@@ -3,6 +3,8 @@ from __future__ import annotations
 
 from dataclasses import dataclass, field
 
+import numpy as np
+
 from sbaes.model.experiment import Release
 from sbaes.model.world import Geometry, ObjectSpec, World
 from sbaes.sim.physics import Physics, quaternion, tilt
@@ -21,6 +23,7 @@ class Scene:
     ids: dict[str, int] = field(default_factory=dict)      # name -> body id
     kinds: dict[str, str] = field(default_factory=dict)    # name -> kind
     names: dict[int, str] = field(default_factory=dict)    # body id -> name
+    clutter_start: dict[str, tuple[float, float, float]] = field(default_factory=dict)
 
     def _register(self, name: str, kind: str, body: int) -> None:
         self.ids[name], self.kinds[name], self.names[body] = body, kind, name
@@ -53,14 +56,19 @@ class Scene:
             gap = min((d for _, d in ph.closest(self.object_id, hit[0], 10.0)), default=0.0)
             support = (self.names[hit[0]], float(gap))
         cavities = {name: c.cavity for name, c in self.world.containers.items() if name in self.ids}
+        moved = tuple((name, float(np.linalg.norm(np.subtract(ph.pose(self.ids[name])[0], start))))
+                      for name, start in self.clutter_start.items())
         return SimState(time=ph.time, object=obj, bodies=tuple(bodies), contacts=tuple(contacts),
                         support=support, tilt=tilt(orn, self.spec.symmetry),
-                        window_speeds=window_speeds, held=held, cavities=cavities)
+                        window_speeds=window_speeds, held=held, cavities=cavities,
+                        displacements=moved)
 
 
 def build_scene(world: World, scene: tuple[str, ...], object_name: str, size: str | float,
-                *, time_step: float | None = None, solver_iterations: int | None = None) -> Scene:
-    """A fresh DIRECT world with the floor, the named surfaces and containers, and the object."""
+                *, time_step: float | None = None, solver_iterations: int | None = None,
+                clutter: tuple = ()) -> Scene:
+    """A fresh DIRECT world with the floor, the named surfaces and containers, the
+    clutter standing on them, and the object."""
     spec = world.objects[object_name]
     geometry = world.geometry(object_name, size)
     phys = world.physics
@@ -76,6 +84,14 @@ def build_scene(world: World, scene: tuple[str, ...], object_name: str, size: st
         else:
             c = world.containers[name]
             sc._register(name, "container", physics.add_compound(c.parts(), material=c.material))
+    for c in clutter:
+        other = world.objects[c.object]
+        position, rpy = world.clutter_pose(c)
+        cid = physics.add_object(other.geometry, position, quaternion(rpy),
+                                 mass=other.mass(), material=other.material,
+                                 margin=phys.collision_margin)
+        sc._register(c.name, "obstacle", cid)
+        sc.clutter_start[c.name] = position
     body = physics.add_object(geometry, (0, 0, 10), (0, 0, 0, 1), mass=spec.mass(geometry),
                               material=spec.material, margin=phys.collision_margin)
     sc.object_id = body

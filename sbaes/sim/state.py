@@ -39,6 +39,7 @@ class SimState:
     window_speeds: tuple[float, ...] = ()
     held: bool = False
     cavities: dict[str, tuple[tuple[float, float], ...]] = field(default_factory=dict)
+    displacements: tuple[tuple[str, float], ...] = ()   # clutter: how far each moved (m)
 
     def body(self, name: str) -> BodyState:
         for b in self.bodies:

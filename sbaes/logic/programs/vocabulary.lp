@@ -15,11 +15,13 @@
 %   speed(S, O, K, V).        peak point speed of O in the K-th fifth of the rest window
 %   grasped(S, O).            O is still in the gripper
 %   cavity(C, X1, Y1, Z1, X2, Y2, Z2).     the inner volume of (static) container C
+%   moved(S, B, D).           clutter object B is D away from where it stood
 %   observed(S, O, X, Y, Z, T, V).         compact form for batches: centre, tilt and peak
 %                                          speed over the window in one fact (clingo parses
 %                                          one wide fact faster than four narrow ones)
 % Parameters (facts from domain/physics.yaml):
 %   rest_speed(V).  upright_tolerance(T).  support_normal(N).  right_angle(A).
+%   stay_tolerance(T).
 
 released(S, O)          :- observed(S, O, _, _, _, _, _).
 pos(S, O, X, Y, Z)      :- observed(S, O, X, Y, Z, _, _).
@@ -50,6 +52,9 @@ holds(S, inside(O, C))   :- released(S, O), pos(S, O, X, Y, Z),
 moving(S, O)             :- speed(S, O, _, V), rest_speed(T), V > T.
 observed(S, O)           :- speed(S, O, _, _).
 holds(S, at_rest(O))     :- observed(S, O), not moving(S, O), not grasped(S, O).
+
+% Stays: another object on the surface was not knocked out of place.
+holds(S, stays(B))       :- moved(S, B, D), stay_tolerance(T), D <= T.
 
 % Upright: the symmetry axis (a die: any face normal) close to the vertical;
 % lying: close to horizontal.

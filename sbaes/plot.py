@@ -1,0 +1,304 @@
+"""Figures of a run: the safe regions over the training samples, and the scene.
+
+``safe_region.png`` is the counterpart of the paper's Figures 2 and 3: one
+panel per size category and one for their intersection, over the two most
+important dimensions (by the WEIGHT-INDEXES weights), the region in red, the
+training releases that succeeded (blue) and failed (grey) faintly behind, the
+target's outline on top.  A region over more than two dims is cut: the main
+figure shows the slice through the centre of the largest safe box, and
+``safe_region_slices.png`` shows three slices per region.  ``scene.png`` is a
+TinyRenderer picture of the scene with the intersection painted on the target.
+"""
+from __future__ import annotations
+
+import math
+from pathlib import Path
+from typing import Mapping, Sequence
+
+import matplotlib
+
+matplotlib.use("Agg")
+import matplotlib.pyplot as plt  # noqa: E402
+import numpy as np  # noqa: E402
+from matplotlib.patches import Patch, Rectangle  # noqa: E402
+from matplotlib.lines import Line2D  # noqa: E402
+
+from sbaes.errors import InputError  # noqa: E402
+from sbaes.io.experiments import Setup  # noqa: E402
+from sbaes.io.safe_region import REGION_NAMES, SafeRegionFile, load_safe_region  # noqa: E402
+from sbaes.learn.region import Region  # noqa: E402
+from sbaes.model.experiment import PARAMETERS  # noqa: E402
+from sbaes.model.world import SIZE_CATEGORIES  # noqa: E402
+from sbaes.sampling.store import SampleStore  # noqa: E402
+
+REGION_COLOUR = "#d62728"           # the paper's red safe areas
+POSITIVE = "#4a90d9"
+NEGATIVE = "#9a9a9a"
+OUTLINE = "#222222"
+SIZE_STYLES = {"small": (":", "#6a3d9a"), "middle": ("--", "#e08214"), "large": ("-.", "#1b7837")}
+ANGLES = ("roll", "pitch", "yaw")
+SLAB = 0.1          # samples within this share of a slice dim's span are drawn in a slice
+
+
+def plot_axes(file: SafeRegionFile) -> tuple[tuple[str, str], tuple[str, ...]]:
+    """The two plotted dims and the further dims the regions are cut along.
+
+    The regions' dims in order of weight; padded with the most important free
+    parameters when the regions use fewer than two.
+    """
+    weights = file.weights
+    order = sorted(PARAMETERS, key=lambda d: (-weights.get(d, 0.0), PARAMETERS.index(d)))
+    used = [d for d in order if any(d in file.regions[n].dims for n in REGION_NAMES)]
+    axes = used[:2] + [d for d in order if d not in used][:max(0, 2 - len(used))]
+    h, v = sorted(axes, key=PARAMETERS.index)
+    return (h, v), tuple(used[2:])
+
+
+def slice_rects(region: Region, h: str, v: str, fixed: Mapping[str, float]
+                ) -> list[tuple[tuple[float, float], tuple[float, float]]]:
+    """The region's boxes cut at ``fixed`` values, as (h, v) rectangles."""
+    out = []
+    for box in region.boxes:
+        if any(d in region.dims and not box[d][0] <= value <= box[d][1]
+               for d, value in fixed.items()):
+            continue
+        out.append(tuple(box[d] if d in region.dims else region.limits[d] for d in (h, v)))
+    return out
+
+
+def _mask(region: Region, h: str, v: str, fixed: Mapping[str, float], lims, n: int = 300):
+    """Membership on an n x n grid of the (h, v) plane, for outlines."""
+    hs = np.linspace(*lims[0], n)
+    vs = np.linspace(*lims[1], n)
+    H, V = np.meshgrid(hs, vs)
+    cols = {}
+    for p in PARAMETERS:
+        if p == h:
+            cols[p] = H.ravel()
+        elif p == v:
+            cols[p] = V.ravel()
+        else:
+            lo, hi = region.limits.get(p, (0.0, 0.0))
+            cols[p] = np.full(H.size, fixed.get(p, (lo + hi) / 2))
+    return hs, vs, region.contains(cols, PARAMETERS).reshape(H.shape)
+
+
+def load_samples(run_dir: Path, size: str, columns: Sequence[str], n: int,
+                 rng: np.random.Generator) -> dict[str, np.ndarray] | None:
+    """About ``n`` training samples of one size (uniformly thinned), or None without a store."""
+    store = SampleStore(run_dir)
+    if not store.exists:
+        return None
+    total = store.counts().get(size, 0)
+    if not total:
+        return None
+    keep = min(1.0, n / total)
+    parts: dict[str, list[np.ndarray]] = {c: [] for c in (*columns, "label")}
+    for table in store.iter_chunks(size, [*columns, "label"]):
+        pick = rng.random(table.num_rows) < keep
+        for c in parts:
+            parts[c].append(table.column(c).to_numpy()[pick])
+    return {c: np.concatenate(v) for c, v in parts.items()}
+
+
+def _pooled(samples: Mapping[str, dict | None], n: int) -> dict[str, np.ndarray] | None:
+    """All sizes' samples together, thinned to about ``n`` (a stride keeps it deterministic)."""
+    present = [s for s in samples.values() if s is not None]
+    if not present:
+        return None
+    pooled = {c: np.concatenate([s[c] for s in present]) for c in present[0]}
+    step = max(1, math.ceil(len(pooled["label"]) / n))
+    return {c: a[::step] for c, a in pooled.items()}
+
+
+def _target_outline(ax, setup: Setup, h: str, v: str) -> bool:
+    """Draw the scene's surfaces and containers projected onto (h, v); False if not spatial."""
+    if h in ANGLES or v in ANGLES:
+        return False
+    world = setup.world
+    j = ("x", "y", "z").index
+    for name in setup.experiment.scene:
+        if name in world.surfaces:
+            s = world.surfaces[name]
+            sx, sy = s.size[0] / 2, s.size[1] / 2
+            local = np.array([[-sx, -sy, 0], [sx, -sy, 0], [sx, sy, 0], [-sx, sy, 0], [-sx, -sy, 0]])
+            corners = np.asarray(s.top_centre) + local @ s.rotation.T
+        else:
+            (x0, x1), (y0, y1), (z0, z1) = world.containers[name].cavity
+            if "z" in (h, v):
+                other = "x" if "x" in (h, v) else "y"
+                (a0, a1) = (x0, x1) if other == "x" else (y0, y1)
+                pts = {other: [a0, a1, a1, a0, a0], "z": [z0, z0, z1, z1, z0]}
+                ax.plot(pts[h], pts[v], color=OUTLINE, lw=1.2)
+                continue
+            corners = np.array([[x0, y0, z1], [x1, y0, z1], [x1, y1, z1], [x0, y1, z1], [x0, y0, z1]])
+        ax.plot(corners[:, j(h)], corners[:, j(v)], color=OUTLINE, lw=1.2)
+    return True
+
+
+def _unit(d: str) -> str:
+    return "rad" if d in ANGLES else "m"
+
+
+def _panel(ax, setup: Setup, region: Region, h: str, v: str, fixed: Mapping[str, float],
+           samples: dict[str, np.ndarray] | None, title: str,
+           outlines: Mapping[str, Region] | None = None) -> None:
+    lims = (region.limits[h], region.limits[v])
+    if samples is not None and len(samples["label"]):
+        keep = np.ones(len(samples["label"]), dtype=bool)
+        for d, value in fixed.items():
+            lo, hi = region.limits[d]
+            keep &= np.abs(samples[d] - value) <= SLAB * (hi - lo)
+        for lab, colour in ((-1, NEGATIVE), (1, POSITIVE)):
+            m = keep & (samples["label"] == lab)
+            ax.scatter(samples[h][m], samples[v][m], s=1.5, c=colour, alpha=0.35, lw=0,
+                       rasterized=True)
+    for (a, b), (c, d) in slice_rects(region, h, v, fixed):
+        ax.add_patch(Rectangle((a, c), b - a, d - c, facecolor=REGION_COLOUR, edgecolor="none",
+                               alpha=0.6))
+    for size, other in (outlines or {}).items():
+        hs, vs, mask = _mask(other, h, v, fixed, lims)
+        if mask.any() and not mask.all():
+            style, colour = SIZE_STYLES[size]
+            ax.contour(hs, vs, mask.astype(float), levels=[0.5], colors=[colour],
+                       linestyles=[style], linewidths=1.3)
+    _target_outline(ax, setup, h, v)
+    ax.set_xlim(*lims[0])
+    ax.set_ylim(*lims[1])
+    if _unit(h) == _unit(v):
+        ax.set_aspect("equal")
+    ax.set_xlabel(f"{h} ({_unit(h)})")
+    ax.set_ylabel(f"{v} ({_unit(v)})")
+    share = region.fraction()
+    ax.set_title(f"{title}\n{len(region.boxes)} boxes over ({', '.join(region.dims) or '-'}), "
+                 f"{share:.0%} of the limits", fontsize=9)
+
+
+def _legend(fig, with_sizes: bool) -> None:
+    handles = [Patch(facecolor=REGION_COLOUR, alpha=0.6, label="safe region"),
+               Line2D([], [], ls="", marker="o", ms=4, color=POSITIVE, label="training: success"),
+               Line2D([], [], ls="", marker="o", ms=4, color=NEGATIVE, label="training: failure"),
+               Line2D([], [], color=OUTLINE, label="target outline")]
+    if with_sizes:
+        handles += [Line2D([], [], ls=style, color=colour, label=f"{size} region")
+                    for size, (style, colour) in SIZE_STYLES.items()]
+    fig.legend(handles=handles, loc="lower center", ncol=len(handles), fontsize=8, frameon=False)
+
+
+def _fixed_at(file: SafeRegionFile, cut: Sequence[str]) -> dict[str, float]:
+    """Where to cut: the centre of the intersection's largest box, else of the limits."""
+    big = file.all.largest_box()
+    centre = {} if big is None else big.centre()
+    return {d: centre.get(d, sum(file.limits[d]) / 2) for d in cut}
+
+
+def _fmt_cut(fixed: Mapping[str, float]) -> str:
+    return ", ".join(f"{d} = {x:.3f} {_unit(d)}" for d, x in fixed.items())
+
+
+def _size_name(setup: Setup, name: str) -> str:
+    extent = setup.world.geometry(setup.experiment.object, name).largest_extent
+    return f"{name} {setup.experiment.object} ({extent * 1000:.3g} mm)"
+
+
+def region_figure(setup: Setup, file: SafeRegionFile, samples: Mapping[str, dict | None],
+                  path: Path, fixed: Mapping[str, float] | None = None,
+                  points: int = 20000) -> Path:
+    """Four panels: small, middle, large and their intersection."""
+    (h, v), cut = plot_axes(file)
+    fixed = _fixed_at(file, cut) if fixed is None else fixed
+    fig, axes = plt.subplots(2, 2, figsize=(10, 10.6))
+    doc = file.document
+    for ax, name in zip(axes.ravel(), REGION_NAMES):
+        outlines = {s: file.regions[s] for s in SIZE_CATEGORIES} if name == "all" else None
+        data = _pooled(samples, points) if name == "all" else samples.get(name)
+        title = "intersection of all sizes" if name == "all" else _size_name(setup, name)
+        _panel(ax, setup, file.regions[name], h, v, fixed, data, title, outlines)
+    sup = (f"Safe region of {doc.get('operator')}({doc.get('object')}, {doc.get('target')}), "
+           f"threshold {doc.get('threshold')}")
+    if fixed:
+        sup += f"\nslice at {_fmt_cut(fixed)} (training samples within ±{SLAB:.0%} of its span)"
+    fig.suptitle(sup, fontsize=11)
+    _legend(fig, with_sizes=True)
+    fig.tight_layout(rect=(0, 0.03, 1, 0.97))
+    fig.savefig(path, dpi=110)
+    plt.close(fig)
+    return path
+
+
+def slices_figure(setup: Setup, file: SafeRegionFile, samples: Mapping[str, dict | None],
+                  path: Path, points: int = 20000) -> Path:
+    """For regions over three or more dims: three cuts along the first further dim."""
+    (h, v), cut = plot_axes(file)
+    first = cut[0]
+    base = _fixed_at(file, cut)
+    lo, hi = file.limits[first]
+    values = [lo + (hi - lo) * q for q in (0.2, 0.5, 0.8)]
+    fig, axes = plt.subplots(len(values), 4, figsize=(16, 4.3 * len(values) + 0.8))
+    for row, value in zip(axes, values):
+        fixed = {**base, first: value}
+        for ax, name in zip(row, REGION_NAMES):
+            data = _pooled(samples, points) if name == "all" else samples.get(name)
+            _panel(ax, setup, file.regions[name], h, v, fixed, data, f"{name}: {_fmt_cut(fixed)}")
+    fig.suptitle(f"Safe regions of {file.document.get('experiment')} cut along {first}", fontsize=12)
+    _legend(fig, with_sizes=False)
+    fig.tight_layout(rect=(0, 0.03, 1, 0.97))
+    fig.savefig(path, dpi=90)
+    plt.close(fig)
+    return path
+
+
+def footprint(region: Region) -> list[tuple[tuple[float, float], tuple[float, float]]]:
+    """The region projected onto the x-y plane (where above the target one may release)."""
+    if "x" not in region.limits or "y" not in region.limits:
+        return []
+    return [tuple(box[d] if d in region.dims else region.limits[d] for d in ("x", "y"))
+            for box in region.boxes]
+
+
+def scene_figure(setup: Setup, file: SafeRegionFile, path: Path) -> Path:
+    """The rendered scene from a corner and from above, the intersection painted in red."""
+    from sbaes.sim.render import default_cameras, render
+
+    rects = footprint(file.all)
+    cameras = default_cameras(setup)
+    fig, axes = plt.subplots(1, 2, figsize=(13, 6.2), gridspec_kw={"width_ratios": [4, 3]})
+    axes[0].imshow(render(setup, rects, cameras["perspective"]))
+    axes[0].set_axis_off()
+    axes[0].set_title(f"from a corner (the {setup.experiment.object} at the example's release)",
+                      fontsize=10)
+    top = cameras["top"]
+    half = math.dist(top.eye, top.target) * math.tan(math.radians(top.fov) / 2)
+    cx, cy = top.target[0], top.target[1]
+    axes[1].imshow(render(setup, rects, top), extent=(cx - half, cx + half, cy - half, cy + half))
+    axes[1].set_xlabel("x (m)")
+    axes[1].set_ylabel("y (m)")
+    axes[1].set_title("from above", fontsize=10)
+    doc = file.document
+    fig.suptitle(f"{doc.get('experiment')}: safe region for all graspable sizes (red, projected "
+                 f"onto x-y) on the {doc.get('target')}", fontsize=11)
+    fig.tight_layout(rect=(0, 0, 1, 0.95))
+    fig.savefig(path, dpi=100)
+    plt.close(fig)
+    return path
+
+
+def plot_run(setup: Setup, run_dir: Path, out_dir: Path | None = None, *, points: int = 20000,
+             seed: int = 0) -> list[Path]:
+    """Write the run's figures (PNG) to ``out_dir`` (default ``run_dir/figures``)."""
+    path = run_dir / "safe_region.json"
+    if not path.exists():
+        raise InputError(f"no learned safe region to plot; run 'sbaes run {setup.experiment.name} "
+                         f"--samples 60000' first", path=run_dir)
+    file = load_safe_region(path)
+    out_dir = run_dir / "figures" if out_dir is None else out_dir
+    out_dir.mkdir(parents=True, exist_ok=True)
+    (h, v), cut = plot_axes(file)
+    rng = np.random.default_rng(seed)
+    samples = {s: load_samples(run_dir, s, (h, v, *cut), points, rng) for s in SIZE_CATEGORIES}
+    written = [region_figure(setup, file, samples, out_dir / "safe_region.png", points=points)]
+    if cut:
+        written.append(slices_figure(setup, file, samples, out_dir / "safe_region_slices.png",
+                                     points=points))
+    written.append(scene_figure(setup, file, out_dir / "scene.png"))
+    return written
