@@ -2,7 +2,7 @@
 # The choices and the fidelity study behind them: docs/experiments.md.
 physics:
   gravity: [0.0, 0.0, -9.81]
-  solver_iterations: 50
+  solver_iterations: 10         # enough for resting dice: labels match 200 iterations (docs/experiments.md)
   # Integration step by the object's largest extent: Bullet barely resolves a
   # 5 mm die at 1/240 s (it sinks into the table and tumbles too little).
   time_steps:
@@ -12,7 +12,7 @@ physics:
   contact_tolerance: 0.001     # m, contact points closer than this count as touching
   rest:
     speed: 0.005               # m/s, maximum point speed |v| + |w| * half diagonal
-    window: 0.1                # s, the speed must stay below for this long
+    window: 0.05               # s, the speed must stay below for this long
   max_time: 3.0                # s, a release not at rest by then timed out
   upright_tolerance: 0.5236    # rad (30 deg), main axis against the vertical
   support_normal: 0.5          # cos of the largest support slope (60 deg) for on/2
