@@ -33,7 +33,7 @@ from sbaes.sampling.store import SampleStore  # noqa: E402
 
 REGION_COLOUR = "#d62728"           # the paper's red safe areas
 POSITIVE = "#4a90d9"
-NEGATIVE = "#9a9a9a"
+NEGATIVE = "#7f7f7f"
 OUTLINE = "#222222"
 SIZE_STYLES = {"small": (":", "#6a3d9a"), "middle": ("--", "#e08214"), "large": ("-.", "#1b7837")}
 ANGLES = ("roll", "pitch", "yaw")
@@ -111,10 +111,16 @@ def _pooled(samples: Mapping[str, dict | None], n: int) -> dict[str, np.ndarray]
     return {c: a[::step] for c, a in pooled.items()}
 
 
-def _target_outline(ax, setup: Setup, h: str, v: str) -> bool:
-    """Draw the scene's surfaces and containers projected onto (h, v); False if not spatial."""
+def _target_outline(ax, setup: Setup, h: str, v: str) -> list[tuple[float, float, float, float]]:
+    """Draw the scene's surfaces and containers projected onto (h, v); their (h, v) bounds."""
     if h in ANGLES or v in ANGLES:
-        return False
+        return []
+    drawn = []
+
+    def draw(hs, vs):
+        ax.plot(hs, vs, color=OUTLINE, lw=1.2)
+        drawn.append((min(hs), max(hs), min(vs), max(vs)))
+
     world = setup.world
     j = ("x", "y", "z").index
     for name in setup.experiment.scene:
@@ -129,11 +135,11 @@ def _target_outline(ax, setup: Setup, h: str, v: str) -> bool:
                 other = "x" if "x" in (h, v) else "y"
                 (a0, a1) = (x0, x1) if other == "x" else (y0, y1)
                 pts = {other: [a0, a1, a1, a0, a0], "z": [z0, z0, z1, z1, z0]}
-                ax.plot(pts[h], pts[v], color=OUTLINE, lw=1.2)
+                draw(pts[h], pts[v])
                 continue
             corners = np.array([[x0, y0, z1], [x1, y0, z1], [x1, y1, z1], [x0, y1, z1], [x0, y0, z1]])
-        ax.plot(corners[:, j(h)], corners[:, j(v)], color=OUTLINE, lw=1.2)
-    return True
+        draw(list(corners[:, j(h)]), list(corners[:, j(v)]))
+    return drawn
 
 
 def _unit(d: str) -> str:
@@ -149,9 +155,10 @@ def _panel(ax, setup: Setup, region: Region, h: str, v: str, fixed: Mapping[str,
         for d, value in fixed.items():
             lo, hi = region.limits[d]
             keep &= np.abs(samples[d] - value) <= SLAB * (hi - lo)
+        dot = float(np.clip(20000 / max(keep.sum(), 1), 1.5, 5.0))   # sparse stores: bigger dots
         for lab, colour in ((-1, NEGATIVE), (1, POSITIVE)):
             m = keep & (samples["label"] == lab)
-            ax.scatter(samples[h][m], samples[v][m], s=1.5, c=colour, alpha=0.35, lw=0,
+            ax.scatter(samples[h][m], samples[v][m], s=dot, c=colour, alpha=0.4, lw=0,
                        rasterized=True)
     for (a, b), (c, d) in slice_rects(region, h, v, fixed):
         ax.add_patch(Rectangle((a, c), b - a, d - c, facecolor=REGION_COLOUR, edgecolor="none",
@@ -162,10 +169,14 @@ def _panel(ax, setup: Setup, region: Region, h: str, v: str, fixed: Mapping[str,
             style, colour = SIZE_STYLES[size]
             ax.contour(hs, vs, mask.astype(float), levels=[0.5], colors=[colour],
                        linestyles=[style], linewidths=1.3)
-    _target_outline(ax, setup, h, v)
-    ax.set_xlim(*lims[0])
-    ax.set_ylim(*lims[1])
-    if _unit(h) == _unit(v):
+    # the view takes in the limits and the target, so a table just below the limits shows
+    bounds = _target_outline(ax, setup, h, v) + [(*lims[0], *lims[1])]
+    (a, b), (c, d) = ((min(x[0] for x in bounds), max(x[1] for x in bounds)),
+                      (min(x[2] for x in bounds), max(x[3] for x in bounds)))
+    pad_h, pad_v = 0.02 * (b - a), 0.02 * (d - c)
+    ax.set_xlim(a - pad_h, b + pad_h)
+    ax.set_ylim(c - pad_v, d + pad_v)
+    if {h, v} <= {"x", "y"}:
         ax.set_aspect("equal")
     ax.set_xlabel(f"{h} ({_unit(h)})")
     ax.set_ylabel(f"{v} ({_unit(v)})")
@@ -221,7 +232,7 @@ def region_figure(setup: Setup, file: SafeRegionFile, samples: Mapping[str, dict
     fig.suptitle(sup, fontsize=11)
     _legend(fig, with_sizes=True)
     fig.tight_layout(rect=(0, 0.03, 1, 0.97))
-    fig.savefig(path, dpi=110)
+    fig.savefig(path, dpi=110, bbox_inches="tight")
     plt.close(fig)
     return path
 
@@ -243,7 +254,7 @@ def slices_figure(setup: Setup, file: SafeRegionFile, samples: Mapping[str, dict
     fig.suptitle(f"Safe regions of {file.document.get('experiment')} cut along {first}", fontsize=12)
     _legend(fig, with_sizes=False)
     fig.tight_layout(rect=(0, 0.03, 1, 0.97))
-    fig.savefig(path, dpi=90)
+    fig.savefig(path, dpi=90, bbox_inches="tight")
     plt.close(fig)
     return path
 
@@ -278,7 +289,7 @@ def scene_figure(setup: Setup, file: SafeRegionFile, path: Path) -> Path:
     fig.suptitle(f"{doc.get('experiment')}: safe region for all graspable sizes (red, projected "
                  f"onto x-y) on the {doc.get('target')}", fontsize=11)
     fig.tight_layout(rect=(0, 0, 1, 0.95))
-    fig.savefig(path, dpi=100)
+    fig.savefig(path, dpi=100, bbox_inches="tight")
     plt.close(fig)
     return path
 
