@@ -19,7 +19,7 @@ from pathlib import Path
 from typing import Any, Sequence
 
 import numpy as np
-from clingo import parse_term
+from clingo import Function, Number, parse_term
 
 from sbaes.describe import VOCABULARY, Description, describe, read_description, sentences
 from sbaes.errors import InputError
@@ -216,13 +216,13 @@ class Suggestion:
 
     kind: str                        # nearest | safest | as_given
     release: Release
-    box: int                         # index into the region's boxes
+    box: int                         # 0-based index into the region's boxes (JSON: 1-based)
     changed: tuple[str, ...]
     estimate: Estimate
 
     def to_json(self) -> dict[str, Any]:
         return {"kind": self.kind, "release": _release_json(self.release),
-                "box": f"b{self.box + 1}", "changed": list(self.changed),
+                "box": self.box + 1, "changed": list(self.changed),
                 "success_rate": self.estimate.rate, "estimate": self.estimate.to_json()}
 
 
@@ -462,17 +462,38 @@ def estimate(config: LabelConfig, size: str | float, release: Release, n: int,
     return Estimate(n, k, wilson(k, n))
 
 
-def facts_for(file: SafeRegionFile, region: Region, box: int) -> tuple[str, ...]:
-    """ASP precondition facts (mm, mrad) of one box; free parameters bounded by the limits."""
+def box_name(file: SafeRegionFile, region_name: str, box: int) -> str:
+    """The box's name as ``sbaes export`` writes it: box(Op, O, S, Region, Index), 1-based."""
     doc = file.document
-    name = f"b{box + 1}"
-    lines = [f"safe_box({doc.get('operator')},{doc.get('object')},{doc.get('target')},{name})."]
+    return str(Function("box", [Function(str(doc.get("operator"))), Function(str(doc.get("object"))),
+                                Function(str(doc.get("target"))), Function(region_name),
+                                Number(box + 1)]))
+
+
+def facts_for(file: SafeRegionFile, region_name: str, box: int) -> tuple[str, ...]:
+    """ASP precondition facts (mm, mrad) of one box, in the shape of ``safe_region.lp``.
+
+    With ``sbaes/logic/programs/safe_release.lp`` they make a planner's
+    ``safe_release/8`` accept exactly the states of this box; parameters not
+    among the region's dims are bounded by ``release_limit`` facts."""
+    doc = file.document
+    region = file.regions[region_name]
+    op, obj, target = (Function(str(doc.get(k))) for k in ("operator", "object", "target"))
+    b = parse_term(box_name(file, region_name, box))
+    sized = region_name != "all"
+    out = [Function("safe_box_size", [op, obj, target, Function(region_name), b]) if sized
+           else Function("safe_box", [op, obj, target, b])]
+    for d in region.dims:
+        lo, hi = region.boxes[box][d]
+        out.append(Function("safe_interval", [b, Function(d), Number(to_fact(lo)),
+                                              Number(to_fact(hi))]))
     for p in PARAMETERS:
-        if p not in region.dims and p not in region.limits:
-            continue
-        lo, hi = _interval(region, region.boxes[box], p)
-        lines.append(f"safe_interval({name},{p},{to_fact(lo)},{to_fact(hi)}).")
-    return tuple(lines)
+        if p in region.limits:
+            lo, hi = region.limits[p]
+            args = [Function(p), Number(to_fact(lo)), Number(to_fact(hi))]
+            out.append(Function("release_limit_size", [op, obj, target, Function(region_name), *args])
+                       if sized else Function("release_limit", [op, obj, target, *args]))
+    return tuple(f"{f}." for f in out)
 
 
 def label_config(setup: Setup, end_atoms: Sequence[str]) -> LabelConfig:
@@ -545,7 +566,7 @@ def diagnose(setup: Setup, release: Release, size: str | float, run_dir: Path, *
     chosen = diagnosis.suggestion
     if chosen is None:
         return diagnosis
-    return dataclasses.replace(diagnosis, facts=facts_for(file, region, chosen.box))
+    return dataclasses.replace(diagnosis, facts=facts_for(file, region_name, chosen.box))
 
 
 # -- text for people ---------------------------------------------------------------------
@@ -629,7 +650,7 @@ def diagnosis_text(d: Diagnosis) -> str:
         for s in d.suggestions:
             what = _fmt_release(s.release, s.changed or None) if s.kind != "as_given" else "as given"
             mark = "*" if s is chosen else " "
-            lines.append(f"   {mark}{s.kind:<8} {what:<36} box b{s.box + 1}, success "
+            lines.append(f"   {mark}{s.kind:<8} {what:<36} box {s.box + 1}, success "
                          f"{_estimate_text(s.estimate)}")
     if d.facts:
         lines.append(f"  precondition facts to assert (box of the * proposal, mm / mrad):")

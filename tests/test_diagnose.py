@@ -73,8 +73,11 @@ def test_release_off_the_edge_is_explained_and_repaired(run, capsys):
     assert s["success_rate"] >= 0.9
     lo, hi = s["estimate"]["wilson95"]
     assert lo <= s["success_rate"] <= hi
-    assert "safe_interval(b1,x,-250,250)." in result["facts"]
-    assert "safe_interval(b1,y,-250,250)." in result["facts"]
+    b = "box(release_on,die,table,all,1)"
+    assert result["facts"][0] == f"safe_box(release_on,die,table,{b})."
+    assert f"safe_interval({b},x,-250,250)." in result["facts"]
+    assert f"safe_interval({b},y,-250,250)." in result["facts"]
+    assert "release_limit(release_on,die,table,z,750,1200)." in result["facts"]
     assert result["given"]["success_rate"] < 0.5       # the failed release is not a fluke
 
 
@@ -113,7 +116,7 @@ def test_text_output_names_the_parameter_and_the_facts(run, capsys):
     assert code == 1
     assert "fault reproduced" in out
     assert "x = 0.350 is outside [-0.250, 0.250] by 0.100 m" in out
-    assert "safe_box(release_on,die,table,b1)." in out
+    assert "safe_box(release_on,die,table,box(release_on,die,table,all,1))." in out
 
 
 def test_without_a_region_it_says_how_to_make_one(tmp_path, capsys):
@@ -202,3 +205,14 @@ def test_parsers():
     assert parse_atoms("on(die,table), at_rest(die)") == ("on(die,table)", "at_rest(die)")
     with pytest.raises(InputError, match="--release z"):
         parse_release("x=0,y=0")
+
+
+def test_learn_makes_a_region_first(tmp_path, capsys):
+    run = tmp_path / "fresh"
+    code, out, err = run_cli(capsys, "diagnose", SIMULATION, "--release", OFF_EDGE, "--json",
+                             "--run", str(run), "--learn", "--samples", "300", "--workers", "1",
+                             "--trials", "20")
+    result = json.loads(out)
+    assert (run / "safe_region.json").exists() and "learning one" in err
+    assert result["region"]["path"] == str(run / "safe_region.json")
+    assert code == 1 and result["reproduced"] is True
