@@ -571,9 +571,14 @@ def diagnose(setup: Setup, release: Release, size: str | float, run_dir: Path, *
 
 # -- text for people ---------------------------------------------------------------------
 
+def _num(value: float, digits: int = 3) -> str:
+    text = f"{value:.{digits}f}"
+    return text.lstrip("-") if float(text) == 0 else text     # no "-0.000"
+
+
 def _fmt_release(release: Release, only: Sequence[str] | None = None) -> str:
     names = PARAMETERS if only is None else only
-    return " ".join(f"{p}={getattr(release, p):.3f}" for p in names)
+    return " ".join(f"{p}={_num(getattr(release, p))}" for p in names)
 
 
 def _unit(p: str) -> str:
@@ -581,8 +586,8 @@ def _unit(p: str) -> str:
 
 
 def _outcome_lines(o: Outcome) -> list[str]:
-    pos = " ".join(f"{k}={v:.3f}" for k, v in zip("xyz", o.final_position))
-    rpy = " ".join(f"{k}={v:.2f}" for k, v in zip(ANGLES, o.final_rpy))
+    pos = " ".join(f"{k}={_num(v)}" for k, v in zip("xyz", o.final_position))
+    rpy = " ".join(f"{k}={_num(v, 2)}" for k, v in zip(ANGLES, o.final_rpy))
     return [f"  simulated: {o.status.replace('_', ' ')} after {o.settle_time:.2f} s, "
             f"final pose {pos} {rpy}",
             "  end:       " + ", ".join(o.end)]
