@@ -18,7 +18,15 @@ this measures, per simulator setting:
 * thin bodies: drops into the pencil box (4 mm floor and walls) from 1-30 cm
   above its floor; the share that ends outside the cavity.
 
+Settings: the steps 1/240 ... 1/8000 s at the physics.yaml margin and solver
+iterations; at the step physics.yaml chooses for the size, collision margins of
+1 mm (Bullet's default) and 0, and the release height shifted by 1 um (chaos);
+1/240 s with a 1 mm margin (Bullet's defaults); 1/8000 s with margin 0; for the
+middle die the other of 10 and 50 solver iterations at 1/240 s and the chosen step.
+
 Run: python bench/fidelity.py [--releases N] [--drops M] [--json] [--out FILE]
+     [--sizes small,middle,large] [--steps 240,1000,2000,4000,8000] [--steps-only]
+Defaults (3000 releases, 200 drops, 2 processes) take about 7 minutes on 2 cores.
 With --json the JSON document is the only thing on stdout (the table and the
 summary go to stderr).  The last line is a one-line summary.
 Results and the recommendation: docs/experiments.md, "Physics fidelity for small objects".
@@ -43,7 +51,7 @@ if ROOT not in sys.path:
 SIZES = ("small", "middle", "large")
 STEPS = (240, 1000, 2000, 4000, 8000)    # 1/s
 REFERENCE = 8000                          # the finest step: the reference
-FLOOR = 4000                              # its agreement with REFERENCE is the chaotic floor
+FLOOR = 4000                              # next finest: how well the reference is converged
 TABLE_TOP = 0.74
 TABLE_HALF = 0.3
 RELEASE_HALF = 0.4
@@ -253,7 +261,7 @@ def _task(task):
 
 
 # -- plan and statistics --------------------------------------------------------------------
-def variants(world) -> tuple[list[Variant], dict[str, int]]:
+def variants(world, full: bool = True) -> tuple[list[Variant], dict[str, int]]:
     """The settings to run, and the step physics.yaml chooses per size."""
     phys = world.physics
     m0, it0 = phys.collision_margin, phys.solver_iterations
@@ -261,6 +269,8 @@ def variants(world) -> tuple[list[Variant], dict[str, int]]:
     vs = []
     for s in SIZES:
         vs += [Variant(s, r, m0, it0) for r in STEPS]
+        if not full:
+            continue
         c = chosen[s]
         for m in (0.001, 0.0):
             vs.append(Variant(s, c, m, it0))
@@ -268,7 +278,9 @@ def variants(world) -> tuple[list[Variant], dict[str, int]]:
         vs.append(Variant(s, c, m0, it0, PERTURB))              # pure chaos at the chosen step
         vs.append(Variant(s, REFERENCE, 0.0, it0))              # is the reference's margin harmless?
     c = chosen["middle"]
-    vs += [Variant("middle", c, m0, 10), Variant("middle", 240, m0, 10)]
+    other = 50 if it0 != 50 else 10
+    if full and "middle" in SIZES:
+        vs += [Variant("middle", c, m0, other), Variant("middle", 240, m0, other)]
     seen, out = set(), []
     for v in vs:
         if v not in seen:
@@ -284,10 +296,10 @@ def paired(a: np.ndarray, b: np.ndarray) -> tuple[float, float]:
     return 100 * d.mean(), 100 * d.std(ddof=1) / math.sqrt(n) if n > 1 else math.nan
 
 
-def run(n_rel: int, n_drops: int, seed: int, procs: int, progress) -> dict:
+def run(n_rel: int, n_drops: int, seed: int, procs: int, progress, full: bool = True) -> dict:
     from sbaes.io.experiments import load_setup
     world = load_setup("die_on_table").world
-    vs, chosen = variants(world)
+    vs, chosen = variants(world, full)
     sizes = world.sizes("die")
     rels = {s: releases(n_rel, seed, sizes[s].half_extents[2]) for s in SIZES}
     tasks = []
@@ -317,7 +329,8 @@ def run(n_rel: int, n_drops: int, seed: int, procs: int, progress) -> dict:
            "chosen_rate": chosen, "physics_yaml": {
                "time_steps": [list(t) for t in world.physics.time_steps],
                "collision_margin": world.physics.collision_margin,
-               "solver_iterations": world.physics.solver_iterations},
+               "solver_iterations": world.physics.solver_iterations,
+               "rest_speed": world.physics.rest_speed, "rest_window": world.physics.rest_window},
            "sizes": {}}
     for s in SIZES:
         ref = next(v for v in vs if v.size == s and v.rate == REFERENCE and v.perturb == 0
@@ -347,6 +360,7 @@ def run(n_rel: int, n_drops: int, seed: int, procs: int, progress) -> dict:
                 "success": round(100 * lab.mean(), 2),
                 "success_se": round(100 * math.sqrt(lab.mean() * (1 - lab.mean()) / len(lab)), 2),
                 "diff_ref": round(d, 2), "diff_ref_se": round(se, 2),
+                "diff_ref_over_table": round(100 * (lab[over].mean() - rl[over].mean()), 2),
                 "agree_all": round(100 * (lab == rl).mean(), 2),
                 "agree_simulated": round(100 * (lab[sim] == rl[sim]).mean(), 2),
                 "below_top_over_table": round(100 * below[over].mean(), 3),
@@ -365,6 +379,13 @@ def run(n_rel: int, n_drops: int, seed: int, procs: int, progress) -> dict:
                             "contact_max_mm": round(1e3 * cont.max(), 2)})
             if box:
                 row["box_escape"] = round(100 * np.mean([r[1] for r in box]), 2)
+            # Against the same step with the default margin and iterations, unperturbed:
+            # what this one change alone does to the labels.
+            base = Variant(v.size, v.rate, ref.margin, ref.iterations)
+            if base != v and base in labels:
+                row["base"] = base.key()
+                row["agree_base_simulated"] = round(100 * (lab[sim] == labels[base][sim]).mean(), 2)
+                row["flips_base"] = int((lab != labels[base]).sum())
             rows[v.key()] = row
         fl = next(v for v in vs if v.size == s and v.rate == FLOOR and v.perturb == 0
                   and v.margin == ref.margin and v.iterations == ref.iterations)
@@ -373,6 +394,8 @@ def run(n_rel: int, n_drops: int, seed: int, procs: int, progress) -> dict:
             "simulated_releases": int(sim.sum()), "over_table": int(over.sum()),
             "reference": ref.key(), "floor": fl.key(),
             "floor_agree_simulated": rows[fl.key()]["agree_simulated"],
+            "chaos_agree_simulated": next(
+                (r["agree_base_simulated"] for r in rows.values() if r["perturb"]), None),
             "variants": rows}
     doc["recommendation"] = recommend(doc)
     doc["summary"] = summary(doc)
@@ -382,28 +405,35 @@ def run(n_rel: int, n_drops: int, seed: int, procs: int, progress) -> dict:
 def recommend(doc: dict) -> dict:
     """Per size, the coarsest step (default margin and iterations) within the noise.
 
-    Within the noise: |success - reference| <= 2 paired SE (and <= 1 point), and
-    the label agreement with the reference no worse than the 1/4000-vs-1/8000
-    agreement minus 1 point; no drop ends below the table top.
+    ``rate``: |success - reference| <= 2 paired SE + |success(floor) - success(reference)|
+    (the last term: how far the two finest steps themselves disagree, i.e. how well
+    the reference is converged), and no drop ends below the table top or escapes
+    the 4 mm box.  ``labels``: in addition, the share of labels that differ from
+    the reference is at most the floor-vs-reference share plus two binomial SE.
     """
     out = {}
     py = doc["physics_yaml"]
     for s, d in doc["sizes"].items():
-        best = None
-        for rate in STEPS:
+        n = d["simulated_releases"]
+        floor_row = d["variants"][d["floor"]]
+        jitter = abs(floor_row["diff_ref"])
+        floor = 1 - d["floor_agree_simulated"] / 100
+        allowed = 100 * (floor + 2 * math.sqrt(max(floor * (1 - floor), 1e-12) / n))
+        rate_ok = labels_ok = None
+        for rate in STEPS[:-1]:
             row = next((r for r in d["variants"].values() if r["rate"] == rate and not r["perturb"]
                         and r["margin"] == py["collision_margin"]
                         and r["iterations"] == py["solver_iterations"]), None)
-            if row is None or rate == REFERENCE:
+            if row is None:
                 continue
-            ok = (abs(row["diff_ref"]) <= max(2 * row["diff_ref_se"], 0.0)
-                  and abs(row["diff_ref"]) <= 1.0
-                  and row["agree_simulated"] >= d["floor_agree_simulated"] - 1.0
-                  and row["below_top_count"] == 0)
-            if ok:
-                best = rate
-                break
-        out[s] = best
+            ok = (abs(row["diff_ref"]) <= 2 * row["diff_ref_se"] + jitter
+                  and row["below_top_count"] == 0 and not row.get("box_escape"))
+            if ok and rate_ok is None:
+                rate_ok = rate
+            if ok and labels_ok is None and 100 - row["agree_simulated"] <= allowed:
+                labels_ok = rate
+        out[s] = {"rate": rate_ok or REFERENCE, "labels": labels_ok or REFERENCE,
+                  "reference_jitter_pts": round(jitter, 2), "allowed_flips_pct": round(allowed, 2)}
     return out
 
 
@@ -411,18 +441,22 @@ def summary(doc: dict) -> str:
     parts = []
     for s, d in doc["sizes"].items():
         v = d["variants"]
-        coarse = next(r for r in v.values() if r["rate"] == 240 and not r["perturb"]
+        coarse = next(r for r in v.values() if r["rate"] == STEPS[0] and not r["perturb"]
                       and r["margin"] == doc["physics_yaml"]["collision_margin"]
                       and r["iterations"] == doc["physics_yaml"]["solver_iterations"])
         ch = doc["chosen_rate"][s]
-        cho = next(r for r in v.values() if r["rate"] == ch and not r["perturb"]
-                   and r["margin"] == doc["physics_yaml"]["collision_margin"]
-                   and r["iterations"] == doc["physics_yaml"]["solver_iterations"])
+        cho = next((r for r in v.values() if r["rate"] == ch and not r["perturb"]
+                    and r["margin"] == doc["physics_yaml"]["collision_margin"]
+                    and r["iterations"] == doc["physics_yaml"]["solver_iterations"]), None)
+        if cho is None:
+            cho = coarse
+            ch = STEPS[0]
         rec = doc["recommendation"][s]
-        parts.append(f"{s} {d['edge_mm']:g} mm: 1/240 {coarse['diff_ref']:+.1f} pts, "
+        parts.append(f"{s} {d['edge_mm']:g} mm: 1/{STEPS[0]} {coarse['diff_ref']:+.1f} pts, "
                      f"yaml 1/{ch} {cho['diff_ref']:+.1f}±{cho['diff_ref_se']:.1f} pts "
-                     f"(agree {cho['agree_simulated']:.1f}% vs floor {d['floor_agree_simulated']:.1f}%), "
-                     f"coarsest within noise {'1/' + str(rec) if rec else 'none'}")
+                     f"(agree {cho['agree_simulated']:.1f}% vs floor {d['floor_agree_simulated']:.1f}%, "
+                     f"chaos {d['chaos_agree_simulated'] or math.nan:.1f}%), "
+                     f"coarsest within noise: rate 1/{rec['rate']}, labels 1/{rec['labels']}")
     return (f"fidelity ({doc['releases']} releases, {doc['wall_seconds']:.0f} s): " + "; ".join(parts))
 
 
@@ -434,45 +468,64 @@ def table(doc: dict) -> str:
                      f"{d['simulated_releases']} simulated (the rest pass the table's edge), "
                      f"{d['over_table']} over the table; reference 1/{REFERENCE} s; "
                      f"{doc['drops']} impact and box drops")
-        hdr = (f"{'setting':<38} {'success%':>9} {'Δref pts':>12} {'agree%':>7} {'agree':>6} "
+        hdr = (f"{'setting':<38} {'success%':>9} {'Δref pts':>12} {'Δover':>6} {'agree%':>7} {'agree':>6} "
                f"{'below':>6} {'tmo':>4} {'sink':>6} {'imp max':>7} {'p95':>5} {'med':>5} "
-               f"{'contact':>7} {'box esc%':>8}")
+               f"{'contact':>7} {'box esc%':>8} {'vs base':>7}")
         lines.append(hdr)
-        lines.append(f"{'':<38} {'':>9} {'':>12} {'sim':>7} {'all':>6} {'top%':>6} {'':>4} "
-                     f"{'mm':>6} {'mm':>5} {'mm':>7} {'mm':>5} {'mm':>5} {'mm':>7}")
+        lines.append(f"{'':<38} {'':>9} {'':>12} {'table':>6} {'sim':>7} {'all':>6} {'top%':>6} {'':>4} "
+                     f"{'mm':>6} {'mm':>5} {'mm':>7} {'mm':>5} {'mm':>5} {'mm':>7} {'':>8} {'agree%':>7}")
         for r in d["variants"].values():
             def f(k, fmt):
                 return format(r[k], fmt) if r.get(k) is not None else "-"
             lines.append(
                 f"{r['label']:<38} {r['success']:>6.2f}±{r['success_se']:<4.1f}"
-                f"{r['diff_ref']:>+7.2f}±{r['diff_ref_se']:<4.2f} {r['agree_simulated']:>7.2f} "
+                f"{r['diff_ref']:>+7.2f}±{r['diff_ref_se']:<4.2f} {r['diff_ref_over_table']:>+6.2f} "
+                f"{r['agree_simulated']:>7.2f} "
                 f"{r['agree_all']:>6.2f} {r['below_top_over_table']:>6.2f} {r['timeouts']:>4d} "
                 f"{f('rest_sink_mm', '6.3f'):>6} {f('travel_mean_mm', '5.1f'):>5} "
                 f"{f('impact_max_mm', '7.2f'):>7} "
                 f"{f('impact_p95_mm', '5.2f'):>5} {f('impact_median_mm', '5.2f'):>5} "
-                f"{f('contact_max_mm', '7.2f'):>7} {f('box_escape', '8.2f'):>8}")
+                f"{f('contact_max_mm', '7.2f'):>7} {f('box_escape', '8.2f'):>8} "
+                f"{f('agree_base_simulated', '7.2f'):>7}")
     lines.append("")
-    lines.append("success±SE; Δref = success - reference (paired SE); agree = same label as the "
+    lines.append("success±SE; Δref = success - reference (paired SE); Δover table = the same among the "
+                 "releases over the table (|x|,|y| <= 0.3); agree = same label as the "
                  "reference (sim: releases that touch the table, all: every release); below top = "
                  "over-table releases ending with the centre below z=0.74 after passing the top "
                  "inside the table; tmo = timeouts of 3 s; sink = median centre height - (0.74 + h) "
                  "of successes; trav = mean distance from release to rest of successes (tumbling); imp = deepest corner depth below the top during impact; contact = "
                  "deepest negative contact distance; box esc = drops into the box ending outside "
-                 "its cavity.")
+                 "its cavity; vs base = label agreement (sim) with the same step at the default margin, "
+                 "iterations and release.")
+    for s, r in doc["recommendation"].items():
+        lines.append(f"coarsest step within the noise, {s}: success rate 1/{r['rate']} s "
+                     f"(reference jitter {r['reference_jitter_pts']:.2f} pts), labels "
+                     f"1/{r['labels']} s (allowed flips {r['allowed_flips_pct']:.2f}%)")
     return "\n".join(lines)
 
 
 def main(argv=None) -> int:
+    global SIZES, STEPS, REFERENCE, FLOOR
     ap = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
-    ap.add_argument("--releases", type=int, default=1500, help="random releases per size (1500)")
+    ap.add_argument("--releases", type=int, default=3000, help="random releases per size (3000)")
     ap.add_argument("--drops", type=int, default=200, help="impact and box drops per setting (200)")
     ap.add_argument("--seed", type=int, default=20240)
     ap.add_argument("--processes", type=int, default=2)
     ap.add_argument("--json", action="store_true", help="print the JSON document on stdout")
     ap.add_argument("--out", help="also write the JSON document to this file")
     ap.add_argument("--quiet", action="store_true", help="no progress on stderr")
+    ap.add_argument("--sizes", default=",".join(SIZES), help="die sizes (small,middle,large)")
+    ap.add_argument("--steps", default=",".join(map(str, STEPS)),
+                    help="steps per second; the finest is the reference (240,1000,2000,4000,8000)")
+    ap.add_argument("--steps-only", action="store_true",
+                    help="only the time steps (no margin, iteration and perturbation settings)")
     a = ap.parse_args(argv)
-    doc = run(a.releases, a.drops, a.seed, a.processes, not a.quiet)
+    SIZES = tuple(s for s in a.sizes.split(",") if s)
+    STEPS = tuple(sorted(int(s) for s in a.steps.split(",") if s))
+    if len(STEPS) < 2 or not set(SIZES) <= {"small", "middle", "large"}:
+        ap.error("need at least two steps and sizes among small, middle, large")
+    REFERENCE, FLOOR = STEPS[-1], STEPS[-2]
+    doc = run(a.releases, a.drops, a.seed, a.processes, not a.quiet, not a.steps_only)
     text = sys.stderr if a.json else sys.stdout
     if a.out:
         with open(a.out, "w") as fh:
