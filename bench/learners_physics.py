@@ -59,8 +59,8 @@ def main() -> int:
         return label_states(config, args.size, states)[0]
 
     learners = {
-        "FindHist(adaptive)": FindHist(threshold=THRESHOLD, grid="adaptive"),
-        "FindHist(adaptive, certified)": FindHist(threshold=THRESHOLD, grid="adaptive",
+        "FindHist(relevant)": FindHist(threshold=THRESHOLD, grid="relevant"),
+        "FindHist(relevant, certified)": FindHist(threshold=THRESHOLD, grid="relevant",
                                                    certified=True),
         "FindHist(paper grid)": FindHist(threshold=THRESHOLD),
         "NBins": NBins(),

@@ -149,9 +149,9 @@ def _learn_options(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("--certified", action="store_true",
                         help="a cell is safe only if the Wilson 95%% lower bound of its success "
                              "rate exceeds the threshold")
-    parser.add_argument("--grid", choices=("adaptive", "paper"), default="adaptive",
-                        help="bins per dimension: 'paper' fits all six parameters, 'adaptive' "
-                             "the dims FIND-HIST uses at each step (default)")
+    parser.add_argument("--grid", choices=("relevant", "paper"), default="relevant",
+                        help="bins per dimension: 'paper' from all six parameters, 'relevant' "
+                             "from those with a non-zero weight (default)")
     parser.add_argument("--validation-samples", type=_positive_int, default=2000, metavar="N",
                         help="fresh releases simulated inside each region and size (default 2000)")
 

@@ -129,7 +129,7 @@ def label_step(setup: Setup, run_dir: Path, *, samples: int, seed: int = 0, work
 class LearnOptions:
     threshold: float = 0.9
     certified: bool = False
-    grid: str = "adaptive"
+    grid: str = "relevant"
     samples_per_bin: int = 50
     min_count: int = 30
     validation_samples: int = 2000

@@ -152,11 +152,11 @@ class FindHist(LearnerMixin):
         parameters, or a dict by parameter name.
     grid:
         How many bins when ``bins`` is None.  ``"paper"``: the histogram over
-        *all* parameters holds ``samples_per_bin`` samples per cell on average
-        (``b = floor((m / 50) ** (1 / n))``, the paper's rule).  ``"adaptive"``:
-        the same rule applied to the histogram FIND-HIST actually builds at each
-        step (``n`` = its number of dims), so a 2-D region learned from 6-D
-        samples gets the resolution its samples support.
+        *all* n parameters holds ``samples_per_bin`` samples per cell on average,
+        ``b = floor((m / 50) ** (1 / n))`` (the paper's rule).  ``"relevant"``:
+        the same rule over the parameters WEIGHT-INDEXES kept (non-zero
+        weight), the only ones FIND-HIST ever histograms; with 6 parameters of
+        which 3 matter, 60 000 samples give 10 bins per dimension instead of 3.
     samples_per_bin:
         The average cell population the rule aims for (the paper: 50).
     min_count:
@@ -174,7 +174,7 @@ class FindHist(LearnerMixin):
     _parameter_constraints = {
         "threshold": open_unit_float(),
         "bins": bins_spec(),
-        "grid": one_of("paper", "adaptive"),
+        "grid": one_of("paper", "relevant"),
         "samples_per_bin": int_at_least(1),
         "min_count": int_at_least(1),
         "certified": boolean(),
@@ -214,11 +214,10 @@ class FindHist(LearnerMixin):
         # Algorithm 1, lines 3-4: split by label, WEIGHT-INDEXES.
         wi = weight_indexes(X, positive, lim, params, alpha=self.alpha, min_effect=self.min_effect)
         # Algorithm 1, line 5: partition the space of AllSamples_size.
-        grid_for = self._grid_rule(lim, X.shape[0])
+        grid = self._grid_rule(lim, X.shape[0], wi.nonzero())
         U = normalise(X, lim, params)
 
         def histogram(dims: tuple[str, ...]) -> tuple[np.ndarray, np.ndarray]:
-            grid = grid_for(dims)
             shape = grid.bins_of(dims)
             cols = [params.index(d) for d in dims]
             flat = grid.flat_index(U[:, cols], dims)
@@ -227,7 +226,7 @@ class FindHist(LearnerMixin):
             pos = np.bincount(flat[positive], minlength=n).reshape(shape)
             return pos, tot
 
-        return self._finish(wi, grid_for, histogram, lim, X.shape[0])
+        return self._finish(wi, grid, histogram, lim, X.shape[0])
 
     def fit_chunks(self, chunks: Iterable[tuple[Any, Any]] | Callable[[], Iterable[tuple[Any, Any]]],
                    limits: Mapping[str, Sequence[float]], *,
@@ -271,26 +270,14 @@ class FindHist(LearnerMixin):
         if stream.m == 0:
             raise SbaesValueError("FindHist.fit_chunks got no samples.")
         wi = stream.weights.result(params, alpha=self.alpha, min_effect=self.min_effect)
-        grid_for = self._grid_rule(lim, stream.m)
-        order, k = wi.order(), wi.nonzero()
-        # Pass 2: Algorithm 3's candidates are the prefixes of the weight order.
-        # On one grid they are all marginals of one histogram; an adaptive grid
-        # needs one histogram per prefix (each of about m / samples_per_bin cells).
-        if self.grid == "adaptive" and not self._grid_fixed():
-            hists = {d: _HistAccumulator(grid_for(order[:d]), order[:d]) for d in range(1, k + 1)}
-        else:
-            full = _HistAccumulator(grid_for(order[:k]), order[:k])
-            hists = {d: full for d in range(1, k + 1)}
-        hists[0] = _HistAccumulator(grid_for(()), ())
+        grid = self._grid_rule(lim, stream.m, wi.nonzero())
+        # Pass 2: one histogram on all non-zero-weight dims; Algorithm 3's
+        # candidates are its marginals.
+        hist = _HistAccumulator(grid, wi.order()[:wi.nonzero()])
         for X, y in source():
             U, positive = self._chunk(X, y, lim)
-            for h in {id(h): h for h in hists.values()}.values():
-                h.update(U, positive)
-
-        def histogram(dims: tuple[str, ...]) -> tuple[np.ndarray, np.ndarray]:
-            return hists[len(dims)].marginal(dims)
-
-        return self._finish(wi, grid_for, histogram, lim, stream.m)
+            hist.update(U, positive)
+        return self._finish(wi, grid, hist.marginal, lim, stream.m)
 
     def partial_fit(self, X: Any, y: Any, limits: Mapping[str, Sequence[float]], *,
                     n_samples: int | None = None) -> "FindHist":
@@ -312,35 +299,22 @@ class FindHist(LearnerMixin):
     def _bins(self):
         return dict(self.bins) if isinstance(self.bins, Mapping) else self.bins
 
-    def _grid_rule(self, lim: dict, m: int) -> Callable[[tuple[str, ...]], HyperGrid]:
-        """The HyperGrid for the histogram over ``dims`` (Algorithm 1, line 5)."""
+    def _grid_rule(self, lim: dict, m: int, relevant: int) -> HyperGrid:
+        """The HyperGrid of Algorithm 1, line 5, for ``m`` samples."""
         params = tuple(self.parameters)
-        if self.grid == "paper" or self._grid_fixed():
-            rule = default_bins(m, len(params), self.samples_per_bin)
-            bins = self._bins()
-            if bins is None:
-                bins = rule
-            elif isinstance(bins, Mapping):
-                bins = {p: bins.get(p, rule) for p in params}
-            fixed = HyperGrid.from_samples(lim, params, m, bins)
-            return lambda dims: fixed
-        cache: dict[int, HyperGrid] = {}
-
-        def grid_for(dims: tuple[str, ...]) -> HyperGrid:
-            d = len(dims)
-            if d not in cache:
-                rule = default_bins(m, max(d, 1), self.samples_per_bin)
-                bins = self._bins()
-                per = {p: (bins.get(p, rule) if isinstance(bins, Mapping) else rule)
-                       for p in params}
-                cache[d] = HyperGrid.from_samples(lim, params, m, per)
-            return cache[d]
-        return grid_for
+        n = len(params) if self.grid == "paper" else max(1, relevant)
+        rule = default_bins(m, n, self.samples_per_bin)
+        bins = self._bins()
+        if bins is None:
+            bins = rule
+        elif isinstance(bins, Mapping):
+            bins = {p: bins.get(p, rule) for p in params}
+        return HyperGrid.from_samples(lim, params, m, bins)
 
     def _require_fixed_grid(self, where: str) -> None:
-        if self.grid == "adaptive" and not self._grid_fixed():
+        if self.grid == "relevant" and not self._grid_fixed():
             raise SbaesValueError(
-                f"{where} cannot use grid='adaptive': the grid depends on the weights, "
+                f"{where} cannot use grid='relevant': the grid depends on the weights, "
                 "which are known only after all samples are seen; use fit, fit_chunks with "
                 "a re-iterable source, or grid='paper'.")
 
@@ -387,14 +361,10 @@ class FindHist(LearnerMixin):
                                    min_effect=self.min_effect)
         return self._finish(wi, stream.hist.grid, stream.hist.marginal, stream.limits, stream.m)
 
-    def _finish(self, wi: WeightIndexes, grid_for, histogram: Histogram,
+    def _finish(self, wi: WeightIndexes, grid: HyperGrid, histogram: Histogram,
                 lim: dict, m: int) -> "FindHist":
-        if isinstance(grid_for, HyperGrid):
-            fixed = grid_for
-            grid_for = lambda dims: fixed  # noqa: E731
         # Algorithm 1, line 6: FIND-HIST.
         res = find_hist(wi, histogram, float(self.threshold), int(self.min_count))
-        grid = grid_for(res.dims)
         # Algorithm 1, line 7: extract HR with F > threshold (trusted cells only).
         if self.certified:
             lower, _ = wilson(res.positives, res.counts)
