@@ -174,7 +174,9 @@ def _learn_report(result, run_dir: Path) -> int:
           f"at {len(v['by_size'])} sizes: {'passed' if result.passed else 'FAILED'}")
     print(f"  written to {result.path} and {result.report_path}")
     if not result.passed:
-        print("sbaes: the learned region failed validation; see the report", file=sys.stderr)
+        failing = [n for n, v in doc["validation"].items() if not v["passed"]]
+        print(f"sbaes: regions failed validation: {', '.join(failing)}; see {result.report_path}",
+              file=sys.stderr)
     return 0 if result.passed else 1
 
 

@@ -232,4 +232,5 @@ def learn_step(setup: Setup, run_dir: Path, options: LearnOptions = LearnOptions
     tmp = report_path.with_name(".report.md.tmp")
     tmp.write_text(report(doc, history, recall), encoding="utf-8")
     tmp.replace(report_path)
-    return LearnResult(path, report_path, doc, bool(validation["all"]["passed"]))
+    # Every region, not just the exported intersection: a failing one is reported.
+    return LearnResult(path, report_path, doc, all(v["passed"] for v in validation.values()))

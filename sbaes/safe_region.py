@@ -90,10 +90,14 @@ def report(doc: dict, history: dict[str, list], recall: dict[str, float]) -> str
              f"{doc['threshold']}, {'certified (Wilson 95% lower bound)' if doc['certified'] else 'plain success rate'}, "
              f"grid `{doc['grid']}`.",
              ""]
-    verdict = doc["validation"].get("all", {}).get("passed", False)
-    lines += [f"**Validation: {'PASSED' if verdict else 'FAILED'}**"
-              + ("" if verdict else " — the region is not safe at the threshold for every size; "
-                 "do not use it as a precondition."), ""]
+    failing = [name for name, v in doc["validation"].items() if not v.get("passed")]
+    if not failing:
+        verdict = "**Validation: PASSED**"
+    else:
+        advice = ("do not use the intersection as a precondition" if "all" in failing
+                  else "the exported intersection itself passed")
+        verdict = f"**Validation: FAILED** for {', '.join(failing)}; {advice}."
+    lines += [verdict, ""]
     lines += ["## Weights (WEIGHT-INDEXES)", "",
               "| size | " + " | ".join(params) + " | importance order |",
               "|---|" + "---|" * (len(params) + 1)]
