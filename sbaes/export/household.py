@@ -3,7 +3,7 @@
 The robot starts holding the die; it must release it safely on the table, then
 pick the pencil up from the table and drop it safely into the box.  The hand
 model is two actions around the exported release operators: ``pick`` and
-``carry`` (bring the held object above a target).  In the numeric form
+``carry`` (bring the held object above a target, once per grasp: ``ready``).  In the numeric form
 ``carry`` puts the held object at the target's approach pose, which need not be
 safe, so the planner has to shift it into the region before releasing.
 """
@@ -20,6 +20,8 @@ from sbaes.export.pddl import (FLUENTS, Action, Domain, Problem, Sexp, Steps, cl
 from sbaes.units import to_fact
 
 HAND_FREE: Sexp = ("handempty",)
+# Surfaces and containers are both places the hand can carry an object above.
+PLACES = {"surface": "place", "container": "place"}
 
 
 @dataclass(frozen=True, slots=True)
@@ -40,12 +42,13 @@ def _hand_actions(numeric: bool, parameters: Sequence[str]) -> list[Action]:
 
     pick = Action("pick", (("?o", "graspable"), ("?s", "surface")),
                   (HAND_FREE, ("on", "?o", "?s")),
-                  (("held", "?o"), ("not", HAND_FREE), ("not", ("on", "?o", "?s")),
+                  (("held", "?o"), ("ready", "?o"), ("not", HAND_FREE), ("not", ("on", "?o", "?s")),
                    *(to_approach("?o", "?s") if numeric else ())),
                   comment="pick an object up from a surface")
-    carry = Action("carry", (("?o", "graspable"), ("?t", "object")),
-                   (("held", "?o"),),
-                   (("above", "?o", "?t"), *(to_approach("?o", "?t") if numeric else ())),
+    carry = Action("carry", (("?o", "graspable"), ("?t", "place")),
+                   (("held", "?o"), ("ready", "?o")),
+                   (("above", "?o", "?t"), ("not", ("ready", "?o")),
+                    *(to_approach("?o", "?t") if numeric else ())),
                    comment="bring the held object above a target"
                            + (" (to its approach pose)" if numeric else ""))
     return [pick, carry]
@@ -64,16 +67,17 @@ def household(h: Household, form: str) -> tuple[Domain, Problem]:
     comments = ["household example: release the held die on the table, then pick the pencil "
                 "and drop it into the box (sbaes/export/household.py)"]
     if form == "numeric":
-        approach_fns = [(f"approach-{p}", (("?t", "object"),)) for p in params]
+        approach_fns = [(f"approach-{p}", (("?t", "place"),)) for p in params]
         domain = numeric_domain(name, releases, actions=hand, extra_effects=freed,
-                                functions=approach_fns, comments=comments)
+                                functions=approach_fns, types=PLACES, comments=comments)
     else:
         domain = classical_domain(name, releases, actions=hand, extra_effects=freed,
-                                  comments=comments)
+                                  types=PLACES, comments=comments)
     objects = object_types(releases)
     if h.rests_on not in dict(objects):
         objects.append((h.rests_on, "surface"))
-    init: list[Sexp] = [("held", h.held.object), ("on", h.later.object, h.rests_on)]
+    init: list[Sexp] = [("held", h.held.object), ("ready", h.held.object),
+                        ("on", h.later.object, h.rests_on)]
     goal: list[Sexp] = []
     for r in releases:
         goal += [(lit.predicate, *(r.object if a == r.object_var else r.target if a == r.target_var

@@ -331,10 +331,12 @@ def infer_predicates(actions: Sequence[Action], known: Mapping[str, str] = {}
                  for name, ts in sig.items())
 
 
-def _types(actions: Sequence[Action], extra: Iterable[str] = ()) -> tuple[tuple[str, str], ...]:
-    seen = list(dict.fromkeys([t for a in actions for _, t in a.parameters if t != ROOT]
-                              + list(extra)))
-    return tuple((t, ROOT) for t in seen)
+def _types(actions: Sequence[Action], extra: Iterable[str] = (),
+           parents: Mapping[str, str] = {}) -> tuple[tuple[str, str], ...]:
+    """Every type the actions use, under the root unless ``parents`` says otherwise."""
+    used = [t for a in actions for _, t in a.parameters] + list(extra)
+    order = list(dict.fromkeys(list(parents.values()) + used))
+    return tuple((t, parents.get(t, ROOT)) for t in order if t != ROOT)
 
 
 def _check_names(releases: Sequence[SafeRelease]) -> None:
@@ -348,7 +350,7 @@ def _check_names(releases: Sequence[SafeRelease]) -> None:
 def numeric_domain(name: str, releases: Sequence[SafeRelease], *, form: str = "union",
                    actions: Sequence[Action] = (), extra_effects: Mapping[str, Sequence[Sexp]] = {},
                    functions: Sequence[tuple[str, tuple[tuple[str, str], ...]]] = (),
-                   comments: Sequence[str] = ()) -> Domain:
+                   types: Mapping[str, str] = {}, comments: Sequence[str] = ()) -> Domain:
     """Numeric domain: the release operators, the shift moves, and any ``actions``."""
     _check_names(releases)
     params = releases[0].parameters
@@ -360,20 +362,20 @@ def numeric_domain(name: str, releases: Sequence[SafeRelease], *, form: str = "u
     reqs = (":strips", ":typing", ":numeric-fluents")
     if form == "union" and any(len(r.region.boxes) > 1 and r.region.dims for r in releases):
         reqs += (":disjunctive-preconditions",)
-    return Domain(name, reqs, _types(all_actions), infer_predicates(all_actions),
+    return Domain(name, reqs, _types(all_actions, parents=types), infer_predicates(all_actions),
                   tuple(fluents) + tuple(functions), tuple(all_actions),
                   tuple(_comments(releases, comments)))
 
 
 def classical_domain(name: str, releases: Sequence[SafeRelease], *, actions: Sequence[Action] = (),
                      extra_effects: Mapping[str, Sequence[Sexp]] = {},
-                     comments: Sequence[str] = ()) -> Domain:
+                     types: Mapping[str, str] = {}, comments: Sequence[str] = ()) -> Domain:
     """Classical domain: the release operators over certified named poses, and ``actions``."""
     _check_names(releases)
     release_actions = [classical_release_action(r, extra_effects.get(r.action, ()))
                        for r in releases]
     all_actions = (*actions, *release_actions)
-    return Domain(name, (":strips", ":typing"), _types(all_actions, ["pose"]),
+    return Domain(name, (":strips", ":typing"), _types(all_actions, ["pose"], types),
                   infer_predicates(all_actions), (), tuple(all_actions),
                   tuple(_comments(releases, comments)))
 
