@@ -139,6 +139,26 @@ def _target_outline(ax, setup: Setup, h: str, v: str) -> list[tuple[float, float
                 continue
             corners = np.array([[x0, y0, z1], [x1, y0, z1], [x1, y1, z1], [x0, y1, z1], [x0, y0, z1]])
         draw(list(corners[:, j(h)]), list(corners[:, j(v)]))
+    for item in setup.experiment.clutter:
+        # Other objects on the surface: their footprint (a cylinder's circle) or side view.
+        (cx, cy, cz), _ = world.clutter_pose(item)
+        g = world.objects[item.object].geometry
+        centre = {"x": cx, "y": cy, "z": cz}
+        if "z" in (h, v):
+            other = "x" if "x" in (h, v) else "y"
+            r = g.half_extents[0 if other == "x" else 1]
+            pts = {other: [centre[other] - r, centre[other] + r, centre[other] + r,
+                           centre[other] - r, centre[other] - r],
+                   "z": [cz - g.half_extents[2]] * 2 + [cz + g.half_extents[2]] * 2
+                   + [cz - g.half_extents[2]]}
+        elif g.shape == "cylinder":
+            t = np.linspace(0, 2 * np.pi, 60)
+            pts = {"x": cx + g.radius * np.cos(t), "y": cy + g.radius * np.sin(t)}
+        else:
+            hx, hy = g.half_extents[:2]
+            pts = {"x": [cx - hx, cx + hx, cx + hx, cx - hx, cx - hx],
+                   "y": [cy - hy, cy - hy, cy + hy, cy + hy, cy - hy]}
+        draw(list(pts[h]), list(pts[v]))
     return drawn
 
 

@@ -25,6 +25,7 @@ FLOOR = (0.85, 0.85, 0.85, 1.0)
 SURFACE = (0.80, 0.66, 0.45, 1.0)     # wood
 CONTAINER = (0.45, 0.55, 0.70, 1.0)
 OBJECT = (0.15, 0.15, 0.15, 1.0)
+OBSTACLE = (0.95, 0.75, 0.10, 1.0)   # clutter standing on the surface
 REGION = (0.84, 0.15, 0.16, 1.0)      # the paper's red safe areas
 SLAB = 0.0008                          # m, half thickness of a painted slab
 
@@ -60,13 +61,13 @@ def render(setup: Setup, rects: Sequence[Rect], camera: Camera, *, size: str | f
     The object is shown at ``release`` (the example's releasing state by default).
     """
     exp, world = setup.experiment, setup.world
-    scene = build_scene(world, exp.scene, exp.object, size)
+    scene = build_scene(world, exp.scene, exp.object, size, clutter=exp.clutter)
     client = scene.physics.client
     try:
         scene.release(release or exp.release)
         for name, body in scene.ids.items():
             colour = {"floor": FLOOR, "surface": SURFACE, "container": CONTAINER,
-                      "object": OBJECT}[scene.kinds[name]]
+                      "object": OBJECT, "obstacle": OBSTACLE}[scene.kinds[name]]
             p.changeVisualShape(body, -1, rgbaColor=list(colour), textureUniqueId=-1,
                                 physicsClientId=client)
         target = world.body(exp.target)
