@@ -217,7 +217,11 @@ def _run(args: argparse.Namespace) -> int:
     summary = label_step(setup, run_dir, samples=args.samples, seed=args.seed,
                          workers=args.workers, executor=args.executor, address=args.address)
     print(summary.line())
-    return _learn_report(learn_step(setup, run_dir, _options(args)), run_dir)
+    code = _learn_report(learn_step(setup, run_dir, _options(args)), run_dir)
+    from sbaes.export import export_all
+    paths = export_all(setup, run_dir)
+    print(f"  exported for planners: {', '.join(str(p.relative_to(run_dir)) for p in paths)}")
+    return code
 
 
 def build_parser() -> argparse.ArgumentParser:
