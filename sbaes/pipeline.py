@@ -107,9 +107,10 @@ def label_config_hash(setup: Setup, post: Postcondition, engine: EngineSettings)
 def label_step(setup: Setup, run_dir: Path, *, samples: int, seed: int = 0, workers: int = 1,
                executor: str = "local", address: str | None = None,
                chunk_size: int = DEFAULT_CHUNK, engine: EngineSettings = EngineSettings(),
-               progress: bool | None = None) -> LabelSummary:
+               progress: bool | None = None,
+               sizes: tuple[str, ...] = SIZE_CATEGORIES) -> LabelSummary:
     description = ensure_description(setup, run_dir)
-    limits = limits_step(setup, run_dir)
+    limits = {size: per for size, per in limits_step(setup, run_dir).items() if size in sizes}
     post = postcondition(setup, description)
     config = LabelConfig(simulation=str(Path(setup.experiment.source).resolve()),
                          end_atoms=required_end_atoms(setup.experiment, description.end),
