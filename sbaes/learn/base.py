@@ -140,6 +140,18 @@ class LearnerMixin:
                     f"The {name!r} parameter of {type(self).__name__} must be "
                     f"{constraint.description}. Got {value!r} instead.")
 
+    def _fit_input(self, X: Any, y: Any, limits: Mapping[str, Sequence[float]]):
+        """The checks every ``fit`` starts with: hyperparameters, limits, X, y, X in limits.
+
+        Returns ``(parameters, limits, X, positive)``."""
+        self._validate_params()
+        params = tuple(self.parameters)
+        lim = check_limits(limits, params)
+        X = check_X(X, params)
+        positive = check_y(y, X.shape[0])
+        check_in_limits(X, lim, params)
+        return params, lim, X, positive
+
     def _check_is_fitted(self) -> None:
         if not getattr(self, "_fitted", False):
             raise NotFittedError(

@@ -31,9 +31,9 @@ from typing import Any
 import numpy as np
 
 from sbaes.errors import SbaesValueError
-from sbaes.learn.base import (DEFAULT_PARAMETERS, LearnerMixin, check_in_limits, check_limits,
-                              check_X, check_y, int_at_least, nonneg_float, open_unit_float,
-                              parameter_names, unit_float_closed_open)
+from sbaes.learn.base import (DEFAULT_PARAMETERS, LearnerMixin, check_X, int_at_least,
+                              nonneg_float, open_unit_float, parameter_names,
+                              unit_float_closed_open)
 from sbaes.learn.grid import HyperGrid
 from sbaes.learn.region import Box, Region
 from sbaes.learn.validation import wilson
@@ -74,12 +74,7 @@ class EnclosingEllipsoid(LearnerMixin):
         self.parameters = parameters
 
     def fit(self, X: Any, y: Any, limits: Mapping[str, Sequence[float]]) -> "EnclosingEllipsoid":
-        self._validate_params()
-        params = tuple(self.parameters)
-        lim = check_limits(limits, params)
-        X = check_X(X, params)
-        positive = check_y(y, X.shape[0])
-        check_in_limits(X, lim, params)
+        params, lim, X, positive = self._fit_input(X, y, limits)
         if not positive.any():
             raise SbaesValueError("EnclosingEllipsoid needs at least one positive sample.")
         wi = weight_indexes(X, positive, lim, params, alpha=self.alpha, min_effect=self.min_effect)

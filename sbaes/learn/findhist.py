@@ -202,13 +202,8 @@ class FindHist(LearnerMixin):
 
     def fit(self, X: Any, y: Any, limits: Mapping[str, Sequence[float]]) -> "FindHist":
         """Learn from in-memory samples (exact KS while a class has <= 2e6 samples)."""
-        self._validate_params()
         self._stream = None
-        params = tuple(self.parameters)
-        lim = check_limits(limits, params)
-        X = check_X(X, params)
-        positive = check_y(y, X.shape[0])
-        check_in_limits(X, lim, params)
+        params, lim, X, positive = self._fit_input(X, y, limits)
         if X.shape[0] == 0:
             raise SbaesValueError("FindHist.fit needs at least one sample.")
         # Algorithm 1, lines 3-4: split by label, WEIGHT-INDEXES.

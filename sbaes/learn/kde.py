@@ -19,9 +19,9 @@ import numpy as np
 from scipy import ndimage
 
 from sbaes.errors import SbaesValueError
-from sbaes.learn.base import (DEFAULT_PARAMETERS, LearnerMixin, check_in_limits, check_limits,
-                              check_X, check_y, int_at_least_or_none, nonneg_float,
-                              open_unit_float, parameter_names, positive_float_or_none)
+from sbaes.learn.base import (DEFAULT_PARAMETERS, LearnerMixin, check_X, int_at_least_or_none,
+                              nonneg_float, open_unit_float, parameter_names,
+                              positive_float_or_none)
 from sbaes.learn.grid import HyperGrid
 from sbaes.learn.region import Region
 from sbaes.learn.weights import normalise, weight_indexes
@@ -69,12 +69,7 @@ class KDESuccess(LearnerMixin):
         self.parameters = parameters
 
     def fit(self, X: Any, y: Any, limits: Mapping[str, Sequence[float]]) -> "KDESuccess":
-        self._validate_params()
-        params = tuple(self.parameters)
-        lim = check_limits(limits, params)
-        X = check_X(X, params)
-        positive = check_y(y, X.shape[0])
-        check_in_limits(X, lim, params)
+        params, lim, X, positive = self._fit_input(X, y, limits)
         m = X.shape[0]
         if m == 0:
             raise SbaesValueError("KDESuccess.fit needs at least one sample.")

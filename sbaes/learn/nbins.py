@@ -14,8 +14,8 @@ from typing import Any
 import numpy as np
 
 from sbaes.errors import SbaesValueError
-from sbaes.learn.base import (DEFAULT_PARAMETERS, LearnerMixin, bins_spec, check_in_limits,
-                              check_limits, check_X, check_y, int_at_least, parameter_names)
+from sbaes.learn.base import (DEFAULT_PARAMETERS, LearnerMixin, bins_spec, check_X, int_at_least,
+                              parameter_names)
 from sbaes.learn.grid import HyperGrid
 from sbaes.learn.region import Box, Region
 from sbaes.learn.weights import normalise
@@ -48,12 +48,7 @@ class NBins(LearnerMixin):
         self.parameters = parameters
 
     def fit(self, X: Any, y: Any, limits: Mapping[str, Sequence[float]]) -> "NBins":
-        self._validate_params()
-        params = tuple(self.parameters)
-        lim = check_limits(limits, params)
-        X = check_X(X, params)
-        positive = check_y(y, X.shape[0])
-        check_in_limits(X, lim, params)
+        params, lim, X, positive = self._fit_input(X, y, limits)
         if X.shape[0] == 0:
             raise SbaesValueError("NBins.fit needs at least one sample.")
         bins = dict(self.bins) if isinstance(self.bins, Mapping) else self.bins
