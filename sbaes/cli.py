@@ -26,25 +26,31 @@ def _simulation(parser: argparse.ArgumentParser) -> None:
                         help="a file in simulations/ or its bare name, e.g. die_on_table")
 
 
-def _run_dir(args: argparse.Namespace, experiment: str, attr: str = "out") -> Path:
-    value = getattr(args, attr, None)
-    return Path(value) if value else Path("runs") / experiment
-
-
-def _describe_args(parser: argparse.ArgumentParser) -> None:
-    _simulation(parser)
-    parser.add_argument("--json", action="store_true", help="print the description as JSON")
+def _out(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("--out", metavar="DIR", help="run directory (default runs/<experiment>/)")
+
+
+def _printing(what: str) -> Callable[[argparse.ArgumentParser], None]:
+    """Arguments of a verb that prints ``what`` (as JSON with --json) and writes a run dir."""
+    def arguments(parser: argparse.ArgumentParser) -> None:
+        _simulation(parser)
+        parser.add_argument("--json", action="store_true", help=f"print {what} as JSON")
+        _out(parser)
+    return arguments
+
+
+_describe_args = _printing("the description")
 
 
 @verb("describe", "run the example simulation and print its start and end sentences", _describe_args)
 def _describe(args: argparse.Namespace) -> int:
     from sbaes.describe import describe, write_description
     from sbaes.io.experiments import load_setup
+    from sbaes.pipeline import run_dir_for
 
     setup = load_setup(args.simulation)
     description = describe(setup)
-    path = write_description(description, _run_dir(args, setup.experiment.name))
+    path = write_description(description, run_dir_for(setup, args.out))
     if args.json:
         print(json.dumps(description.to_json()))
     else:
@@ -56,10 +62,7 @@ def _describe(args: argparse.Namespace) -> int:
     return 0
 
 
-def _limits_args(parser: argparse.ArgumentParser) -> None:
-    _simulation(parser)
-    parser.add_argument("--json", action="store_true", help="print the limits as JSON (SI units)")
-    parser.add_argument("--out", metavar="DIR", help="run directory (default runs/<experiment>/)")
+_limits_args = _printing("the limits (SI units)")
 
 
 @verb("limits", "derive the limits of the releasing state per size category", _limits_args)
@@ -111,7 +114,7 @@ def _label_options(parser: argparse.ArgumentParser) -> None:
                         help="worker processes (default: one per core)")
     parser.add_argument("--executor", choices=("local", "ray"), default="local")
     parser.add_argument("--address", help="address of a running Ray cluster (with --executor ray)")
-    parser.add_argument("--out", metavar="DIR", help="run directory (default runs/<experiment>/)")
+    _out(parser)
 
 
 def _label_args(parser: argparse.ArgumentParser) -> None:
