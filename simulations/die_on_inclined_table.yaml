@@ -15,4 +15,4 @@ max_time: 3.0
 # The gripper holds the die face-parallel to the slope, corner downhill (as in the
 # example), within this many radians about each axis: a die dropped in a random
 # orientation on a 45 degree slope practically never stays (docs/experiments.md).
-orientation_tolerance: 0.25
+orientation_tolerance: 0.1
