@@ -43,9 +43,9 @@ def test_map_unordered_bounds_tasks_in_flight():
 
     with LocalExecutor(2) as executor:
         results = executor.map_unordered(abs, tasks())
-        next(results)
+        _, first = next(results)       # unordered: any task may finish first
         assert len(pulled) <= 2 * 2 + 1
-        assert sorted([0] + [r for _, r in results]) == list(range(50))
+        assert sorted([first] + [r for _, r in results]) == list(range(50))
 
 
 def test_labeller_error_propagates_and_keeps_finished_chunks(tmp_path):
