@@ -6,7 +6,6 @@ party can re-simulate the region without sbaes.
 """
 from __future__ import annotations
 
-import math
 from typing import Any
 
 from sbaes.io.experiments import Setup
@@ -78,7 +77,7 @@ def scene_block(setup: Setup, post: Postcondition, engine: EngineSettings,
 
 
 def _fmt(v: float) -> str:
-    return "nan" if v != v else f"{v:.3f}"
+    return "n/a" if v is None or v != v else f"{v:.3f}"
 
 
 def report(doc: dict, history: dict[str, list], recall: dict[str, float]) -> str:
@@ -127,7 +126,3 @@ def report(doc: dict, history: dict[str, list], recall: dict[str, float]) -> str
         lines += [f"- {size}: {_fmt(r)}" for size, r in recall.items()]
     lines += ["", f"Samples per size: " + ", ".join(f"{k} {v}" for k, v in doc["samples"].items()), ""]
     return "\n".join(lines)
-
-
-def finite(x: float) -> float | None:
-    return None if x is None or (isinstance(x, float) and not math.isfinite(x)) else x
