@@ -152,6 +152,12 @@ class LearnerMixin:
         check_in_limits(X, lim, params)
         return params, lim, X, positive
 
+    def predict(self, X: Any):
+        """True where a state lies in the learned ``region_``."""
+        self._check_is_fitted()
+        X = check_X(X, tuple(self.parameters))
+        return self.region_.contains(X, tuple(self.parameters))
+
     def _check_is_fitted(self) -> None:
         if not getattr(self, "_fitted", False):
             raise NotFittedError(

@@ -396,12 +396,6 @@ class FindHist(LearnerMixin):
 
     # ------------------------------------------------------------------ use
 
-    def predict(self, X: Any) -> np.ndarray:
-        """True where a state lies in the learned safe region."""
-        self._check_is_fitted()
-        X = check_X(X, tuple(self.parameters))
-        return self.region_.contains(X, tuple(self.parameters))
-
     def success_rate(self, X: Any) -> np.ndarray:
         """Estimated success rate of the cell each state falls in (NaN if untrusted or outside)."""
         self._check_is_fitted()

@@ -19,7 +19,7 @@ import numpy as np
 from scipy import ndimage
 
 from sbaes.errors import SbaesValueError
-from sbaes.learn.base import (DEFAULT_PARAMETERS, LearnerMixin, check_X, int_at_least_or_none,
+from sbaes.learn.base import (DEFAULT_PARAMETERS, LearnerMixin, int_at_least_or_none,
                               nonneg_float, open_unit_float, parameter_names,
                               positive_float_or_none)
 from sbaes.learn.grid import HyperGrid
@@ -114,9 +114,3 @@ class KDESuccess(LearnerMixin):
         self.best_state_ = {q: float(centre.get(q, 0.5 * (lim[q][0] + lim[q][1]))) for q in params}
         self._fitted = True
         return self
-
-    def predict(self, X: Any) -> np.ndarray:
-        """True where the estimated success probability exceeds the threshold."""
-        self._check_is_fitted()
-        X = check_X(X, tuple(self.parameters))
-        return self.region_.contains(X, tuple(self.parameters))

@@ -14,7 +14,7 @@ from typing import Any
 import numpy as np
 
 from sbaes.errors import SbaesValueError
-from sbaes.learn.base import (DEFAULT_PARAMETERS, LearnerMixin, bins_spec, check_X, int_at_least,
+from sbaes.learn.base import (DEFAULT_PARAMETERS, LearnerMixin, bins_spec, int_at_least,
                               parameter_names)
 from sbaes.learn.grid import HyperGrid
 from sbaes.learn.region import Box, Region
@@ -77,9 +77,3 @@ class NBins(LearnerMixin):
         self.region_ = Region(params, (Box(box),), lim)
         self._fitted = True
         return self
-
-    def predict(self, X: Any) -> np.ndarray:
-        """True inside the box of the per-parameter best bins."""
-        self._check_is_fitted()
-        X = check_X(X, tuple(self.parameters))
-        return self.region_.contains(X, tuple(self.parameters))
