@@ -222,8 +222,11 @@ def _run(args: argparse.Namespace) -> int:
     print(summary.line())
     code = _learn_report(learn_step(setup, run_dir, _options(args)), run_dir)
     from sbaes.export import export_all
+    from sbaes.plot import plot_run
     paths = export_all(setup, run_dir)
     print(f"  exported for planners: {', '.join(str(p.relative_to(run_dir)) for p in paths)}")
+    figures = plot_run(setup, run_dir)
+    print(f"  figures: {', '.join(str(p.relative_to(run_dir)) for p in figures)}")
     return code
 
 

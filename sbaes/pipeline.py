@@ -203,10 +203,12 @@ def learn_step(setup: Setup, run_dir: Path, options: LearnOptions = LearnOptions
         for size in SIZE_CATEGORIES:
             validation[size] = pooled(validate(
                 regions[size], [size], config, n=options.validation_samples,
-                threshold=options.threshold, seed=options.seed, executor=pool), options.threshold)
+                threshold=options.threshold, seed=options.seed, executor=pool,
+                desc=f"validating {size}"), options.threshold)
         validation["all"] = pooled(validate(
             regions["all"], [*SIZE_CATEGORIES, *extents], config, n=options.validation_samples,
-            threshold=options.threshold, seed=options.seed + 1, executor=pool), options.threshold)
+            threshold=options.threshold, seed=options.seed + 1, executor=pool,
+            desc="validating the intersection"), options.threshold)
 
     recall = {}
     for size in SIZE_CATEGORIES:

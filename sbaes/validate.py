@@ -15,6 +15,7 @@ from sbaes.learn.region import Region
 from sbaes.learn.validation import ValidationResult, wilson
 from sbaes.model.experiment import PARAMETERS
 from sbaes.sampling.executors import Executor
+from sbaes.sampling.progress import Progress
 
 VALIDATION_STREAM = 7_000_000  # spawn key offset: validation draws never meet training draws
 CHUNK = 1000
@@ -42,7 +43,8 @@ def size_key(size: str | float) -> str:
 
 
 def validate(region: Region, sizes: list[str | float], config: LabelConfig, *, n: int,
-             threshold: float, seed: int, executor: Executor) -> dict[str, ValidationResult]:
+             threshold: float, seed: int, executor: Executor,
+             desc: str = "validating") -> dict[str, ValidationResult]:
     """Success rate and Wilson interval of ``n`` fresh releases inside ``region`` per size."""
     if region.is_empty():
         return {size_key(s): ValidationResult(0, 0, float("nan"), (0.0, 0.0), threshold, False)
@@ -54,8 +56,11 @@ def validate(region: Region, sizes: list[str | float], config: LabelConfig, *, n
         for start in range(0, n, CHUNK):
             jobs.append((size_key(size), _Job(config, size, states[start:start + CHUNK])))
     successes = {size_key(s): 0 for s in sizes}
-    for job, labels in executor.map_unordered(_simulate, [j for _, j in jobs]):
-        successes[size_key(job.size)] += int(np.sum(labels == 1))
+    with Progress(n * len(sizes), desc=desc) as bar:
+        for job, labels in executor.map_unordered(_simulate, [j for _, j in jobs]):
+            won = int(np.sum(labels == 1))
+            successes[size_key(job.size)] += won
+            bar.update(len(labels), won)
     out = {}
     for size in sizes:
         key = size_key(size)
