@@ -16,8 +16,8 @@ def run() -> int:
             return code
     print(f"\nThe whole pipeline on die_on_table, {DEMO_SAMPLES} releases per size:")
     code = main(["run", "die_on_table", "--samples", DEMO_SAMPLES, "--seed", "3"])
-    print("\nResults: runs/die_on_table/ (safe_region.json, report.md, samples/); "
-          "descriptions: runs/<experiment>/description.lp")
+    print("\nResults: runs/die_on_table/ (safe_region.json, report.md, safe_region.lp, pddl/, "
+          "figures/, samples/); descriptions: runs/<experiment>/description.lp")
     return code
 
 
