@@ -36,7 +36,7 @@ STATUS = ("ok", "timeout", "diverged", "skipped", "overlap")
 
 @dataclass(frozen=True, slots=True)
 class EngineSettings:
-    cells: int = 24
+    cells: int = 8                          # more share one broadphase: slower per release
     time_step: float | None = None          # default: the world's step for the object's size
     solver_iterations: int | None = None    # default: the world's
     check_interval: float = 0.005           # s between rest and failure checks
