@@ -39,7 +39,7 @@ class EngineSettings:
     cells: int = 8                          # more share one broadphase: slower per release
     time_step: float | None = None          # default: the world's step for the object's size
     solver_iterations: int | None = None    # default: the world's
-    check_interval: float = 0.005           # s between rest and failure checks
+    check_interval: float = 0.01            # s between rest and failure checks (5 per rest window)
     free_fall: bool = True
     skip_misses: bool = True                # releases that fall past every body: no simulation
 
