@@ -83,7 +83,7 @@ def test_free_fall_shortcut_keeps_the_outcome(die):
             finals.append(engine.run(states))
     fast, slow = finals
     # The hand-over state is Bullet's own, so contacts start identically; only the
-    # phase of the 5 ms rest checks differs.
+    # phase of the rest checks differs.
     assert np.allclose(fast.final[:, :3], slow.final[:, :3], atol=2e-3)
 
 
