@@ -141,12 +141,15 @@ class LocalExecutor(Executor):
         if hasattr(pool, "terminate_workers"):  # Python >= 3.14
             pool.terminate_workers()
             return
+        # Kill the workers first, then shut down: the pool's manager thread sees
+        # them die and exits.  The other order can leave it waiting forever on a
+        # result pipe, and the interpreter then hangs at exit joining it.
         processes = list((getattr(pool, "_processes", None) or {}).values())
-        pool.shutdown(wait=False, cancel_futures=True)
         for process in processes:
             process.terminate()
         for process in processes:
             process.join(timeout=5)
+        pool.shutdown(wait=True, cancel_futures=True)
 
     def __repr__(self) -> str:
         return f"LocalExecutor(workers={self.workers})"
