@@ -220,3 +220,25 @@ def test_bad_inputs(plain, mutate, message):
 def test_predict_before_fit():
     with pytest.raises(NotFittedError, match="not fitted yet"):
         FindHist().predict(np.zeros((1, 6)))
+
+
+def test_relevant_grid_bins_only_the_parameters_that_matter(plain):
+    """x and y matter, z and roll do not: 'relevant' applies the 50-per-cell rule in 2-D."""
+    task, X, y = plain
+    paper = FindHist(parameters=P4).fit(X, y, task.limits)
+    relevant = FindHist(parameters=P4, grid="relevant").fit(X, y, task.limits)
+    nonzero = sum(w > 0 for w in relevant.weights_.values())
+    assert paper.grid_.bins[0] == int((len(y) / 50) ** (1 / 4))
+    assert relevant.grid_.bins[0] == int((len(y) / 50) ** (1 / nonzero)) > paper.grid_.bins[0]
+    assert set(relevant.dims_) == {"x", "y"}
+    # Finer cells hug the edge: more of the truly safe square, still not the edge itself.
+    centre_edge = _points(x=[0.0, 0.35, 0.27], y=[0.0, 0.0, 0.0])
+    assert list(relevant.predict(centre_edge)[:2]) == [True, False]
+    assert relevant.region_.volume() > paper.region_.volume()
+
+
+def test_relevant_grid_needs_all_samples_first(plain):
+    task, X, y = plain
+    with pytest.raises(SbaesValueError, match="cannot use grid='relevant'"):
+        FindHist(parameters=P4, grid="relevant").partial_fit(X[:1000], y[:1000], task.limits,
+                                                             n_samples=len(y))
