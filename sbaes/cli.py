@@ -122,16 +122,23 @@ def _label_args(parser: argparse.ArgumentParser) -> None:
     _label_options(parser)
 
 
-@verb("label", "simulate random releases and label them by the postconditions", _label_args)
-def _label(args: argparse.Namespace) -> int:
-    from sbaes.io.experiments import load_setup
-    from sbaes.pipeline import label_step, run_dir_for
+def _label_into(setup, run_dir: Path, args: argparse.Namespace) -> None:
+    """Label with the command line's options and print the summary line."""
+    from sbaes.pipeline import label_step
 
-    setup = load_setup(args.simulation)
-    run_dir = run_dir_for(setup, args.out)
     summary = label_step(setup, run_dir, samples=args.samples, seed=args.seed,
                          workers=args.workers, executor=args.executor, address=args.address)
     print(summary.line())
+
+
+@verb("label", "simulate random releases and label them by the postconditions", _label_args)
+def _label(args: argparse.Namespace) -> int:
+    from sbaes.io.experiments import load_setup
+    from sbaes.pipeline import run_dir_for
+
+    setup = load_setup(args.simulation)
+    run_dir = run_dir_for(setup, args.out)
+    _label_into(setup, run_dir, args)
     print(f"samples in {run_dir / 'samples'}")
     return 0
 
@@ -211,15 +218,13 @@ def _run_args(parser: argparse.ArgumentParser) -> None:
 @verb("run", "describe, limits, label, learn and export in one go, resuming what exists", _run_args)
 def _run(args: argparse.Namespace) -> int:
     from sbaes.io.experiments import load_setup
-    from sbaes.pipeline import ensure_description, label_step, learn_step, run_dir_for
+    from sbaes.pipeline import ensure_description, learn_step, run_dir_for
 
     setup = load_setup(args.simulation)
     run_dir = run_dir_for(setup, args.out)
     description = ensure_description(setup, run_dir)
     print(f"{setup.experiment.name}: example ends in " + ", ".join(description.end))
-    summary = label_step(setup, run_dir, samples=args.samples, seed=args.seed,
-                         workers=args.workers, executor=args.executor, address=args.address)
-    print(summary.line())
+    _label_into(setup, run_dir, args)
     code = _learn_report(learn_step(setup, run_dir, _options(args)), run_dir)
     from sbaes.export import export_all
     from sbaes.plot import plot_run
