@@ -2,8 +2,9 @@
 
 ``label_chunk`` is the labeller the sample store's orchestration calls for each
 chunk (in-process, in a process pool or on Ray).  It reloads the experiment
-once per process, draws the chunk's states from its seed, runs them through a
-fresh batched engine, and labels the end states with one clingo solve.
+once per process, draws the chunk's states from its seed (and, under an
+uncertainty model, each release's perturbation from its own stream), runs them
+through a fresh batched engine, and labels the end states with one clingo solve.
 """
 from __future__ import annotations
 
@@ -16,6 +17,7 @@ import pyarrow as pa
 
 from sbaes.io.experiments import Setup, load_setup
 from sbaes.logic.postconditions import Postcondition
+from sbaes.model.uncertainty import PERTURBATION_STREAM, Nominal, Uncertainty, draw
 from sbaes.sampling.sampler import ChunkTask
 from sbaes.sampling.schema import result_table
 from sbaes.sim.engine import BatchEngine, EngineSettings
@@ -28,6 +30,7 @@ class LabelConfig:
     simulation: str                       # path of simulations/<experiment>.yaml
     end_atoms: tuple[str, ...]            # the example's end sentence
     engine: EngineSettings = field(default_factory=EngineSettings)
+    uncertainty: Uncertainty | None = None   # None: the nominal world
 
 
 @lru_cache(maxsize=8)
@@ -48,9 +51,20 @@ class ChunkTiming:
 LAST_TIMING = ChunkTiming()  # of the last chunk in this process, for the benchmark
 
 
+def perturbations_for(config: LabelConfig, seed: int, key: tuple[int, ...],
+                      ids: np.ndarray) -> np.ndarray | None:
+    """The applied perturbations of releases ``ids`` of stream ``(seed, key)`` (None: nominal)."""
+    if config.uncertainty is None:
+        return None
+    setup, _ = _context(config.simulation, config.end_atoms)
+    exp = setup.experiment
+    return draw(config.uncertainty, Nominal.of(setup.world, exp.object, exp.target), seed, key, ids)
+
+
 def label_states(config: LabelConfig, size: str | float, states: np.ndarray,
-                 ids: np.ndarray | None = None):
-    """Simulate and label releasing states; returns (labels, BatchResult, failures)."""
+                 ids: np.ndarray | None = None, perturbation: np.ndarray | None = None):
+    """Simulate and label releasing states (each with its perturbation, if given);
+    returns (labels, BatchResult, failures)."""
     setup, post = _context(config.simulation, config.end_atoms)
     exp = setup.experiment
     settings = config.engine
@@ -61,7 +75,7 @@ def label_states(config: LabelConfig, size: str | float, states: np.ndarray,
     t0 = time.perf_counter()
     with BatchEngine(setup.world, exp.scene, exp.object, size, settings,
                      max_time=exp.max_time, target=exp.target, clutter=exp.clutter) as engine:
-        result = engine.run(states)
+        result = engine.run(states, perturbation)
         scene = engine.scene_state()
     t1 = time.perf_counter()
     labels, failures = post.check(result.end_states, scene,
@@ -80,5 +94,8 @@ def label_chunk(task: ChunkTask) -> pa.Table:
     """The labeller for one chunk: the store's result table."""
     config: LabelConfig = task.config
     states = task.states()
-    labels, result, _ = label_states(config, task.size, states, task.sample_ids())
-    return result_table(task, states, labels, result.final, result.settle_time, result.status)
+    ids = task.sample_ids()
+    perturbation = perturbations_for(config, task.seed, (PERTURBATION_STREAM, task.size_index), ids)
+    labels, result, _ = label_states(config, task.size, states, ids, perturbation)
+    return result_table(task, states, labels, result.final, result.settle_time, result.status,
+                        perturbation)

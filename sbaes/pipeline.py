@@ -100,9 +100,12 @@ def _jsonable(value: Any) -> Any:
 
 
 def label_config_hash(setup: Setup, post: Postcondition, engine: EngineSettings) -> dict:
-    """Everything besides limits and seed that changes a label."""
+    """Everything besides limits and seed that changes a label (the uncertainty model
+    only when there is one, so nominal stores keep their hash)."""
     world, exp = setup.world, setup.experiment
+    extra = {} if exp.uncertainty is None else {"uncertainty": exp.uncertainty.to_dict()}
     return _jsonable({
+        **extra,
         "labeller": LABELLER_VERSION,
         "physics": world.physics,
         "object": world.objects[exp.object],
@@ -126,7 +129,7 @@ def label_step(setup: Setup, run_dir: Path, *, samples: int, seed: int = 0, work
     post = postcondition(setup, description)
     config = LabelConfig(simulation=str(Path(setup.experiment.source).resolve()),
                          end_atoms=required_end_atoms(setup.experiment, description.end),
-                         engine=engine)
+                         engine=engine, uncertainty=setup.experiment.uncertainty)
     with make_executor(executor, workers, address) as pool:
         return label_run(run_dir, run_id=setup.experiment.name, experiment=setup.experiment.name,
                          limits_by_size=limits, samples_per_size=samples, seed=seed,
@@ -197,7 +200,8 @@ def learn_step(setup: Setup, run_dir: Path, options: LearnOptions = LearnOptions
     geometries = world.sizes(exp.object)
     extents = held_out_extents(*(geometries[s].largest_extent for s in SIZE_CATEGORIES))
     config = LabelConfig(simulation=str(Path(exp.source).resolve()),
-                         end_atoms=required_end_atoms(exp, description.end), engine=engine)
+                         end_atoms=required_end_atoms(exp, description.end), engine=engine,
+                         uncertainty=exp.uncertainty)
     validation = {}
     with make_executor(options.executor, options.workers, options.address) as pool:
         for size in SIZE_CATEGORIES:

@@ -6,10 +6,12 @@ party can re-simulate the region without sbaes.
 """
 from __future__ import annotations
 
+import dataclasses
 from typing import Any
 
 from sbaes.io.experiments import Setup
 from sbaes.logic.postconditions import Postcondition
+from sbaes.model.uncertainty import PERTURBATION_STREAM, VALIDATION_PERTURBATION_STREAM, Nominal
 from sbaes.model.world import Geometry
 from sbaes.sim.engine import EngineSettings
 
@@ -66,8 +68,14 @@ def scene_block(setup: Setup, post: Postcondition, engine: EngineSettings,
                    "rolling_friction": spec.material.rolling_friction,
                    "spinning_friction": spec.material.spinning_friction,
                    "collision_margin": phys.collision_margin, "linear_damping": 0.0,
-                   "release": "pose of the centre of mass, zero velocity; orientation "
+                   "release": "pose of the centre of mass, zero velocity (unless "
+                              "'uncertainty' perturbs it); orientation "
                               "getQuaternionFromEuler([roll, pitch, yaw])"},
+        "uncertainty": None if exp.uncertainty is None else {
+            **exp.uncertainty.to_dict(),
+            "nominal": dataclasses.asdict(Nominal.of(world, exp.object, exp.target)),
+            "streams": {"training": [PERTURBATION_STREAM, "size index (small 0, middle 1, large 2)"],
+                        "validation": [VALIDATION_PERTURBATION_STREAM, "validated size's position"]}},
         "success": {"required": list(post.required), "forbidden": list(post.forbidden),
                     "vocabulary": "sbaes/logic/programs/vocabulary.lp (docs/formats.md)",
                     "contact_tolerance": phys.contact_tolerance,

@@ -2,7 +2,9 @@
 
 Never the training samples: the states are drawn anew, uniformly inside the
 region, at each size category and at held-out sizes between small and large
-(the paper claims the intersection is safe for every graspable size).
+(the paper claims the intersection is safe for every graspable size).  Under an
+uncertainty model every validation release draws a fresh perturbation, from a
+stream no training release uses.
 """
 from __future__ import annotations
 
@@ -10,9 +12,10 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from sbaes.labeller import LabelConfig, label_states
+from sbaes.labeller import LabelConfig, label_states, perturbations_for
 from sbaes.learn.region import Region
 from sbaes.learn.validation import ValidationResult, wilson
+from sbaes.model.uncertainty import VALIDATION_PERTURBATION_STREAM
 from sbaes.model.experiment import PARAMETERS
 from sbaes.sampling.executors import Executor
 from sbaes.sampling.progress import Progress
@@ -26,10 +29,15 @@ class _Job:
     config: LabelConfig
     size: str | float
     states: np.ndarray
+    seed: int = 0
+    key: tuple[int, ...] = ()
+    ids: np.ndarray | None = None     # the releases' ids in the perturbation stream
 
 
 def _simulate(job: _Job) -> np.ndarray:
-    labels, _, _ = label_states(job.config, job.size, job.states)
+    perturbation = None if job.ids is None else \
+        perturbations_for(job.config, job.seed, job.key, job.ids)
+    labels, _, _ = label_states(job.config, job.size, job.states, perturbation=perturbation)
     return labels
 
 
@@ -54,7 +62,9 @@ def validate(region: Region, sizes: list[str | float], config: LabelConfig, *, n
         rng = np.random.default_rng(np.random.SeedSequence(seed, spawn_key=(VALIDATION_STREAM, k)))
         states = region.sample(n, rng, PARAMETERS)
         for start in range(0, n, CHUNK):
-            jobs.append((size_key(size), _Job(config, size, states[start:start + CHUNK])))
+            ids = np.arange(start, min(n, start + CHUNK)) if config.uncertainty is not None else None
+            jobs.append((size_key(size), _Job(config, size, states[start:start + CHUNK], seed,
+                                              (VALIDATION_PERTURBATION_STREAM, k), ids)))
     successes = {size_key(s): 0 for s in sizes}
     with Progress(n * len(sizes), desc=desc) as bar:
         for job, labels in executor.map_unordered(_simulate, [j for _, j in jobs]):

@@ -8,6 +8,7 @@ from pathlib import Path
 from sbaes.errors import InputError
 from sbaes.io.fields import Fields
 from sbaes.io.operators import load_operators
+from sbaes.io.uncertainty import experiment_uncertainty
 from sbaes.io.world import load_world
 from sbaes.io.yamlfile import load_yaml
 from sbaes.model.experiment import PARAMETERS, Clutter, Experiment, Release
@@ -103,7 +104,8 @@ def _experiment(f: Fields, path: Path, world: World, operators: dict[str, Operat
                                              if f.raw("orientation_tolerance", None) is not None
                                              else None),
                       clutter=clutter, keep_others=_flag(f, "keep_others", True),
-                      description=f.text("description", ""), source=str(path))
+                      description=f.text("description", ""), source=str(path),
+                      uncertainty=experiment_uncertainty(f, world.uncertainty))
 
 
 def _clutter(f: Fields, world: World, scene: list[str], released: str) -> tuple[Clutter, ...]:

@@ -6,12 +6,14 @@ from pathlib import Path
 
 from sbaes.errors import InputError
 from sbaes.io.fields import Fields
+from sbaes.io.uncertainty import read_uncertainty
 from sbaes.io.yamlfile import load_yaml
 from sbaes.model.world import (SHAPES, SYMMETRIES, Container, Geometry, Material, ObjectSpec,
                                LimitSettings, Physics, Robot, Surface, World)
 
 _NAME = re.compile(r"^[a-z][a-z0-9_]*$")
-_SECTIONS = ("physics", "floor", "surfaces", "containers", "objects", "robot", "limits")
+_SECTIONS = ("physics", "floor", "surfaces", "containers", "objects", "robot", "limits",
+             "uncertainty")
 
 
 def load_world(domain_dir: str | Path) -> World:
@@ -57,8 +59,11 @@ def load_world(domain_dir: str | Path) -> World:
                                container_margin=f.number("limits.container_margin", minimum=0.0),
                                container_clearance=f.number("limits.container_clearance",
                                                             minimum=0.0))
+    uncertainty = read_uncertainty(sections["uncertainty"][0], "uncertainty") \
+        if "uncertainty" in sections else None
     return World(surfaces=surfaces, containers=containers, objects=objects, robot=robot,
-                 physics=physics, floor=floor, limits=limits, source=str(domain_dir))
+                 physics=physics, floor=floor, limits=limits, source=str(domain_dir),
+                 uncertainty=uncertainty)
 
 
 def _named(fields: Fields, section: str, build):

@@ -6,6 +6,7 @@ from dataclasses import dataclass
 from typing import Mapping
 
 from sbaes.errors import SbaesValueError
+from sbaes.model.uncertainty import Uncertainty
 
 PARAMETERS = ("x", "y", "z", "roll", "pitch", "yaw")
 
@@ -76,3 +77,4 @@ class Experiment:
     keep_others: bool = True         # success also needs every clutter object to stay put
     description: str = ""
     source: str = ""
+    uncertainty: Uncertainty | None = None   # None: nominal physics, labels as without a model

@@ -7,6 +7,7 @@ from __future__ import annotations
 
 import math
 from dataclasses import dataclass, field
+from typing import Any
 
 import numpy as np
 
@@ -232,6 +233,7 @@ class World:
     limits: LimitSettings = LimitSettings()
     source: str = ""
     extra: dict = field(default_factory=dict)
+    uncertainty: Any = None     # the domain's default Uncertainty, opted into per experiment
 
     def body(self, name: str) -> Surface | Container:
         if name in self.surfaces:

@@ -2,7 +2,9 @@
 
 One row per release: the run and size it belongs to, its sample id, the
 releasing state, the label, the final pose, how long it took to settle, and
-how the simulation ended (``STATUSES``).
+how the simulation ended (``STATUSES``).  A run under physical uncertainty
+adds the perturbation each release ran with (``PERTURBATION_FIELDS``, the
+applied values of ``sbaes.model.uncertainty.PERTURBATION``) after those.
 """
 from __future__ import annotations
 
@@ -13,6 +15,7 @@ import pyarrow as pa
 import pyarrow.compute as pc
 
 from sbaes.errors import StoreError
+from sbaes.model.uncertainty import PERTURBATION
 from sbaes.sampling.sampler import PARAMETERS, ChunkTask
 
 STATUSES = ("ok", "timeout", "diverged", "skipped", "overlap")
@@ -28,6 +31,10 @@ RESULT_SCHEMA = pa.schema(
     + [pa.field(name, pa.float64(), nullable=False) for name in FINAL_POSE]
     + [pa.field("settle_time", pa.float32(), nullable=False),
        pa.field("status", STATUS_TYPE, nullable=False)])
+
+PERTURBATION_FIELDS = tuple(pa.field(name, pa.float64(), nullable=False) for name in PERTURBATION)
+PERTURBED_SCHEMA = pa.schema(list(RESULT_SCHEMA) + list(PERTURBATION_FIELDS))
+COLUMNS = PERTURBED_SCHEMA.names        # every column a chunk may hold
 
 _STATUS_DICTIONARY = pa.array(STATUSES, pa.string())
 
@@ -45,7 +52,8 @@ def status_array(statuses: Sequence[str] | np.ndarray | pa.Array) -> pa.Dictiona
 
 
 def result_table(task: ChunkTask, states: np.ndarray, labels: np.ndarray, final_pose: np.ndarray,
-                 settle_time: np.ndarray, status: Sequence[str] | np.ndarray) -> pa.Table:
+                 settle_time: np.ndarray, status: Sequence[str] | np.ndarray,
+                 perturbation: np.ndarray | None = None) -> pa.Table:
     """Build a chunk's result table in ``RESULT_SCHEMA`` from numpy arrays.
 
     Parameters
@@ -62,6 +70,8 @@ def result_table(task: ChunkTask, states: np.ndarray, labels: np.ndarray, final_
         (count,) seconds simulated until at rest (or until the time-out).
     status:
         (count,) one of ``STATUSES`` per release.
+    perturbation:
+        (count, len(PERTURBATION)) applied perturbation per release, or None (nominal).
     """
     n = task.count
     states = np.asarray(states, dtype=np.float64).reshape(n, len(PARAMETERS))
@@ -74,7 +84,11 @@ def result_table(task: ChunkTask, states: np.ndarray, labels: np.ndarray, final_
     columns.update({name: pa.array(final_pose[:, i]) for i, name in enumerate(FINAL_POSE)})
     columns["settle_time"] = pa.array(np.asarray(settle_time, dtype=np.float32).reshape(n))
     columns["status"] = status_array(list(status) if isinstance(status, np.ndarray) else status)
-    return pa.Table.from_pydict(columns, schema=RESULT_SCHEMA)
+    if perturbation is None:
+        return pa.Table.from_pydict(columns, schema=RESULT_SCHEMA)
+    perturbation = np.asarray(perturbation, dtype=np.float64).reshape(n, len(PERTURBATION))
+    columns.update({name: pa.array(perturbation[:, i]) for i, name in enumerate(PERTURBATION)})
+    return pa.Table.from_pydict(columns, schema=PERTURBED_SCHEMA)
 
 
 def validate_result(table: pa.Table, where: str, task: ChunkTask | None = None) -> pa.Table:
@@ -97,13 +111,20 @@ def validate_result(table: pa.Table, where: str, task: ChunkTask | None = None) 
         actual = table.schema.field(f.name).type
         if actual != f.type:
             raise fail(f.name, f"has type {actual}, expected {f.type}")
-    extra = [name for name in names if name not in RESULT_SCHEMA.names]
+    extra = [name for name in names if name not in COLUMNS]
     if extra:
-        raise fail(extra[0], f"is not part of the result schema (expected only {RESULT_SCHEMA.names})")
+        raise fail(extra[0], f"is not part of the result schema (expected only {COLUMNS})")
     if len(set(names)) != len(names):
         raise fail(next(n for n in names if names.count(n) > 1), "appears more than once")
-    table = table.select(RESULT_SCHEMA.names)
-    for name in RESULT_SCHEMA.names:
+    perturbed = any(name in PERTURBATION for name in names)
+    schema = PERTURBED_SCHEMA if perturbed else RESULT_SCHEMA
+    for f in PERTURBATION_FIELDS if perturbed else ():
+        if f.name not in names:
+            raise fail(f.name, "is missing (a perturbed chunk holds every perturbation column)")
+        if table.schema.field(f.name).type != f.type:
+            raise fail(f.name, f"has type {table.schema.field(f.name).type}, expected {f.type}")
+    table = table.select(schema.names)
+    for name in schema.names:
         if table.column(name).null_count:
             raise fail(name, f"has {table.column(name).null_count} null values")
 
@@ -131,5 +152,10 @@ def validate_result(table: pa.Table, where: str, task: ChunkTask | None = None) 
             if not np.array_equal(table.column(name).to_numpy(), states[:, i]):
                 raise fail(name, f"does not match the sampled states of {task.name}")
 
-    columns = [table.column(n).combine_chunks() for n in RESULT_SCHEMA.names[:-1]] + [status]
-    return pa.Table.from_arrays(columns, schema=RESULT_SCHEMA)
+    if perturbed:
+        values = np.column_stack([table.column(n).to_numpy() for n in PERTURBATION])
+        if not np.isfinite(values).all():
+            raise fail(PERTURBATION[int(np.nonzero(~np.isfinite(values).all(0))[0][0])],
+                       "must hold finite numbers")
+    columns = [table.column(n).combine_chunks() if n != "status" else status for n in schema.names]
+    return pa.Table.from_arrays(columns, schema=schema)

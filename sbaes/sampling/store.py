@@ -36,7 +36,7 @@ import pyarrow.parquet as pq
 
 from sbaes.errors import SbaesValueError, StoreError
 from sbaes.sampling.sampler import SIZES, ChunkTask, size_index
-from sbaes.sampling.schema import RESULT_SCHEMA, STATUSES, validate_result
+from sbaes.sampling.schema import COLUMNS, PERTURBED_SCHEMA, RESULT_SCHEMA, STATUSES, validate_result
 
 try:
     import fcntl
@@ -458,9 +458,9 @@ class SampleStore:
         self._require()
         if columns is not None:
             columns = list(columns)
-            unknown = [c for c in columns if c not in RESULT_SCHEMA.names]
+            unknown = [c for c in columns if c not in COLUMNS]
             if unknown:
-                raise SbaesValueError(f"The columns must be among {RESULT_SCHEMA.names}. Got {unknown} instead.")
+                raise SbaesValueError(f"The columns must be among {list(COLUMNS)}. Got {unknown} instead.")
         for record in self.records(size):
             path = self.root / record.file
             try:
@@ -477,7 +477,7 @@ class SampleStore:
         """All chunks of one size as one table (sample ids ascending)."""
         tables = list(self.iter_chunks(size, columns))
         if not tables:
-            schema = RESULT_SCHEMA if columns is None else pa.schema([RESULT_SCHEMA.field(c) for c in columns])
+            schema = RESULT_SCHEMA if columns is None else pa.schema([PERTURBED_SCHEMA.field(c) for c in columns])
             return schema.empty_table()
         return pa.concat_tables(tables)
 

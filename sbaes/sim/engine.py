@@ -11,6 +11,15 @@ past the target, or come down beside a container) or timed out, and the next
 release is spawned into it at once.  The fall from the releasing state to just
 above the highest body beneath it is computed ahead, with the integrator's own
 semi-implicit Euler steps, and simulated from there.
+
+A release may carry a perturbation (``sbaes.model.uncertainty``): a pose
+offset, an initial velocity, and the friction and restitution of the target
+and of the object and the object's density, set on that cell's bodies just
+before the release spawns.  An initial linear velocity is part of the fall
+computed ahead (each axis by the same update Bullet makes); a spinning release
+is simulated from the gripper on, as Bullet's angular damping and gyroscopic
+term are not worth repeating bit for bit.  Without a perturbation nothing of
+this runs and the labels are those of the nominal world.
 """
 from __future__ import annotations
 
@@ -20,6 +29,8 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
+from sbaes.errors import SbaesValueError
+from sbaes.model.uncertainty import ANGULAR_VELOCITY, LINEAR_VELOCITY, PERTURBATION, POSE_ERROR
 from sbaes.model.world import Geometry, World
 from sbaes.sim._bullet import pybullet as bullet
 from sbaes.sim.physics import Physics, quaternion, tilt
@@ -89,6 +100,7 @@ class BatchEngine:
         self.window_checks = max(WINDOW_PARTS,
                                  round(phys.rest_window / (self.check_steps * self.time_step)))
         self.radius = self.geometry.half_diagonal
+        self.mass = self.spec.mass(self.geometry)
         self.target = target
         self._build(scene, clutter)
 
@@ -103,10 +115,12 @@ class BatchEngine:
         self.slots: list[_Slot] = []
         self.cell_bodies: list[list[int]] = []
         self.cell_clutter: list[list[tuple[str, int, tuple, tuple]]] = []
+        self.cell_target: list[int | None] = []
         for c in range(self.settings.cells):
             group = 1 << c
             self.cell_bodies.append([])
             self.cell_clutter.append([])
+            self.cell_target.append(None)
             for name in scene:
                 if name in world.surfaces:
                     s = world.surfaces[name]
@@ -119,6 +133,8 @@ class BatchEngine:
                 ph.filter_collisions(body, group, group)
                 self.names[body] = name
                 self.cell_bodies[c].append(body)
+                if name == self.target:
+                    self.cell_target[c] = body
                 if c == 0:
                     lo, hi = ph.aabb(body)
                     self.static_boxes.append((name, np.asarray(lo), np.asarray(hi)))
@@ -137,7 +153,7 @@ class BatchEngine:
                     lo, hi = ph.aabb(body)
                     self.static_boxes.append((item.name, np.asarray(lo), np.asarray(hi)))
             obj = ph.add_object(self.geometry, (0, 0, 100.0 + c), (0, 0, 0, 1),
-                                mass=self.spec.mass(self.geometry), material=self.spec.material,
+                                mass=self.mass, material=self.spec.material,
                                 margin=world.physics.collision_margin)
             ph.filter_collisions(obj, group, group | FLOOR_GROUP)
             self.names[obj] = self.spec.name
@@ -166,23 +182,38 @@ class BatchEngine:
         return SimState(0.0, self.spec.name, bodies, (), None, 0.0, cavities=dict(self.cavities))
 
     # -- planning a release -------------------------------------------------------
-    def _ground(self, xy: np.ndarray) -> np.ndarray:
-        """Highest static top under each release's bounding disk (the floor: 0)."""
+    def _ground(self, xy: np.ndarray, radius: np.ndarray | float) -> np.ndarray:
+        """Highest static top under each release's disk of ``radius`` (the floor: 0)."""
         ground = np.zeros(len(xy))
         for _, lo, hi in self.static_boxes:
             dx = np.maximum(np.maximum(lo[0] - xy[:, 0], xy[:, 0] - hi[0]), 0.0)
             dy = np.maximum(np.maximum(lo[1] - xy[:, 1], xy[:, 1] - hi[1]), 0.0)
-            over = dx * dx + dy * dy < self.radius * self.radius
+            over = dx * dx + dy * dy < radius * radius
             ground = np.where(over, np.maximum(ground, hi[2]), ground)
         return ground
 
-    def _free_fall(self, z0: np.ndarray, ground: np.ndarray):
-        """Steps of unobstructed fall, and the height and speed after them.
+    def _reach(self, z0: np.ndarray, velocity: np.ndarray) -> np.ndarray:
+        """Bounding radius of each release's whole fall to the floor: drifting sideways
+        at its initial horizontal speed, the object stays within this of its start."""
+        drift = np.hypot(velocity[:, 0], velocity[:, 1])
+        if not drift.any():
+            return np.full(len(z0), self.radius)
+        g = -self.gravity_z
+        vz = velocity[:, 2]
+        height = np.maximum(z0 - self.radius, 0.0)
+        # The continuous fall lasts longest; Bullet's semi-implicit steps land sooner.
+        t = (vz + np.sqrt(vz * vz + 2.0 * g * height)) / g if g > 0 else np.full(len(z0), self.max_time)
+        return self.radius + drift * np.minimum(t, self.max_time) + 1e-6
 
-        The loop repeats Bullet's update (v += g dt; z += v dt) in the same
-        float64 operations, so the hand-over is the state Bullet would reach."""
+    def _free_fall(self, xy0: np.ndarray, z0: np.ndarray, velocity: np.ndarray, ground: np.ndarray):
+        """Steps of unobstructed fall, and the position and vertical speed after them.
+
+        The loop repeats Bullet's update (v += g dt; p += v dt, the horizontal
+        velocity constant as the object has no damping) in the same float64
+        operations, so the hand-over is the state Bullet would reach."""
         dt, g = self.time_step, self.gravity_z
-        z, v = z0.copy(), np.zeros_like(z0)
+        xy, z, v = xy0.copy(), z0.copy(), velocity[:, 2].copy()
+        vxy = velocity[:, :2]
         steps = np.zeros(len(z0), dtype=np.int64)
         stop = ground + self.radius + FALL_MARGIN
         active = z > stop
@@ -192,24 +223,39 @@ class BatchEngine:
             go = active & (z_next > stop)
             z = np.where(go, z_next, z)
             v = np.where(go, v_next, v)
+            xy = np.where(go[:, None], xy + vxy * dt, xy)
             steps += go
             active = go
-        return steps, z, v
+        return steps, xy, z, v
 
     # -- running ------------------------------------------------------------------
-    def run(self, states: np.ndarray) -> BatchResult:
-        """Simulate each releasing state (rows x y z roll pitch yaw) to its end."""
+    def run(self, states: np.ndarray, perturbation: np.ndarray | None = None) -> BatchResult:
+        """Simulate each releasing state (rows x y z roll pitch yaw) to its end.
+
+        ``perturbation``: per release the applied values in ``PERTURBATION`` order
+        (pose offset, initial velocity, materials); ``None`` is the nominal world."""
         states = np.asarray(states, dtype=np.float64)
         n = len(states)
+        linear = angular = np.zeros((n, 3))
+        if perturbation is not None:
+            perturbation = np.asarray(perturbation, dtype=np.float64)
+            if perturbation.shape != (n, len(PERTURBATION)) or not np.isfinite(perturbation).all():
+                raise SbaesValueError(f"a perturbation must be a finite ({n}, {len(PERTURBATION)}) "
+                                      f"array; got shape {perturbation.shape}")
+            states = states + perturbation[:, POSE_ERROR]
+            linear, angular = perturbation[:, LINEAR_VELOCITY], perturbation[:, ANGULAR_VELOCITY]
         final = np.zeros((n, 7))
         settle_time = np.zeros(n)
         status = ["ok"] * n
         end_states: list[SimState | None] = [None] * n
-        ground = self._ground(states[:, :2])
+        ground = self._ground(states[:, :2], self._reach(states[:, 2], linear))
+        start = states[:, :3].copy()
+        v_start = linear.copy()
+        steps = np.zeros(n, np.int64)
         if self.settings.free_fall:
-            steps, z_start, v_start = self._free_fall(states[:, 2], ground)
-        else:
-            steps, z_start, v_start = np.zeros(n, np.int64), states[:, 2].copy(), np.zeros(n)
+            ahead = ~np.any(angular != 0.0, axis=1)    # a spinning release is simulated throughout
+            k, xy, z, vz = self._free_fall(start[ahead, :2], start[ahead, 2], linear[ahead], ground[ahead])
+            steps[ahead], start[ahead, :2], start[ahead, 2], v_start[ahead, 2] = k, xy, z, vz
         queue = deque()
         for i in range(n):
             if self.settings.skip_misses and ground[i] == 0.0:
@@ -235,7 +281,9 @@ class BatchEngine:
                     status[i] = "overlap"
                     final[i] = (x, y, states[i, 2], *orn)
                     continue
-                ph.reset_pose(slot.body, (x, y, z_start[i]), orn, (0.0, 0.0, v_start[i]))
+                if perturbation is not None:
+                    self._set_materials(cell, perturbation[i])
+                ph.reset_pose(slot.body, tuple(start[i]), orn, tuple(v_start[i]), tuple(angular[i]))
                 slot.index = i
                 slot.start_step = ph.steps - int(steps[i])
                 slot.speeds = deque(maxlen=self.window_checks)
@@ -267,7 +315,26 @@ class BatchEngine:
                 if spawn(cell):
                     still.append(cell)
             busy = still
+        if perturbation is not None:
+            for cell in range(len(self.slots)):
+                self._set_materials(cell, None)
         return BatchResult(final, settle_time, status, end_states)
+
+    def _set_materials(self, cell: int, values: np.ndarray | None) -> None:
+        """A release's target and object materials and mass in ``cell`` (None: nominal)."""
+        ph, spec = self.physics, self.spec
+        target = self.cell_target[cell]
+        if values is None:
+            if target is not None:
+                m = self.world.body(self.target).material
+                ph.set_material(target, m.lateral_friction, m.restitution)
+            ph.set_material(self.slots[cell].body, spec.material.lateral_friction,
+                            spec.material.restitution, mass=self.mass)
+            return
+        if target is not None:
+            ph.set_material(target, float(values[0]), float(values[1]))
+        ph.set_material(self.slots[cell].body, float(values[2]), float(values[3]),
+                        mass=self.mass * float(values[4]) / spec.density)
 
     def _check(self, slot: _Slot) -> str | None:
         # The hot loop: pybullet is called directly to spare the wrapper's checks.

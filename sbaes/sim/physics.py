@@ -89,9 +89,19 @@ class Physics:
         self.time += n * self.time_step
         self.steps += n
 
-    def reset_pose(self, body: int, position, orientation, linear=(0, 0, 0)) -> None:
+    def reset_pose(self, body: int, position, orientation, linear=(0, 0, 0),
+                   angular=(0, 0, 0)) -> None:
         p.resetBasePositionAndOrientation(body, position, orientation, physicsClientId=self.client)
-        p.resetBaseVelocity(body, linear, (0, 0, 0), physicsClientId=self.client)
+        p.resetBaseVelocity(body, linear, angular, physicsClientId=self.client)
+
+    def set_material(self, body: int, lateral_friction: float, restitution: float,
+                     mass: float | None = None) -> None:
+        """Change a body's friction and restitution (and a dynamic body's mass, which
+        Bullet answers with the shape's inertia at that mass)."""
+        kwargs = dict(lateralFriction=lateral_friction, restitution=restitution)
+        if mass is not None:
+            kwargs["mass"] = mass
+        p.changeDynamics(body, -1, physicsClientId=self.client, **kwargs)
 
     def filter_collisions(self, body: int, group: int, mask: int) -> None:
         """Bodies collide only if each one's group meets the other's mask."""
