@@ -5,9 +5,11 @@ physics:
   solver_iterations: 10         # enough for resting dice: labels match 200 iterations (docs/experiments.md)
   # Integration step by the object's largest extent: Bullet barely resolves a
   # 5 mm die at 1/240 s (it sinks into the table and tumbles too little).
+  # Three tiers, the coarsest steps within the noise of 1/8000 s (fidelity study).
   time_steps:
-    - {up_to_extent: 0.0075, step: 0.0005}
-    - {up_to_extent: .inf, step: 0.001}
+    - {up_to_extent: 0.0075, step: 0.00025}   # 5 mm die
+    - {up_to_extent: 0.0125, step: 0.0005}    # 10 mm die
+    - {up_to_extent: .inf, step: 0.001}       # 15 mm die, pencil, crisp can
   collision_margin: 0.0002     # m, per dynamic body; Bullet's default is 1 mm
   contact_tolerance: 0.001     # m, contact points closer than this count as touching
   rest:
