@@ -1,0 +1,227 @@
+"""Diagnosis measured: failed releases with a known cause, each handed to ``diagnose``.
+
+    python bench/diagnosis.py [--json] [--n 500] [--runs DIR] [--workers 2] [--seed 0]
+
+A case starts from a release drawn uniformly inside the learned region
+``all`` (it succeeds), then moves exactly one parameter into the failing part
+of its limits, the part no box of the region reaches along that parameter
+from the start; the case is kept if the moved release fails when simulated.
+The moved parameter is the known cause.  Four kinds, a quarter of the cases
+each:
+
+- die_on_table, past the edge: x or y;
+- die_on_inclined_table, too high on the incline: z;
+- pencil_into_box, tilted into the holder's wall: roll or pitch;
+- die_on_cluttered_table, onto the clutter: x or y, moved onto the can's top
+  from a start already level with it on the other axis.
+
+Per case ``diagnose`` runs as the CLI runs it (default jittered trials).  Then:
+
+- ``cause_named``: the first violated parameter it names, repaired alone
+  (moved into its interval as the nearest repair moves it), makes the release
+  succeed in re-simulation;
+- ``repair_succeeds``: the suggested release succeeds at a rate >= the
+  region's threshold over fresh jittered trials (``--check-trials``, another
+  seed than the diagnosis used);
+- ``seconds_per_diagnosis``: wall time of ``diagnose`` per case, the workers
+  sharing the machine's cores.
+
+``--json`` prints only ``{"n", "cause_named", "repair_succeeds",
+"seconds_per_diagnosis"}``.  RUN DIR holds one run directory per experiment
+(``sbaes run`` writes ``runs/<experiment>``); ``--run NAME=DIR`` overrides one.
+"""
+from __future__ import annotations
+
+import argparse
+import json
+import sys
+import time
+from dataclasses import dataclass
+from pathlib import Path
+
+import numpy as np
+
+from sbaes.diagnosis import MARGIN, diagnose, estimate, expected_end, label_config, load_region
+from sbaes.errors import InputError
+from sbaes.io.experiments import load_setup
+from sbaes.labeller import label_states
+from sbaes.model.experiment import PARAMETERS, Release
+
+KINDS = {"die_on_table": ("past the edge", ("x", "y")),
+         "die_on_inclined_table": ("too high on the incline", ("z",)),
+         "pencil_into_box": ("tilted into the holder's wall", ("roll", "pitch")),
+         "die_on_cluttered_table": ("onto the clutter", ("x", "y"))}
+CASE_STREAM = 9_200_000
+
+
+@dataclass(frozen=True, slots=True)
+class Job:
+    experiment: str
+    run_dir: str
+    count: int
+    seed: int
+    index: int
+    check_trials: int
+
+
+def _free_part(region, start: np.ndarray, j: int) -> list[tuple[float, float]]:
+    """Intervals of parameter j's limits no box of ``region`` reaches from ``start``."""
+    p = PARAMETERS[j]
+    lo, hi = region.limits[p]
+    if p not in region.dims:
+        return []
+    covered = []
+    for box in region.boxes:
+        if all(box[d][0] <= start[PARAMETERS.index(d)] <= box[d][1] for d in region.dims if d != p):
+            covered.append(box[p])
+    out, at = [], lo
+    for a, b in sorted(covered):
+        if a > at:
+            out.append((at, a))
+        at = max(at, b)
+    if at < hi:
+        out.append((at, hi))
+    return [(a, b) for a, b in out if b - a > 1e-6]
+
+
+def _cases(setup, region, rng, count, config, size="middle"):
+    """``count`` failing releases with their known cause, as (Release, parameter)."""
+    name = setup.experiment.name
+    causes = KINDS[name][1]
+    out = []
+    while len(out) < count:
+        want = 4 * (count - len(out)) + 8
+        starts = region.sample(want, rng, PARAMETERS)
+        moved, cause = [], []
+        for s in starts:
+            j = PARAMETERS.index(causes[int(rng.integers(len(causes)))])
+            if name == "die_on_cluttered_table":
+                can = setup.experiment.clutter[0]
+                radius = setup.world.objects[can.object].geometry.radius
+                other = 1 - j                                   # x <-> y
+                if abs(s[other] - can.position[other]) > 0.6 * radius:
+                    continue                                    # not level with the can
+                s = s.copy()
+                s[j] = can.position[j] + rng.uniform(-0.6, 0.6) * radius
+                if region.contains(s[None], PARAMETERS)[0]:
+                    continue                                    # the region says it is safe
+            else:
+                parts = _free_part(region, s, j)
+                if not parts:
+                    continue
+                widths = np.array([b - a for a, b in parts])
+                a, b = parts[int(rng.choice(len(parts), p=widths / widths.sum()))]
+                s = s.copy()
+                s[j] = rng.uniform(a, b)
+            moved.append(s)
+            cause.append(PARAMETERS[j])
+        if not moved:
+            continue
+        labels, _, _ = label_states(config, size, np.array(moved))
+        out += [(Release(*m), c) for m, c, y in zip(moved, cause, labels) if y == -1]
+    return out[:count]
+
+
+def _repair_alone(d, release: Release, parameter: str) -> Release:
+    """The release with only ``parameter`` moved into its violated interval (nearest repair)."""
+    v = next(v for v in d.region.violations if v.parameter == parameter)
+    lo, hi = v.interval
+    margin = min(MARGIN[parameter], (hi - lo) / 2)
+    values = release.as_dict()
+    values[parameter] = lo + margin if v.shift > 0 else hi - margin
+    return Release.from_mapping(values)
+
+
+def run_job(job: Job) -> list[dict]:
+    setup = load_setup(job.experiment)
+    run_dir = Path(job.run_dir)
+    file = load_region(setup, run_dir)
+    config = label_config(setup, expected_end(setup, run_dir))
+    rng = np.random.default_rng(np.random.SeedSequence(job.seed, spawn_key=(CASE_STREAM, job.index)))
+    threshold = float(file.document.get("threshold", 0.9))
+    records = []
+    for k, (release, cause) in enumerate(_cases(setup, file.all, rng, job.count, config)):
+        t0 = time.perf_counter()
+        d = diagnose(setup, release, "middle", run_dir, seed=job.seed + k)
+        seconds = time.perf_counter() - t0
+        named = d.region.violations[0].parameter if d.region and d.region.violations else None
+        cause_ok = False
+        if named is not None:
+            labels, _, _ = label_states(config, "middle",
+                                        np.array([_repair_alone(d, release, named).as_tuple()]))
+            cause_ok = bool(labels[0] == 1)
+        s = d.suggestion
+        repair_ok = False
+        if s is not None:
+            check = estimate(config, "middle", s.release, job.check_trials,
+                             np.random.default_rng([job.seed, job.index, k, 1]))
+            repair_ok = check.rate >= threshold
+        records.append({"experiment": job.experiment, "cause": cause, "named": named,
+                        "cause_named": cause_ok, "repair_succeeds": repair_ok,
+                        "seconds": seconds, "release": release.as_dict(),
+                        "suggestion": None if s is None else s.release.as_dict()})
+    return records
+
+
+def main() -> int:
+    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser.add_argument("--n", type=int, default=500, help="cases (a quarter per experiment)")
+    parser.add_argument("--runs", default="runs", help="folder with one run directory per experiment")
+    parser.add_argument("--run", action="append", default=[], metavar="NAME=DIR")
+    parser.add_argument("--workers", type=int, default=2)
+    parser.add_argument("--seed", type=int, default=0)
+    parser.add_argument("--check-trials", type=int, default=200)
+    parser.add_argument("--json", action="store_true")
+    parser.add_argument("--dump", help="write every case's record (JSON) to this file")
+    args = parser.parse_args()
+    if args.n < len(KINDS):
+        parser.error(f"--n must be >= {len(KINDS)}")
+    dirs = {name: Path(args.runs) / name for name in KINDS}
+    for item in args.run:
+        name, sep, path = item.partition("=")
+        if not sep or name not in KINDS:
+            parser.error(f"--run expects NAME=DIR with NAME one of {', '.join(KINDS)}")
+        dirs[name] = Path(path)
+    for name, d in dirs.items():
+        if not (d / "safe_region.json").is_file():
+            print(f"error: {d}: no safe_region.json; make it with 'sbaes run {name} --samples "
+                  f"10000 --out {d}'", file=sys.stderr)
+            return 2
+    per = [args.n // len(KINDS) + (i < args.n % len(KINDS)) for i in range(len(KINDS))]
+    jobs, index = [], 0
+    for (name, d), count in zip(dirs.items(), per):
+        for start in range(0, count, 25):
+            jobs.append(Job(name, str(d), min(25, count - start), args.seed, index, args.check_trials))
+            index += 1
+    from sbaes.sampling.executors import make_executor
+    records = []
+    try:
+        with make_executor("local", args.workers) as pool:
+            for _, out in pool.map_unordered(run_job, jobs):
+                records += out
+    except InputError as exc:
+        print(f"error: {exc}", file=sys.stderr)
+        return 2
+    if args.dump:
+        Path(args.dump).write_text(json.dumps(records, indent=1) + "\n", encoding="utf-8")
+    n = len(records)
+    result = {"n": n,
+              "cause_named": sum(r["cause_named"] for r in records) / n,
+              "repair_succeeds": sum(r["repair_succeeds"] for r in records) / n,
+              "seconds_per_diagnosis": sum(r["seconds"] for r in records) / n}
+    if not args.json:
+        by = {}
+        for r in records:
+            e = by.setdefault(r["experiment"], {"n": 0, "cause_named": 0, "repair_succeeds": 0,
+                                                "named_is_injected": 0})
+            e["n"] += 1
+            e["cause_named"] += r["cause_named"]
+            e["repair_succeeds"] += r["repair_succeeds"]
+            e["named_is_injected"] += r["named"] == r["cause"]
+        print(json.dumps(by, indent=2), file=sys.stderr)
+    print(json.dumps(result, indent=2))
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())

@@ -1,0 +1,134 @@
+"""How much physical uncertainty costs: the nominal and the robust region side by side.
+
+    python bench/uncertainty_cost.py [EXPERIMENT ...] [--samples 10000] [--validate 2000]
+                                     [--workers 2] [--out runs/uncertainty] [--json]
+
+Per experiment: label and learn once in the nominal world and once under the
+domain's default uncertainty model (``domain/uncertainty.yaml``), same seed and
+sample count.  Reports for each region (the intersection over sizes) its size
+(share of the common limits), its recall (share of each store's successes it
+holds, per size, pooled), the IoU of the two, the validation of each in its own
+world, and the nominal region validated under perturbed physics (fresh
+releases, fresh perturbations).  A run directory that already holds the
+samples is reused (the store resumes).
+"""
+from __future__ import annotations
+
+import argparse
+import dataclasses
+import json
+import sys
+import time
+from pathlib import Path
+
+import numpy as np
+
+from sbaes.io.experiments import load_setup
+from sbaes.io.safe_region import load_safe_region
+from sbaes.labeller import LabelConfig
+from sbaes.logic.postconditions import required_end_atoms
+from sbaes.model.experiment import PARAMETERS
+from sbaes.model.world import SIZE_CATEGORIES
+from sbaes.pipeline import LearnOptions, ensure_description, label_step, learn_step
+from sbaes.sampling.executors import make_executor
+from sbaes.sampling.store import SampleStore
+from sbaes.validate import held_out_extents, pooled, validate
+
+EXPERIMENTS = ("die_on_table", "die_on_inclined_table", "pencil_into_box")
+
+
+def _recall(region, run_dir: Path) -> float:
+    store = SampleStore(run_dir)
+    inside = positives = 0
+    for size in SIZE_CATEGORIES:
+        for table in store.iter_chunks(size, list(PARAMETERS) + ["label"]):
+            X = np.column_stack([table.column(p).to_numpy() for p in PARAMETERS])
+            pos = table.column("label").to_numpy() == 1
+            positives += int(pos.sum())
+            inside += int(region.contains(X[pos], PARAMETERS).sum())
+    return inside / positives if positives else float("nan")
+
+
+def _iou(a, b) -> float:
+    union = (a | b).volume()
+    return (a & b).volume() / union if union > 0 else float("nan")
+
+
+def _brief(validation: dict) -> dict:
+    return {k: validation[k] for k in ("n", "success_rate", "wilson95", "passed")}
+
+
+def measure(name: str, args) -> dict:
+    nominal = load_setup(name)
+    model = nominal.world.uncertainty
+    robust = dataclasses.replace(nominal, experiment=dataclasses.replace(nominal.experiment,
+                                                                         uncertainty=model))
+    options = LearnOptions(validation_samples=args.validate, workers=args.workers, seed=args.seed)
+    out = {"samples_per_size": args.samples, "validation_samples": args.validate}
+    dirs, files = {}, {}
+    for kind, setup in (("nominal", nominal), ("robust", robust)):
+        run_dir = Path(args.out) / name / kind
+        t0 = time.perf_counter()
+        label_step(setup, run_dir, samples=args.samples, seed=args.seed, workers=args.workers,
+                   progress=False)
+        t1 = time.perf_counter()
+        learn_step(setup, run_dir, options)
+        dirs[kind], files[kind] = run_dir, load_safe_region(run_dir / "safe_region.json")
+        out[kind] = {"label_seconds": round(t1 - t0, 1),
+                     "learn_and_validate_seconds": round(time.perf_counter() - t1, 1)}
+    for kind in ("nominal", "robust"):
+        region = files[kind].all
+        out[kind].update({
+            "size": region.fraction(),
+            "recall_of_nominal_successes": _recall(region, dirs["nominal"]),
+            "recall_of_perturbed_successes": _recall(region, dirs["robust"]),
+            "success_rate_of_store": {
+                s: files[kind].document["samples"][s] and _rate(dirs[kind], s) for s in SIZE_CATEGORIES},
+            "validated_in_own_world": _brief(files[kind].document["validation"]["all"])})
+    out["iou"] = _iou(files["nominal"].all, files["robust"].all)
+
+    exp, world = nominal.experiment, nominal.world
+    description = ensure_description(nominal, dirs["nominal"])
+    config = LabelConfig(simulation=str(Path(exp.source).resolve()),
+                         end_atoms=required_end_atoms(exp, description.end), uncertainty=model)
+    geometries = world.sizes(exp.object)
+    sizes = [*SIZE_CATEGORIES, *held_out_extents(*(geometries[s].largest_extent
+                                                    for s in SIZE_CATEGORIES))]
+    with make_executor("local", args.workers) as pool:
+        perturbed = pooled(validate(files["nominal"].all, sizes, config, n=args.validate,
+                                    threshold=options.threshold, seed=args.seed + 11,
+                                    executor=pool, desc="nominal region, perturbed physics"),
+                           options.threshold)
+    out["nominal_under_perturbation"] = {**_brief(perturbed),
+                                         "failure_rate": 1 - perturbed["success_rate"]}
+    return out
+
+
+def _rate(run_dir: Path, size: str) -> float:
+    labels = np.concatenate([t.column("label").to_numpy()
+                             for t in SampleStore(run_dir).iter_chunks(size, ["label"])])
+    return float(np.mean(labels == 1))
+
+
+def main() -> int:
+    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser.add_argument("experiments", nargs="*", default=list(EXPERIMENTS))
+    parser.add_argument("--samples", type=int, default=10_000)
+    parser.add_argument("--validate", type=int, default=2000)
+    parser.add_argument("--workers", type=int, default=2)
+    parser.add_argument("--seed", type=int, default=0)
+    parser.add_argument("--out", default="runs/uncertainty")
+    parser.add_argument("--json", action="store_true")
+    args = parser.parse_args()
+    results = {}
+    for name in args.experiments:
+        results[name] = measure(name, args)
+        if not args.json:
+            print(name, json.dumps(results[name], indent=2), file=sys.stderr)
+    print(json.dumps({"model": load_setup(args.experiments[0]).world.uncertainty.to_dict()["ranges"],
+                      "experiments": results}, indent=2))
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())

@@ -1,0 +1,230 @@
+"""The learned safe region for planners written in Python (PDDLStream, unified-planning, an executive).
+
+    from sbaes.export.certified import CertifiedRegion
+    region = CertifiedRegion.load("runs/die_on_table/safe_region.json")
+    region.contains(pose, 0.01)          # pose: world x y z roll pitch yaw of the centre; size: m
+    region.lower_bound(pose, 0.01)       # certified success probability there (0 outside)
+    region.draw(0.01, 5, seed=1)         # five certified releases (world poses) for that size
+
+A size is the object's largest extent in metres (or a category name: small,
+middle, large).  The region ``all`` of the document holds for every graspable
+size between small and large, so a size outside that range is never contained.
+
+The lower bound is what validation measured, not a pointwise model: the 95 %
+Wilson lower bound of fresh releases simulated inside the region (under the
+document's uncertainty model, if it has one).  At a category size it is that
+category's own validation of the intersection; between categories, the
+smallest over the categories and held-out sizes validated.
+
+Poses are in the world frame.  A document with a ``frame`` block (releasing
+states in the target's frame) is converted with ``sbaes.model.frame``; without
+one, parameters and world poses coincide.
+"""
+from __future__ import annotations
+
+from collections.abc import Iterator, Mapping
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+from sbaes.errors import SbaesValueError
+from sbaes.io.safe_region import SafeRegionFile, load_safe_region
+from sbaes.model.experiment import PARAMETERS
+from sbaes.model.uncertainty import Uncertainty
+from sbaes.model.world import SIZE_CATEGORIES, Geometry
+
+_SIZE_TOLERANCE = 1e-9   # m: a size given as the category's extent rounds to it
+
+
+def _pose_array(pose: Any) -> np.ndarray:
+    """One pose (mapping or 6 numbers) or many ((n, 6)) as an (n, 6) float array."""
+    if isinstance(pose, Mapping):
+        missing = [p for p in PARAMETERS if p not in pose]
+        if missing:
+            raise SbaesValueError(f"a pose needs {list(PARAMETERS)}; missing {missing}")
+        pose = [pose[p] for p in PARAMETERS]
+    try:
+        arr = np.asarray(pose, dtype=np.float64)
+    except (TypeError, ValueError):
+        raise SbaesValueError(f"a pose is six numbers x y z roll pitch yaw; got {pose!r}") from None
+    arr = arr.reshape(1, -1) if arr.ndim == 1 else arr
+    if arr.ndim != 2 or arr.shape[1] != len(PARAMETERS) or not np.isfinite(arr).all():
+        raise SbaesValueError(f"a pose is six finite numbers x y z roll pitch yaw; got shape {arr.shape}")
+    return arr
+
+
+class CertifiedRegion:
+    """A loaded safe_region.json, asked in world poses and concrete object sizes."""
+
+    def __init__(self, file: SafeRegionFile) -> None:
+        self.file = file
+        doc = file.document
+        self.document = doc
+        self.threshold = float(doc.get("threshold", 0.9))
+        self.experiment, self.operator = doc.get("experiment"), doc.get("operator")
+        self.object, self.target = doc.get("object"), doc.get("target")
+        scene = doc.get("scene") or {}
+        block = scene.get("uncertainty")
+        self.uncertainty = Uncertainty.from_dict(block) if block else None
+        self._middle = self._geometry(scene.get("object", {}), "middle")
+        self.extents = {s: self._geometry(scene.get("object", {}), s).largest_extent
+                        for s in SIZE_CATEGORIES}
+        self._frame = self._frame_of(doc)
+        self._bounds = self._validation_bounds(doc)
+
+    @classmethod
+    def load(cls, path: str | Path) -> "CertifiedRegion":
+        """Read and check a safe_region.json (a bad file: ``InputError`` naming file and key)."""
+        return cls(load_safe_region(path))
+
+    # -- the questions a planner asks ---------------------------------------------------
+    @property
+    def passed(self) -> bool:
+        """Whether every validation of the document reached the threshold."""
+        return all(v.get("passed", False) for v in self.document.get("validation", {}).values()) \
+            and bool(self.document.get("validation"))
+
+    def size_of(self, size: float | str) -> float:
+        """A size as the largest extent in metres (a category name is looked up)."""
+        if isinstance(size, str):
+            if size not in self.extents:
+                raise SbaesValueError(f"a size is a largest extent in m or one of "
+                                      f"{list(SIZE_CATEGORIES)}; got {size!r}")
+            return self.extents[size]
+        if isinstance(size, bool) or not isinstance(size, (int, float, np.floating)) \
+                or not np.isfinite(size) or size <= 0:
+            raise SbaesValueError(f"a size is a positive largest extent in m; got {size!r}")
+        return float(size)
+
+    def graspable(self, size: float | str) -> bool:
+        """Whether the region speaks for an object of this size at all."""
+        s = self.size_of(size)
+        return self.extents["small"] - _SIZE_TOLERANCE <= s <= self.extents["large"] + _SIZE_TOLERANCE
+
+    def contains(self, world_pose: Any, size: float | str) -> bool | np.ndarray:
+        """Whether releasing the object of ``size`` at ``world_pose`` is certified safe.
+
+        One pose gives a bool, an (n, 6) array an array of bools."""
+        poses = _pose_array(world_pose)
+        if not self.graspable(size):
+            inside = np.zeros(len(poses), dtype=bool)
+        else:
+            params = self.to_parameters(poses, size)
+            inside = self.file.all.contains(params, PARAMETERS) & self._within_limits(params)
+        return bool(inside[0]) if np.ndim(world_pose) == 1 or isinstance(world_pose, Mapping) \
+            else inside
+
+    def lower_bound(self, world_pose: Any, size: float | str) -> float | np.ndarray:
+        """The certified lower bound of the success probability at the pose (0 outside)."""
+        inside = np.atleast_1d(self.contains(world_pose, size))
+        bound = np.where(inside, self._bound_for(size) if self.graspable(size) else 0.0, 0.0)
+        return float(bound[0]) if inside.shape == (1,) and (
+            np.ndim(world_pose) == 1 or isinstance(world_pose, Mapping)) else bound
+
+    def draw(self, size: float | str, n: int, seed: int | np.random.Generator = 0) -> np.ndarray:
+        """``n`` certified releases (world poses, (n, 6)) for the object of ``size``,
+        uniform in the region."""
+        if not self.graspable(size):
+            raise SbaesValueError(f"size {self.size_of(size):g} m is outside the graspable range "
+                                  f"[{self.extents['small']:g}, {self.extents['large']:g}] m "
+                                  f"the region was learned for")
+        if self.file.all.is_empty():
+            raise SbaesValueError("the safe region is empty: there is no certified release")
+        rng = seed if isinstance(seed, np.random.Generator) else np.random.default_rng(seed)
+        params = self.file.all.sample(int(n), rng, PARAMETERS)
+        return self.to_world(params, size)
+
+    def releases(self, size: float | str, seed: int = 0) -> Iterator[dict[str, float]]:
+        """Certified releases for ``size``, one at a time, without end (seeded)."""
+        rng = np.random.default_rng(seed)
+        while True:
+            yield dict(zip(PARAMETERS, (float(v) for v in self.draw(size, 1, rng)[0])))
+
+    # -- PDDLStream's calling conventions ----------------------------------------------
+    def stream_generator(self, size: float | str, seed: int = 0):
+        """``sample-safe-release``: ``gen(o, s)`` yields lists of output tuples ``[(pose,)]``,
+        as PDDLStream's ``from_gen_fn`` expects (stream.pddl: inputs ?o ?s, output ?p)."""
+        def gen(obj: Any, target: Any) -> Iterator[list[tuple[tuple[float, ...]]]]:
+            self._check_binding(obj, target)
+            for pose in self.releases(size, seed):
+                yield [(tuple(pose[p] for p in PARAMETERS),)]
+        return gen
+
+    def stream_test(self, size: float | str):
+        """``test-safe-release``: ``test(o, s, p) -> bool`` (``from_test``); its
+        ``p_success`` is the certified lower bound, as PDDLStream's ``StreamInfo`` takes it."""
+        def test(obj: Any, target: Any, pose: Any) -> bool:
+            self._check_binding(obj, target)
+            return bool(self.contains(pose, size))
+        test.p_success = float(self._bound_for(size)) if self.graspable(size) else 0.0
+        return test
+
+    # -- internals -------------------------------------------------------------------------
+    def to_parameters(self, world_poses: np.ndarray, size: float | str) -> np.ndarray:
+        """World poses -> the document's releasing-state parameters (the frame's seam)."""
+        poses = _pose_array(world_poses)
+        return poses if self._frame is None else self._frame.from_world(poses, self._geometry_at(size))
+
+    def to_world(self, params: np.ndarray, size: float | str) -> np.ndarray:
+        params = _pose_array(params)
+        return params if self._frame is None else self._frame.to_world(params, self._geometry_at(size))
+
+    def _within_limits(self, params: np.ndarray) -> np.ndarray:
+        ok = np.ones(len(params), dtype=bool)
+        for j, p in enumerate(PARAMETERS):
+            lo, hi = self.file.limits[p]
+            ok &= (params[:, j] >= lo) & (params[:, j] <= hi)
+        return ok
+
+    def _check_binding(self, obj: Any, target: Any) -> None:
+        if str(obj) != self.object or str(target) != self.target:
+            raise SbaesValueError(f"this region certifies releases of {self.object} onto or into "
+                                  f"{self.target}; asked for {obj} and {target}")
+
+    def _bound_for(self, size: float | str) -> float:
+        s = self.size_of(size)
+        for name, extent in self.extents.items():
+            if abs(s - extent) <= _SIZE_TOLERANCE and name in self._bounds["by_size"]:
+                return self._bounds["by_size"][name]
+        return self._bounds["min"]
+
+    def _geometry_at(self, size: float | str) -> Geometry:
+        return self._middle.scaled(self.size_of(size) / self._middle.largest_extent)
+
+    @staticmethod
+    def _geometry(block: Mapping[str, Any], size: str) -> Geometry:
+        try:
+            g = block["sizes"][size]
+            if "half_extents" in g:
+                return Geometry("box", tuple(float(v) for v in g["half_extents"]))
+            r = float(g["radius"])
+            return Geometry("cylinder", (r, r, float(g["length"]) / 2))
+        except (KeyError, TypeError, ValueError):
+            raise SbaesValueError(f"safe_region.json: scene.object.sizes.{size} must give "
+                                  f"half_extents or radius and length") from None
+
+    @staticmethod
+    def _frame_of(doc: Mapping[str, Any]):
+        if "frame" not in doc:
+            return None
+        from sbaes.model.frame import Frame      # the releasing frame (format /2)
+        frame = Frame.from_dict(doc["frame"])
+        return None if frame.is_world else frame
+
+    @staticmethod
+    def _validation_bounds(doc: Mapping[str, Any]) -> dict[str, Any]:
+        entry = (doc.get("validation") or {}).get("all") or {}
+        by_size = {}
+        for name, v in (entry.get("by_size") or {}).items():
+            if isinstance(v, Mapping) and v.get("wilson95") and v.get("n"):
+                by_size[name] = float(v["wilson95"][0])
+        pooled = entry.get("wilson95")
+        floor = min(by_size.values()) if by_size else (float(pooled[0]) if pooled and
+                                                       entry.get("n") else 0.0)
+        return {"by_size": {k: v for k, v in by_size.items() if k in SIZE_CATEGORIES},
+                "min": floor}
+
+
+__all__ = ["CertifiedRegion"]
+

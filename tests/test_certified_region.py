@@ -1,0 +1,111 @@
+"""The Python API for planners: contains, the lower bound, certified draws, PDDLStream streams."""
+from __future__ import annotations
+
+import re
+
+import numpy as np
+import pytest
+
+from sbaes.errors import InputError, SbaesValueError
+from sbaes.export.certified import CertifiedRegion
+from sbaes.io.experiments import PROJECT_ROOT
+from sbaes.labeller import LabelConfig, label_states
+from sbaes.logic.postconditions import Postcondition
+from sbaes.safe_region import scene_block
+from sbaes.sim.engine import EngineSettings
+from test_export_support import die_document, write_run
+
+CENTRE = {"x": 0.0, "y": 0.0, "z": 0.76, "roll": 0.0, "pitch": 0.0, "yaw": 0.0}
+
+
+def _document(setup):
+    doc = die_document()
+    post = Postcondition.compile(setup.operator, "die", "table", ("on(die,table)",),
+                                 setup.world.physics)
+    doc["scene"] = scene_block(setup, post, EngineSettings(), {})
+    by_size = {s: {"n": 500, "success_rate": r, "wilson95": [lo, 1.0], "passed": True}
+               for s, r, lo in (("small", 0.97, 0.95), ("middle", 0.99, 0.975),
+                                ("large", 0.96, 0.94), ("0.0075", 0.98, 0.96))}
+    doc["validation"] = {"all": {"n": 2000, "success_rate": 0.975, "wilson95": [0.968, 0.98],
+                                 "passed": True, "by_size": by_size}}
+    return doc
+
+
+@pytest.fixture(scope="module")
+def region(setups, tmp_path_factory):
+    run = write_run(tmp_path_factory.mktemp("run") / "die_on_table", _document(setups["die_on_table"]))
+    return CertifiedRegion.load(run / "safe_region.json")
+
+
+def test_contains_asks_world_pose_and_size(region):
+    assert region.contains(CENTRE, 0.01) is True
+    assert region.contains(CENTRE, "small") and region.contains(CENTRE, 0.0123)
+    assert region.contains({**CENTRE, "x": 0.3}, 0.01) is False          # past every box
+    assert region.contains({**CENTRE, "z": 0.81}, 0.01) is False         # above every box
+    assert region.contains(CENTRE, 0.02) is False                        # not graspable: no promise
+    many = region.contains(np.array([[0, 0, 0.76, 0, 0, 0], [0.22, 0.05, 0.78, 0, 0, 0],
+                                     [0.22, 0.15, 0.78, 0, 0, 0]]), "middle")
+    assert many.tolist() == [True, True, False]
+
+
+def test_lower_bound_is_the_validated_one_and_zero_outside(region):
+    assert region.lower_bound(CENTRE, "middle") == 0.975
+    assert region.lower_bound(CENTRE, region.extents["large"]) == 0.94
+    assert region.lower_bound(CENTRE, 0.011) == 0.94        # between categories: the smallest
+    assert region.lower_bound({**CENTRE, "x": 0.3}, "middle") == 0.0
+    assert region.lower_bound(CENTRE, 0.02) == 0.0
+
+
+def test_draws_are_certified_seeded_and_succeed_when_simulated(region, setups):
+    poses = region.draw(0.01, 40, seed=3)
+    assert poses.shape == (40, 6) and region.contains(poses, 0.01).all()
+    assert np.array_equal(poses, region.draw(0.01, 40, seed=3))
+    assert not np.array_equal(poses, region.draw(0.01, 40, seed=4))
+    with pytest.raises(SbaesValueError, match="graspable"):
+        region.draw(0.05, 1)
+    setup = setups["die_on_table"]
+    labels, _, _ = label_states(LabelConfig(simulation=setup.experiment.source,
+                                            end_atoms=("on(die,table)", "at_rest(die)")),
+                                0.01, poses[:20])
+    assert np.mean(labels == 1) >= 0.9
+
+
+def test_streams_follow_pddlstream_conventions(region):
+    gen = region.stream_generator("middle", seed=1)("die", "table")
+    outputs = [next(gen) for _ in range(5)]
+    for batch in outputs:                           # a list of output tuples, one output: ?p
+        assert isinstance(batch, list) and len(batch) == 1 and len(batch[0]) == 1
+        pose = batch[0][0]
+        assert isinstance(pose, tuple) and len(pose) == 6
+        assert region.contains(np.array(pose), "middle")
+    assert len({b[0][0] for b in outputs}) == 5
+    test = region.stream_test("middle")
+    assert test.p_success == region.lower_bound(CENTRE, "middle")
+    assert test("die", "table", outputs[0][0][0]) is True
+    assert test("die", "table", (0.3, 0.0, 0.76, 0.0, 0.0, 0.0)) is False
+    with pytest.raises(SbaesValueError, match="pencil"):
+        next(region.stream_generator("middle")("pencil", "table"))
+    assert region.stream_test(0.05).p_success == 0.0
+
+
+def test_bad_poses_and_files_are_refused(region, tmp_path):
+    with pytest.raises(SbaesValueError, match="six"):
+        region.contains([0.0, 0.0, 0.76], 0.01)
+    with pytest.raises(SbaesValueError, match="missing"):
+        region.contains({"x": 0.0}, 0.01)
+    with pytest.raises(SbaesValueError, match="size"):
+        region.contains(CENTRE, -1.0)
+    (tmp_path / "safe_region.json").write_text("{not json")
+    with pytest.raises(InputError, match="safe_region.json"):
+        CertifiedRegion.load(tmp_path / "safe_region.json")
+
+
+def test_the_documented_example_runs(setups, tmp_path, monkeypatch):
+    text = (PROJECT_ROOT / "docs" / "planning.md").read_text(encoding="utf-8")
+    block = re.search(r"```python certified\n(.*?)```", text, re.S).group(1)
+    write_run(tmp_path / "runs" / "die_on_table", _document(setups["die_on_table"]))
+    monkeypatch.chdir(tmp_path)
+    scope: dict = {}
+    exec(compile(block, "docs/planning.md", "exec"), scope)
+    assert scope["region"].contains(scope["pose"], 0.01)
+    assert scope["p"] == scope["region"].lower_bound(scope["pose"], 0.01) > 0.9
