@@ -29,8 +29,13 @@ import numpy as np
 
 sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
 
-from sbaes.learn import (EnclosingEllipsoid, FindHist, KDESuccess, NBins,  # noqa: E402
-                         validate_predicate)
+from sbaes.learn import (  # noqa: E402
+    EnclosingEllipsoid,
+    FindHist,
+    KDESuccess,
+    NBins,
+    validate_predicate,
+)
 from sbaes.learn.synthetic import SyntheticTask  # noqa: E402
 
 THRESHOLD = 0.9

@@ -20,11 +20,17 @@ from pathlib import Path
 import numpy as np
 
 from sbaes.io.experiments import load_setup
-from sbaes.labeller import LabelConfig, label_states
-from sbaes.learn import EnclosingEllipsoid, FindHist, KDESuccess, NBins, validate_predicate
-from sbaes.model.experiment import PARAMETERS
-from sbaes.pipeline import ensure_description
+from sbaes.learn import (
+    EnclosingEllipsoid,
+    FindHist,
+    KDESuccess,
+    NBins,
+    validate_predicate,
+)
+from sbaes.model.constants import PARAMETERS
 from sbaes.sampling.store import SampleStore
+from sbaes.sampling.worker import LabelConfig, label_states
+from sbaes.stages import ensure_description
 
 THRESHOLD = 0.9
 
@@ -56,7 +62,7 @@ def main() -> int:
     config = LabelConfig(setup.experiment.source, description.end)
 
     def simulate(states):
-        return label_states(config, args.size, states)[0]
+        return label_states(config, args.size, states).labels
 
     learners = {
         "FindHist(relevant)": FindHist(threshold=THRESHOLD, grid="relevant"),

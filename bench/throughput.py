@@ -25,13 +25,12 @@ from pathlib import Path
 import numpy as np
 
 from sbaes.io.experiments import load_setup
-from sbaes.labeller import LAST_TIMING, LabelConfig, label_states
-from sbaes.pipeline import ensure_description, label_step
 from sbaes.sampling.sampler import chunk_rng, sample_uniform
-from sbaes.sampling.store import SampleStore
+from sbaes.sampling.worker import LabelConfig, label_states
 from sbaes.sim.engine import EngineSettings
 from sbaes.sim.physics import quaternion
 from sbaes.sim.scene import build_scene
+from sbaes.stages import ensure_description, label_step
 
 SIZES = ("small", "middle", "large")
 EXPERIMENT = "die_on_table"
@@ -76,12 +75,12 @@ def fidelity(setup, config, size, n, seed=21) -> dict[str, float]:
     states = sample_uniform({k: tuple(v) for k, v in limits.items()}, n, chunk_rng(seed, 0, 0))
     base = LabelConfig(config.simulation, config.end_atoms)
     dt = setup.world.physics.time_step(setup.world.sizes("die")[size])
-    engine, _, _ = label_states(base, size, states)
+    engine = label_states(base, size, states).labels
     refs = []
     for factor in (4, 8):
         fine = LabelConfig(config.simulation, config.end_atoms,
                            EngineSettings(time_step=dt / factor, solver_iterations=200))
-        refs.append(label_states(fine, size, states)[0])
+        refs.append(label_states(fine, size, states).labels)
     return {"success_rate": float(np.mean(engine == 1)),
             "reference_success_rate": float(np.mean(refs[0] == 1)),
             "agreement": float(np.mean(engine == refs[0])),
@@ -106,7 +105,7 @@ def main() -> int:
     with tempfile.TemporaryDirectory() as tmp:
         tmp = Path(tmp)
         description = ensure_description(setup, tmp / "ref")
-        from sbaes.pipeline import limits_step
+        from sbaes.stages import limits_step
         limits = limits_step(setup, tmp / "ref")
         config = _Config(str(Path(setup.experiment.source).resolve()), description.end, tmp / "ref")
         rss_before = resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024
@@ -117,8 +116,8 @@ def main() -> int:
         shares = []
         for size in SIZES:
             states = sample_uniform(limits[size], 2000, chunk_rng(5, 0, 0))
-            label_states(LabelConfig(config.simulation, config.end_atoms), size, states)
-            shares.append(LAST_TIMING.check / (LAST_TIMING.check + LAST_TIMING.simulate))
+            t = label_states(LabelConfig(config.simulation, config.end_atoms), size, states)
+            shares.append(t.check_seconds / (t.check_seconds + t.simulate_seconds))
         sizes = {}
         naive = {}
         for size in SIZES:

@@ -9,37 +9,14 @@ from pathlib import Path
 import pytest
 
 from sbaes.cli import main
-from sbaes.diagnosis import parse_atoms, parse_release, parse_size
+from support.documents import region_document, write_region_run as write_run
+from sbaes.cli.args import parse_atoms, parse_release, parse_size
 from sbaes.errors import InputError
 from sbaes.io.experiments import PROJECT_ROOT
 
 SIMULATION = str(PROJECT_ROOT / "simulations" / "die_on_table.yaml")
-BOX = {"x": [-0.25, 0.25], "y": [-0.25, 0.25]}
 CENTRE = "x=0,y=0,z=0.8,roll=0,pitch=0,yaw=0"
 OFF_EDGE = "x=0.35,y=0,z=0.8,roll=0,pitch=0,yaw=0"
-
-
-def region_document(boxes=(BOX,), experiment="die_on_table") -> dict:
-    """A safe_region.json in the shape learn_step writes, with a region we know exactly."""
-    limits = {"x": [-0.4, 0.4], "y": [-0.4, 0.4], "z": [0.75, 1.2],
-              "roll": [-3.1416, 3.1416], "pitch": [-3.1416, 3.1416], "yaw": [-3.1416, 3.1416]}
-    region = {"dims": ["x", "y"], "boxes": [dict(b) for b in boxes]}
-    return {
-        "format": "sbaes.safe_region/1", "experiment": experiment, "operator": "release_on",
-        "object": "die", "target": "table", "threshold": 0.9,
-        "parameters": ["x", "y", "z", "roll", "pitch", "yaw"], "limits": limits,
-        "weights": {"x": 0.45, "y": 0.35, "z": 0.2, "roll": 0.0, "pitch": 0.0, "yaw": 0.0},
-        "regions": {name: region for name in ("small", "middle", "large", "all")},
-        "samples": {"small": 0, "middle": 0, "large": 0},
-        "validation": {"all": {"n": 0, "success_rate": None, "wilson95": [0, 1], "passed": False}},
-        "scene": {},
-    }
-
-
-def write_run(path: Path, **kw) -> Path:
-    path.mkdir(parents=True, exist_ok=True)
-    (path / "safe_region.json").write_text(json.dumps(region_document(**kw)), encoding="utf-8")
-    return path
 
 
 @pytest.fixture()

@@ -4,12 +4,16 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from sbaes.describe import sentences
-from sbaes.labeller import LabelConfig, label_states
 from sbaes.model.experiment import Release
-from sbaes.pipeline import ensure_description, postcondition
+from sbaes.sampling.worker import LabelConfig, label_states
 from sbaes.sim.engine import BatchEngine, EngineSettings
 from sbaes.sim.example import simulate_release
+from sbaes.stages import ensure_description, postcondition
+from sbaes.stages.describe import sentences
+
+
+def _triple(out):
+    return out.labels, out.result, out.failures
 
 
 def _releases(n, seed=5, spread=0.38):
@@ -65,7 +69,7 @@ def test_engine_agrees_with_the_example_simulation_on_clear_cases(die):
                       [0.1, -0.1, 0.77, 0.2, 0.1, 0.0],
                       [0.36, 0.0, 0.8, 0.0, 0.0, 0.0],       # past the edge
                       [0.0, -0.39, 0.9, 1.0, 0.5, 0.2]])
-    labels, _, _ = label_states(config, "middle", clear)
+    labels = label_states(config, "middle", clear).labels
     assert list(labels) == [1, 1, -1, -1]
     for row, label in zip(clear, labels):
         tr = simulate_release(setup, Release(*row))
@@ -90,14 +94,14 @@ def test_free_fall_shortcut_keeps_the_outcome(die):
 def test_release_starting_inside_the_table_is_an_overlap_failure(die):
     setup, description, _ = die
     config = LabelConfig(simulation=setup.experiment.source, end_atoms=description.end)
-    labels, result, _ = label_states(config, "middle", np.array([[0.0, 0.0, 0.735, 0, 0, 0]]))
+    labels, result, _ = _triple(label_states(config, "middle", np.array([[0.0, 0.0, 0.735, 0, 0, 0]])))
     assert result.status == ["overlap"] and labels[0] == -1
 
 
 def test_release_missing_every_body_is_skipped_as_a_failure(die):
     setup, description, _ = die
     config = LabelConfig(simulation=setup.experiment.source, end_atoms=description.end)
-    labels, result, _ = label_states(config, "middle", np.array([[0.39, 0.39, 0.9, 0, 0, 0]]))
+    labels, result, _ = _triple(label_states(config, "middle", np.array([[0.39, 0.39, 0.9, 0, 0, 0]])))
     assert result.status == ["skipped"] and labels[0] == -1
 
 
@@ -122,7 +126,7 @@ def test_die_released_over_the_can_fails_and_beside_it_succeeds(cluttered):
     states = np.array([[can_x, can_y, 1.0, 0.3, 0.2, 0.1],        # onto the can's top
                        [can_x + 0.02, can_y, 1.0, 0.0, 0.0, 0.0],  # onto its rim
                        [-0.15, -0.1, 0.77, 0.0, 0.0, 0.0]])        # well beside it
-    labels, result, failures = label_states(config, "middle", states, np.arange(3))
+    labels, result, failures = _triple(label_states(config, "middle", states, np.arange(3)))
     assert list(labels) == [-1, -1, 1]
 
 

@@ -4,10 +4,10 @@ from __future__ import annotations
 import numpy as np
 import pytest
 from clingo import Function, Number
+from support.export import DIE_LIMITS, die_document, document, release_from, write_run
 
-from sbaes.export import RULES, export_release, inward, write_asp
 from sbaes.logic.solver import solve
-from test_export_support import (DIE_LIMITS, die_document, document, release_from, write_run)
+from sbaes.planning import RULES, export_release, inward, write_asp
 
 PARAMS = ("x", "y", "z", "roll", "pitch", "yaw")
 

@@ -3,8 +3,9 @@ from __future__ import annotations
 
 from pathlib import Path
 
+from support.export import die_document, write_run
+
 from sbaes.cli import main
-from test_export_support import die_document, write_run
 
 FILES = ["safe_region.lp", "pddl/numeric_domain.pddl", "pddl/numeric_box_domain.pddl",
          "pddl/numeric_problem.pddl", "pddl/classical_domain.pddl", "pddl/classical_problem.pddl",

@@ -10,11 +10,11 @@ from pathlib import Path
 
 import numpy as np
 import pytest
+from support.export import DIE_LIMITS, die_document, document, release_from, write_run
 
-from sbaes.export import PDDLWriter, export_release, numeric_domain
-from sbaes.export.pddl import classical_domain, number, region_condition
 from sbaes.io.safe_region import load_safe_region
-from test_export_support import die_document, document, release_from, write_run, DIE_LIMITS
+from sbaes.planning import PDDLWriter, export_release, numeric_domain
+from sbaes.planning.pddl import classical_domain, number, region_condition
 
 PDDL = Path(__file__).parent / "pddl"
 PARAMS = ("x", "y", "z", "roll", "pitch", "yaw")

@@ -6,7 +6,6 @@ when simulated.
 """
 from __future__ import annotations
 
-import json
 import shutil
 from fractions import Fraction
 from pathlib import Path
@@ -15,15 +14,18 @@ import numpy as np
 import pytest
 
 up = pytest.importorskip("unified_planning")
+from support.export import die_document, pencil_document, release_from, write_run  # noqa: E402
 from unified_planning.io import PDDLReader  # noqa: E402
-from unified_planning.shortcuts import OneshotPlanner, SequentialSimulator, get_environment  # noqa: E402
+from unified_planning.shortcuts import (  # noqa: E402
+    OneshotPlanner,
+    SequentialSimulator,
+    get_environment,
+)
 
-from sbaes.export import PDDLWriter  # noqa: E402
-from sbaes.export.household import Household, household  # noqa: E402
-from sbaes.export.pddl import FLUENTS, named_poses  # noqa: E402
 from sbaes.io.safe_region import load_safe_region  # noqa: E402
-from test_export_support import (die_document, pencil_document, release_from,  # noqa: E402
-                                 write_run)
+from sbaes.planning import PDDLWriter  # noqa: E402
+from sbaes.planning.household import Household, household  # noqa: E402
+from sbaes.planning.pddl import FLUENTS, named_poses  # noqa: E402
 
 pytestmark = pytest.mark.planning
 get_environment().credits_stream = None
@@ -58,14 +60,14 @@ def _household(runs, form, tmp_path):
 
 def _simulate_die(runs, poses: np.ndarray, tmp_path: Path) -> np.ndarray:
     from sbaes.io.experiments import load_setup
-    from sbaes.labeller import LabelConfig, label_states
-    from sbaes.pipeline import ensure_description
+    from sbaes.sampling.worker import LabelConfig, label_states
+    from sbaes.stages import ensure_description
 
     setup = load_setup("die_on_table")
     end = ensure_description(setup, tmp_path / "describe").end
-    labels, _, _ = label_states(LabelConfig(simulation=setup.experiment.source,
-                                            end_atoms=tuple(end)), "middle", poses)
-    return labels
+    labels = label_states(LabelConfig(simulation=setup.experiment.source,
+                                      end_atoms=tuple(end)), "middle", poses)
+    return labels.labels
 
 
 def _inside(run_dir: Path, pose: dict[str, float]) -> bool:

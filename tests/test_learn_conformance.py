@@ -5,7 +5,8 @@ import numpy as np
 import pytest
 
 from sbaes.errors import NotFittedError, SbaesValueError
-from sbaes.learn import LEARNERS, Region
+from sbaes.learn import LEARNERS
+from sbaes.model.region import Region
 from sbaes.learn.synthetic import SyntheticTask
 
 P4 = ("x", "y", "z", "roll")

@@ -139,11 +139,15 @@ def test_no_relevant_parameter_gives_whole_or_empty():
 def test_fit_chunks_matches_fit(plain):
     task, X, y = plain
     chunks = [(X[i:i + 20_000], y[i:i + 20_000]) for i in range(0, X.shape[0], 20_000)]
-    ref = FindHist(parameters=P4).fit(X, y, task.limits)
-    for est in (FindHist(parameters=P4).fit_chunks(chunks, task.limits),
-                FindHist(parameters=P4).fit_chunks(lambda: iter(chunks), task.limits),
-                FindHist(parameters=P4).fit_chunks(iter(chunks), task.limits,
-                                                   n_samples=X.shape[0])):
+    ref = FindHist(parameters=P4, grid="paper").fit(X, y, task.limits)
+    relevant = FindHist(parameters=P4).fit(X, y, task.limits)
+    for est, want in ((FindHist(parameters=P4, grid="paper").fit_chunks(chunks, task.limits), ref),
+                      (FindHist(parameters=P4, grid="paper").fit_chunks(iter(chunks), task.limits,
+                                                                        n_samples=X.shape[0]), ref),
+                      (FindHist(parameters=P4).fit_chunks(chunks, task.limits), relevant),
+                      (FindHist(parameters=P4).fit_chunks(lambda: iter(chunks), task.limits),
+                       relevant)):
+        ref = want
         assert est.dims_ == ref.dims_
         np.testing.assert_array_equal(est.counts_, ref.counts_)
         np.testing.assert_array_equal(est.positives_, ref.positives_)
@@ -168,6 +172,8 @@ def test_streaming_errors(plain):
     with pytest.raises(SbaesValueError, match="one-shot iterator"):
         FindHist(parameters=P4).fit_chunks(iter([(X, y)]), task.limits)
     with pytest.raises(SbaesValueError, match="partial_fit needs bins="):
+        FindHist(parameters=P4, grid="paper").partial_fit(X, y, task.limits)
+    with pytest.raises(SbaesValueError, match="partial_fit cannot use grid='relevant'"):
         FindHist(parameters=P4).partial_fit(X, y, task.limits)
     est = FindHist(parameters=P4, bins=4).partial_fit(X[:100], y[:100], task.limits)
     other = dict(task.limits, x=(-1.0, 1.0))
@@ -225,8 +231,8 @@ def test_predict_before_fit():
 def test_relevant_grid_bins_only_the_parameters_that_matter(plain):
     """x and y matter, z and roll do not: 'relevant' applies the 50-per-cell rule in 2-D."""
     task, X, y = plain
-    paper = FindHist(parameters=P4).fit(X, y, task.limits)
-    relevant = FindHist(parameters=P4, grid="relevant").fit(X, y, task.limits)
+    paper = FindHist(parameters=P4, grid="paper").fit(X, y, task.limits)
+    relevant = FindHist(parameters=P4).fit(X, y, task.limits)
     nonzero = sum(w > 0 for w in relevant.weights_.values())
     assert paper.grid_.bins[0] == int((len(y) / 50) ** (1 / 4))
     assert relevant.grid_.bins[0] == int((len(y) / 50) ** (1 / nonzero)) > paper.grid_.bins[0]

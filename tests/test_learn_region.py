@@ -7,7 +7,7 @@ from hypothesis import HealthCheck, given, settings
 from hypothesis import strategies as st
 
 from sbaes.errors import SbaesValueError
-from sbaes.learn.region import Box, Region, intersect_all
+from sbaes.model.region import Box, Region, intersect_all
 
 LIM = {"x": (0.0, 1.0), "y": (0.0, 1.0), "z": (0.0, 2.0)}
 PARAMS = ("x", "y", "z")

@@ -5,9 +5,16 @@ import numpy as np
 import pytest
 
 from sbaes.errors import SbaesValueError
-from sbaes.learn import (FindHist, NBins, Region, find_safe_state_space, validate_predicate,
-                         validate_region, wilson)
+from sbaes.learn import (
+    FindHist,
+    NBins,
+    find_safe_state_space,
+    validate_predicate,
+    validate_region,
+    wilson,
+)
 from sbaes.learn.synthetic import SyntheticTask
+from sbaes.model.region import Region
 
 P4 = ("x", "y", "z", "roll")
 
@@ -36,12 +43,14 @@ def test_intersection_is_the_smallest_square(per_size):
     inside = {k: r.contains(pts, P4) for k, r in res.regions.items()}
     np.testing.assert_array_equal(inside["all"], inside["small"] & inside["middle"] & inside["large"])
     assert res.all.fraction() == pytest.approx(large.true_fraction())
-    # the DESIGN.md shape, JSON-serialisable and read back
-    doc = json.loads(json.dumps(res.regions_dict()))
+    # the serial shape, JSON-serialisable and read back
+    doc = json.loads(json.dumps({name: r.to_dict() for name, r in res.regions.items()}))
     assert set(doc["all"]) == {"dims", "boxes"}
     assert Region.from_dict(doc["all"], limits).fraction() == pytest.approx(res.all.fraction())
     assert res.samples == {"small": 60_000, "middle": 60_000, "large": 60_000}
     assert res.learners["large"].threshold == 0.9
+    # FIND-HIST grows one dimension at a time (Algorithm 2): the first step is 1-D
+    assert all(len(res.history[s][0][0]) == 1 for s in ("small", "middle", "large"))
 
 
 def test_per_size_limits_and_other_learners(per_size):

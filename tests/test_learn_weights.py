@@ -5,8 +5,13 @@ from scipy import stats
 
 from sbaes.errors import SbaesValueError
 from sbaes.learn.synthetic import SyntheticTask
-from sbaes.learn.weights import (MomentAccumulator, WeightAccumulator, binned_ks, normalise,
-                                 weight_indexes)
+from sbaes.learn.weights import (
+    MomentAccumulator,
+    WeightAccumulator,
+    binned_ks,
+    normalise,
+    weight_indexes,
+)
 
 P4 = ("x", "y", "z", "roll")
 

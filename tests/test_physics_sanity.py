@@ -3,9 +3,9 @@ from __future__ import annotations
 
 import pytest
 
-from sbaes.describe import describe, sentences
 from sbaes.model.experiment import Release
 from sbaes.sim.example import simulate_release
+from sbaes.stages.describe import describe, sentences
 
 EXPECTED_END = {
     "die_on_table": {"on(die,table)", "at_rest(die)"},

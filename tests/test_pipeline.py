@@ -9,8 +9,8 @@ import pytest
 
 from sbaes.cli import main
 from sbaes.io.safe_region import load_safe_region
-from sbaes.pipeline import LearnOptions, label_step, learn_step
 from sbaes.sampling.store import SampleStore
+from sbaes.stages import LearnOptions, label_step, learn_step
 
 
 def _table(run_dir):
@@ -98,3 +98,22 @@ def test_learn_without_samples_is_a_clear_error(tmp_path, capsys):
     code = main(["learn", "die_on_table", "--run", str(tmp_path)])
     assert code == 2
     assert "holds no labelled samples" in capsys.readouterr().err
+
+
+def test_diagnose_prints_exactly_the_facts_export_writes(learned, capsys):
+    """One writer: every fact diagnose proposes is a line of safe_region.lp, and the
+    proposed release lies inside the region as exported (rounded inward)."""
+    run_dir, _ = learned
+    assert main(["export", "die_on_table", "--run", str(run_dir)]) == 0
+    exported = set((run_dir / "safe_region.lp").read_text().splitlines())
+    capsys.readouterr()
+    code = main(["diagnose", "die_on_table", "--run", str(run_dir), "--release",
+                 "x=0.35,y=0.1,z=0.8", "--trials", "20", "--json"])
+    result = json.loads(capsys.readouterr().out)
+    assert code == 1 and result["facts"]
+    assert set(result["facts"]) <= exported
+    from sbaes.io.experiments import load_setup
+    from sbaes.stages import load_release
+    quantised = load_release(load_setup("die_on_table"), run_dir).region
+    proposal = result["suggestion"]["release"]
+    assert quantised.contains({p: round(v * 1000) for p, v in proposal.items()})

@@ -7,15 +7,14 @@ from pathlib import Path
 import matplotlib.image as mpimg
 import numpy as np
 import pytest
+from support.documents import region_document, write_region_run as write_run
 
 from sbaes.cli import main
+from sbaes.figures import footprint, plot_axes, plot_run, slice_rects
 from sbaes.io.experiments import PROJECT_ROOT, load_setup
 from sbaes.io.safe_region import load_safe_region
-from sbaes.pipeline import label_step
-from sbaes.plot import footprint, plot_axes, plot_run, slice_rects
 from sbaes.sim.render import REGION, default_cameras, render
-
-from test_diagnose import region_document, write_run
+from sbaes.stages import label_step
 
 SIMULATION = str(PROJECT_ROOT / "simulations" / "die_on_table.yaml")
 

@@ -4,11 +4,11 @@ from __future__ import annotations
 import sys
 
 import pytest
+from support.sampling import all_rows, failing_labeller, interrupting_labeller, run
 
 from sbaes.errors import SbaesError, SbaesValueError
 from sbaes.sampling import LocalExecutor, RayExecutor, SampleStore, make_executor
 from sbaes.sampling.analytic import analytic_labeller
-from test_sampling_support import all_rows, failing_labeller, interrupting_labeller, run
 
 
 @pytest.fixture(scope="module")

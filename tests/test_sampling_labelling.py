@@ -4,10 +4,10 @@ from __future__ import annotations
 import io
 
 import pytest
+from support.sampling import LIMITS, LIMITS_BY_SIZE, run
 
 from sbaes.errors import SbaesValueError
 from sbaes.sampling import Progress, SizeTally, summary_line
-from test_sampling_support import LIMITS, LIMITS_BY_SIZE, run
 
 
 def test_summary_counts_and_line(tmp_path):

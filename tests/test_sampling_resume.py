@@ -9,9 +9,10 @@ import time
 
 import numpy as np
 import pytest
+from support.sampling import LIMITS_BY_SIZE, all_rows, run
 
-from sbaes.sampling import SIZES, SampleStore
-from test_sampling_support import LIMITS_BY_SIZE, all_rows, run
+from sbaes.model.constants import SIZES
+from sbaes.sampling import SampleStore
 
 SAMPLES, CHUNK = 1000, 50
 

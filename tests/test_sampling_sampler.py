@@ -7,10 +7,17 @@ import numpy as np
 import pytest
 from hypothesis import given, settings
 from hypothesis import strategies as st
+from support.sampling import LIMITS
 
 from sbaes.errors import SbaesValueError
-from sbaes.sampling import PARAMETERS, ChunkTask, chunk_layout, chunk_rng, normalize_limits, sample_uniform
-from test_sampling_support import LIMITS
+from sbaes.model.constants import PARAMETERS
+from sbaes.sampling import (
+    ChunkTask,
+    chunk_layout,
+    chunk_rng,
+    normalize_limits,
+    sample_uniform,
+)
 
 
 def test_sample_uniform_shape_dtype_and_bounds():

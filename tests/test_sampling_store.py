@@ -8,12 +8,26 @@ import numpy as np
 import pyarrow as pa
 import pyarrow.parquet as pq
 import pytest
+from support.sampling import (
+    LIMITS,
+    LIMITS_BY_SIZE,
+    all_rows,
+    run,
+    shifted_ids_labeller,
+    wrong_type_labeller,
+)
 
 from sbaes.errors import SbaesValueError, StoreError
-from sbaes.sampling import RESULT_SCHEMA, SIZES, ChunkTask, SampleStore, config_hash, validate_result
+from sbaes.model.constants import SIZES
+from sbaes.sampling import (
+    RESULT_SCHEMA,
+    ChunkTask,
+    SampleStore,
+    config_hash,
+    validate_result,
+)
 from sbaes.sampling.analytic import analytic_labeller
 from sbaes.sampling.store import config_changes
-from test_sampling_support import LIMITS, LIMITS_BY_SIZE, all_rows, run, shifted_ids_labeller, wrong_type_labeller
 
 
 def chunk_files(run_dir, size="small"):

@@ -5,8 +5,8 @@ import math
 
 import pytest
 
-from sbaes.describe import sentences
 from sbaes.sim.state import BodyState, Contact, SimState
+from sbaes.stages.describe import sentences
 
 TABLE_AABB = ((-0.3, -0.3, 0.70), (0.3, 0.3, 0.74))
 REST = (0.0,) * 5

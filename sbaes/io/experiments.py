@@ -2,7 +2,6 @@
 from __future__ import annotations
 
 import re
-from dataclasses import dataclass
 from pathlib import Path
 
 from sbaes.errors import InputError
@@ -10,21 +9,14 @@ from sbaes.io.fields import Fields
 from sbaes.io.operators import load_operators
 from sbaes.io.world import load_world
 from sbaes.io.yamlfile import load_yaml
-from sbaes.model.experiment import PARAMETERS, Clutter, Experiment, Release
+from sbaes.model.constants import PARAMETERS, SIZES
+from sbaes.model.experiment import Clutter, Experiment, Release
 from sbaes.model.operator import Operator
-from sbaes.model.world import SIZE_CATEGORIES, World
+from sbaes.model.setup import Setup
+from sbaes.model.world import World
 
 PROJECT_ROOT = Path(__file__).resolve().parents[2]
 _NAME = re.compile(r"^[a-z][a-z0-9_]*$")
-
-
-@dataclass(frozen=True, slots=True)
-class Setup:
-    """Everything one experiment needs: itself, its world and its operator."""
-
-    experiment: Experiment
-    world: World
-    operator: Operator
 
 
 def resolve_simulation(name_or_path: str | Path) -> Path:
@@ -94,7 +86,7 @@ def _experiment(f: Fields, path: Path, world: World, operators: dict[str, Operat
             raise f.error(f"release.{k}", "missing required key")
     clutter = _clutter(f, world, scene, obj)
     return Experiment(name=name, operator=op_name, object=obj, target=target, scene=tuple(scene),
-                      size=f.text("size", "middle", choices=SIZE_CATEGORIES),
+                      size=f.text("size", "middle", choices=SIZES),
                       release=Release.from_mapping(values),
                       max_time=f.number("max_time", world.physics.max_time, positive=True),
                       reduce_symmetry=_flag(f, "reduce_symmetry"),

@@ -15,7 +15,7 @@ from dataclasses import dataclass
 from pathlib import Path
 
 from sbaes.errors import InputError
-from sbaes.model.experiment import PARAMETERS
+from sbaes.model.constants import PARAMETERS
 from sbaes.model.operator import Literal, Operator
 
 _TOKEN = re.compile(r"\s+|;[^\n]*|\(|\)|[^\s()]+")

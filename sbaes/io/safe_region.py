@@ -1,29 +1,97 @@
-"""Read ``safe_region.json`` back into regions, checking it on the way.
+"""``safe_region.json``: the one owner of the document every consumer reads.
 
-Every consumer (export, diagnose, predict, plot) goes through here, so a
-corrupt or foreign file gets one message naming the file and the key.
+:class:`SafeRegionDocument` is the document as typed values; ``to_json`` and
+``from_json`` are its only serial form, :data:`FORMAT` its only format name.
+``learn`` builds it, ``export``, ``diagnose``, ``predict`` and ``plot`` load it
+through :func:`load_safe_region`, so a corrupt, foreign or hand-edited file gets
+one message naming the file and the key.  The layout is documented for third
+parties in docs/formats.md.
 """
 from __future__ import annotations
 
 import json
-from dataclasses import dataclass
+import math
+from collections.abc import Mapping
+from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
 
 from sbaes.errors import InputError, SbaesValueError
-from sbaes.learn.region import Region
+from sbaes.io.files import write_json
+from sbaes.model.constants import PARAMETERS, REGION_NAMES
+from sbaes.model.region import Region
 
 FORMAT = "sbaes.safe_region/1"
-REGION_NAMES = ("small", "middle", "large", "all")
+MAX_BYTES = 64 * 1024 * 1024  # a region document is kilobytes; refuse before parsing a huge one
+
+Interval = tuple[float, float]
+
+
+def _fail(path: Path | None, key: str, message: str) -> InputError:
+    return InputError(message, path=path, key=key)
+
+
+def _number(value: Any, path: Path | None, key: str) -> float:
+    if isinstance(value, bool) or not isinstance(value, (int, float)) or not math.isfinite(value):
+        raise _fail(path, key, f"expected a finite number, got {json.dumps(value)[:40]}")
+    return float(value)
+
+
+def _mapping(value: Any, path: Path | None, key: str) -> Mapping[str, Any]:
+    if not isinstance(value, Mapping):
+        raise _fail(path, key, f"expected an object, got {type(value).__name__}")
+    return value
+
+
+def _limits(value: Any, parameters: tuple[str, ...], path: Path | None,
+            key: str) -> dict[str, Interval]:
+    raw = _mapping(value, path, key)
+    out = {}
+    for p in parameters:
+        iv = raw.get(p)
+        if not isinstance(iv, (list, tuple)) or len(iv) != 2:
+            raise _fail(path, f"{key}.{p}", "expected [lo, hi]")
+        lo, hi = (_number(v, path, f"{key}.{p}") for v in iv)
+        if not lo <= hi:
+            raise _fail(path, f"{key}.{p}", f"expected lo <= hi, got [{lo:g}, {hi:g}]")
+        out[p] = (lo, hi)
+    return out
+
+
+def _weights(value: Any, path: Path | None, key: str) -> dict[str, float]:
+    raw = _mapping(value, path, key)
+    return {str(p): _number(w, path, f"{key}.{p}") for p, w in raw.items()}
 
 
 @dataclass(frozen=True, slots=True)
-class SafeRegionFile:
-    path: Path
-    document: dict[str, Any]
-    regions: dict[str, Region]              # small, middle, large, all
-    limits: dict[str, tuple[float, float]]  # the limits common to all sizes
-    parameters: tuple[str, ...]
+class SafeRegionDocument:
+    """A learned safe region with everything needed to use it and to re-simulate it.
+
+    ``regions`` maps ``small``, ``middle``, ``large`` and ``all`` (their
+    intersection, the one planners get) to regions; ``limits`` are the limits
+    common to all sizes, ``limits_by_size`` each size's own sampling box.
+    ``validation`` holds, per region name, the fresh-release check
+    (``n``, ``success_rate``, ``wilson95``, ``threshold``, ``passed``, ``by_size``);
+    ``scene`` the complete physical set-up (docs/formats.md).
+    """
+
+    experiment: str
+    operator: str
+    object: str
+    target: str
+    threshold: float
+    regions: Mapping[str, Region]
+    limits: Mapping[str, Interval]
+    parameters: tuple[str, ...] = PARAMETERS
+    limits_by_size: Mapping[str, Mapping[str, Interval]] = field(default_factory=dict)
+    weights: Mapping[str, float] = field(default_factory=dict)
+    weights_by_size: Mapping[str, Mapping[str, float]] = field(default_factory=dict)
+    learning: Mapping[str, Any] = field(default_factory=dict)  # certified, grid, samples_per_bin, min_count
+    recall: Mapping[str, float] = field(default_factory=dict)
+    samples: Mapping[str, int] = field(default_factory=dict)
+    validation: Mapping[str, Mapping[str, Any]] = field(default_factory=dict)
+    scene: Mapping[str, Any] = field(default_factory=dict)
+    path: Path | None = None  # where it was read from, if it was
 
     @property
     def all(self) -> Region:
@@ -31,25 +99,119 @@ class SafeRegionFile:
 
     @property
     def passed(self) -> bool:
-        return bool(self.document.get("validation", {}).get("all", {}).get("passed", False))
+        """The intersection, the region planners get, passed its validation."""
+        return bool(self.validation.get("all", {}).get("passed", False))
 
-    @property
-    def weights(self) -> dict[str, float]:
-        return dict(self.document.get("weights", {}))
+    def region_limits(self, name: str) -> dict[str, Interval]:
+        """The sampling box of region ``name``: its size's own, or the common one."""
+        return dict(self.limits_by_size.get(name, self.limits))
 
-    def region_limits(self, name: str) -> dict[str, tuple[float, float]]:
-        if name in ("small", "middle", "large") and name in self.document.get("limits_by_size", {}):
-            return {p: tuple(v) for p, v in self.document["limits_by_size"][name].items()}
-        return self.limits
+    # -- serial form ---------------------------------------------------------------
+
+    def to_json(self) -> dict[str, Any]:
+        """The document as JSON values, keys in their documented order."""
+        box = self.all.largest_box()
+        doc: dict[str, Any] = {
+            "format": FORMAT,
+            "experiment": self.experiment, "operator": self.operator, "object": self.object,
+            "target": self.target, "threshold": self.threshold,
+            **dict(self.learning),
+            "parameters": list(self.parameters),
+            "limits": {p: list(v) for p, v in self.limits.items()},
+            "limits_by_size": {s: {p: list(v) for p, v in per.items()}
+                               for s, per in self.limits_by_size.items()},
+            "weights": dict(self.weights),
+            "weights_by_size": {s: dict(w) for s, w in self.weights_by_size.items()},
+            "regions": {name: r.to_dict() for name, r in self.regions.items()},
+            "coverage": {name: r.fraction() for name, r in self.regions.items()},
+            "largest_box": None if box is None else {d: list(v) for d, v in box.bounds.items()},
+            "recall": dict(self.recall),
+            "samples": dict(self.samples),
+            "validation": dict(self.validation),
+            "scene": dict(self.scene),
+        }
+        return doc
+
+    def write(self, path: str | Path) -> Path:
+        return write_json(path, self.to_json())
+
+    @classmethod
+    def from_json(cls, doc: Any, path: Path | None = None) -> "SafeRegionDocument":
+        """Check every field a consumer uses; one :class:`InputError` naming the key."""
+        doc = _mapping(doc, path, "<document>")
+        if doc.get("format") != FORMAT:
+            raise _fail(path, "format", f"expected {FORMAT!r}, got {json.dumps(doc.get('format'))[:60]}")
+        for key in ("experiment", "parameters", "limits", "regions"):
+            if key not in doc:
+                raise _fail(path, key, "missing required key")
+        names = {}
+        for key in ("experiment", "operator", "object", "target"):
+            value = doc.get(key, "")
+            if not isinstance(value, str):
+                raise _fail(path, key, f"expected a name, got {type(value).__name__}")
+            names[key] = value
+        parameters = doc["parameters"]
+        if (not isinstance(parameters, list) or sorted(parameters) != sorted(PARAMETERS)):
+            raise _fail(path, "parameters", f"expected all of {list(PARAMETERS)}")
+        parameters = tuple(parameters)
+        threshold = _number(doc.get("threshold", 0.9), path, "threshold")
+        if not 0 < threshold < 1:
+            raise _fail(path, "threshold", f"expected a probability in (0, 1), got {threshold:g}")
+        limits = _limits(doc["limits"], parameters, path, "limits")
+        by_size = {s: _limits(v, parameters, path, f"limits_by_size.{s}")
+                   for s, v in _mapping(doc.get("limits_by_size", {}), path, "limits_by_size").items()}
+        raw_regions = _mapping(doc["regions"], path, "regions")
+        regions = {}
+        for name in REGION_NAMES:
+            if name not in raw_regions:
+                raise _fail(path, f"regions.{name}", "missing region")
+            try:
+                regions[name] = Region.from_dict(raw_regions[name], by_size.get(name, limits))
+            except (SbaesValueError, KeyError, TypeError, ValueError) as exc:
+                raise _fail(path, f"regions.{name}", f"bad region: {exc}") from None
+            unknown = sorted(set(regions[name].dims) - set(parameters))
+            if unknown:
+                raise _fail(path, f"regions.{name}.dims", f"unknown parameters {unknown}")
+        validation = {}
+        for name, v in _mapping(doc.get("validation", {}), path, "validation").items():
+            v = _mapping(v, path, f"validation.{name}")
+            if "passed" in v and not isinstance(v["passed"], bool):
+                raise _fail(path, f"validation.{name}.passed", "expected true or false")
+            validation[str(name)] = dict(v)
+        samples = {}
+        for s, n in _mapping(doc.get("samples", {}), path, "samples").items():
+            if isinstance(n, bool) or not isinstance(n, int) or n < 0:
+                raise _fail(path, f"samples.{s}", "expected a count")
+            samples[str(s)] = n
+        learning = {k: doc[k] for k in ("certified", "grid", "samples_per_bin", "min_count")
+                    if k in doc}
+        recall = {str(s): (math.nan if r is None else _number(r, path, f"recall.{s}"))
+                  for s, r in _mapping(doc.get("recall", {}), path, "recall").items()}
+        return cls(
+            experiment=names["experiment"], operator=names["operator"], object=names["object"],
+            target=names["target"], threshold=threshold, regions=regions, limits=limits,
+            parameters=parameters, limits_by_size=by_size,
+            weights=_weights(doc.get("weights", {}), path, "weights"),
+            weights_by_size={s: _weights(w, path, f"weights_by_size.{s}") for s, w in
+                             _mapping(doc.get("weights_by_size", {}), path,
+                                      "weights_by_size").items()},
+            learning=learning, recall=recall, samples=samples, validation=validation,
+            scene=dict(_mapping(doc.get("scene", {}), path, "scene")), path=path)
 
 
-def load_safe_region(path: str | Path) -> SafeRegionFile:
+def load_safe_region(path: str | Path) -> SafeRegionDocument:
+    """Read and check ``safe_region.json``; :class:`InputError` naming file and key."""
     path = Path(path)
     try:
+        if path.stat().st_size > MAX_BYTES:
+            raise InputError(f"larger than {MAX_BYTES // 2**20} MiB; not a safe region document",
+                             path=path)
         text = path.read_text(encoding="utf-8")
     except FileNotFoundError:
         raise InputError("no learned safe region here; run 'sbaes learn' or 'sbaes run' first",
                          path=path) from None
+    except UnicodeDecodeError:
+        raise InputError("not UTF-8 text; not a safe region document", path=path) from None
     except OSError as exc:
         raise InputError(f"cannot read ({exc.strerror})", path=path) from None
     try:
@@ -57,24 +219,9 @@ def load_safe_region(path: str | Path) -> SafeRegionFile:
     except json.JSONDecodeError as exc:
         raise InputError(f"corrupt JSON: {exc.msg}", path=path, line=exc.lineno,
                          column=exc.colno) from None
-    if not isinstance(doc, dict) or doc.get("format") != FORMAT:
-        raise InputError(f"not a {FORMAT} document", path=path, key="format")
-    for key in ("experiment", "parameters", "limits", "regions"):
-        if key not in doc:
-            raise InputError("missing required key", path=path, key=key)
-    parameters = tuple(doc["parameters"])
-    try:
-        limits = {p: (float(doc["limits"][p][0]), float(doc["limits"][p][1])) for p in parameters}
-    except (KeyError, TypeError, IndexError, ValueError):
-        raise InputError("expected [lo, hi] for every parameter", path=path, key="limits") from None
-    regions = {}
-    for name in REGION_NAMES:
-        if name not in doc["regions"]:
-            raise InputError("missing region", path=path, key=f"regions.{name}")
-        sized = doc.get("limits_by_size", {}).get(name)
-        lim = limits if sized is None else {p: tuple(map(float, sized[p])) for p in parameters}
-        try:
-            regions[name] = Region.from_dict(doc["regions"][name], lim)
-        except (SbaesValueError, KeyError, TypeError, ValueError) as exc:
-            raise InputError(f"bad region: {exc}", path=path, key=f"regions.{name}") from None
-    return SafeRegionFile(path, doc, regions, limits, parameters)
+    except RecursionError:
+        raise InputError("nested too deeply; not a safe region document", path=path) from None
+    return SafeRegionDocument.from_json(doc, path)
+
+
+__all__ = ["FORMAT", "SafeRegionDocument", "load_safe_region"]

@@ -7,8 +7,19 @@ from pathlib import Path
 from sbaes.errors import InputError
 from sbaes.io.fields import Fields
 from sbaes.io.yamlfile import load_yaml
-from sbaes.model.world import (SHAPES, SYMMETRIES, Container, Geometry, Material, ObjectSpec,
-                               LimitSettings, Physics, Robot, Surface, World)
+from sbaes.model.world import (
+    SHAPES,
+    SYMMETRIES,
+    Container,
+    Geometry,
+    LimitSettings,
+    Material,
+    ObjectSpec,
+    Physics,
+    Robot,
+    Surface,
+    World,
+)
 
 _NAME = re.compile(r"^[a-z][a-z0-9_]*$")
 _SECTIONS = ("physics", "floor", "surfaces", "containers", "objects", "robot", "limits")

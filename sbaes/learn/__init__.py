@@ -1,23 +1,30 @@
 """Step 4 of the pipeline: learn safe regions from labelled releasing states.
 
 WEIGHT-INDEXES (:mod:`.weights`), the HyperGrid (:mod:`.grid`), FIND-HIST
-(:mod:`.findhist`), FIND-SAFE-STATE-SPACE (:mod:`.safe_space`), the region
-algebra (:mod:`.region`), fresh-sample validation (:mod:`.validation`) and the
-baselines N-Bins, enclosing ellipsoid and KDE success probability.  Works on
-arrays only: no simulator, no solver.
+(:mod:`.findhist`), FIND-SAFE-STATE-SPACE (:mod:`.safe_space`, Algorithm 1),
+fresh-sample validation statistics (:mod:`.validation`) and the baselines N-Bins,
+enclosing ellipsoid and KDE success probability.  Works on arrays and
+:class:`sbaes.model.Region` only: no simulator, no solver.
 """
-from sbaes.learn.base import DEFAULT_PARAMETERS, SIZES, clone
+from sbaes.learn.base import clone
 from sbaes.learn.ellipsoid import EnclosingEllipsoid
 from sbaes.learn.findhist import FindHist, find_hist
 from sbaes.learn.grid import HyperGrid, default_bins
 from sbaes.learn.kde import KDESuccess
 from sbaes.learn.nbins import NBins
-from sbaes.learn.region import Box, Distance, Region, intersect_all, regions_to_dict
 from sbaes.learn.safe_space import SafeSpace, find_safe_state_space
-from sbaes.learn.validation import (ValidationResult, validate_predicate, validate_region,
-                                    wilson)
-from sbaes.learn.weights import (MomentAccumulator, WeightAccumulator, WeightIndexes,
-                                 weight_indexes)
+from sbaes.learn.validation import (
+                                    ValidationResult,
+                                    validate_predicate,
+                                    validate_region,
+                                    wilson,
+)
+from sbaes.learn.weights import (
+                                    MomentAccumulator,
+                                    WeightAccumulator,
+                                    WeightIndexes,
+                                    weight_indexes,
+)
 
 #: Every learner by name; all share fit(X, y, limits) -> self, predict, region_, best_state_.
 LEARNERS = {
@@ -28,10 +35,9 @@ LEARNERS = {
 }
 
 __all__ = [
-    "DEFAULT_PARAMETERS", "SIZES", "LEARNERS", "clone",
+    "LEARNERS", "clone",
     "FindHist", "find_hist", "NBins", "EnclosingEllipsoid", "KDESuccess",
     "HyperGrid", "default_bins",
-    "Box", "Distance", "Region", "intersect_all", "regions_to_dict",
     "SafeSpace", "find_safe_state_space",
     "ValidationResult", "validate_region", "validate_predicate", "wilson",
     "MomentAccumulator", "WeightAccumulator", "WeightIndexes", "weight_indexes",

@@ -16,10 +16,6 @@ import numpy as np
 
 from sbaes.errors import NotFittedError, SbaesValueError
 
-DEFAULT_PARAMETERS: tuple[str, ...] = ("x", "y", "z", "roll", "pitch", "yaw")
-SIZES: tuple[str, ...] = ("small", "middle", "large")
-
-
 # --------------------------------------------------------------------------
 # Hyperparameter constraints (one message shape, as scikit-learn's
 # ``_param_validation``: "The 'p' parameter of C must be ... Got v instead.")
@@ -235,18 +231,3 @@ def check_in_limits(X: np.ndarray, limits: Mapping[str, tuple[float, float]],
             raise SbaesValueError(
                 f"X column {p!r} has values in [{col.min():.6g}, {col.max():.6g}] "
                 f"outside its limits [{lo:.6g}, {hi:.6g}].")
-
-
-def point_to_array(point: Any, parameters: Sequence[str]) -> np.ndarray:
-    """A single state given as dict or sequence -> 1-D array in ``parameters`` order."""
-    if isinstance(point, Mapping):
-        missing = [p for p in parameters if p not in point]
-        if missing:
-            raise SbaesValueError(f"point has no value for {missing}.")
-        return np.array([float(point[p]) for p in parameters])
-    arr = np.asarray(point, dtype=np.float64).ravel()
-    if arr.shape[0] != len(parameters):
-        raise SbaesValueError(
-            f"point must have {len(parameters)} values ({', '.join(parameters)}); "
-            f"got {arr.shape[0]}.")
-    return arr

@@ -31,13 +31,20 @@ from typing import Any
 import numpy as np
 
 from sbaes.errors import SbaesValueError
-from sbaes.learn.base import (DEFAULT_PARAMETERS, LearnerMixin, check_X, int_at_least,
-                              nonneg_float, open_unit_float, parameter_names,
-                              unit_float_closed_open)
+from sbaes.learn.base import (
+    LearnerMixin,
+    check_X,
+    int_at_least,
+    nonneg_float,
+    open_unit_float,
+    parameter_names,
+    unit_float_closed_open,
+)
 from sbaes.learn.grid import HyperGrid
-from sbaes.learn.region import Box, Region
 from sbaes.learn.validation import wilson
 from sbaes.learn.weights import normalise, weight_indexes
+from sbaes.model.constants import PARAMETERS
+from sbaes.model.region import Box, Region
 
 
 class EnclosingEllipsoid(LearnerMixin):
@@ -66,7 +73,7 @@ class EnclosingEllipsoid(LearnerMixin):
 
     def __init__(self, tolerance: float = 0.0, min_count: int = 30, alpha: float = 1e-3,
                  min_effect: float = 0.02,
-                 parameters: Sequence[str] = DEFAULT_PARAMETERS) -> None:
+                 parameters: Sequence[str] = PARAMETERS) -> None:
         self.tolerance = tolerance
         self.min_count = min_count
         self.alpha = alpha

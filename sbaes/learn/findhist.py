@@ -24,14 +24,30 @@ from typing import Any
 import numpy as np
 
 from sbaes.errors import SbaesValueError
-from sbaes.learn.base import (DEFAULT_PARAMETERS, LearnerMixin, bins_spec, boolean,
-                              check_in_limits, check_limits, check_X, check_y,
-                              int_at_least, nonneg_float, one_of, open_unit_float,
-                              parameter_names)
+from sbaes.learn.base import (
+    LearnerMixin,
+    bins_spec,
+    boolean,
+    check_in_limits,
+    check_limits,
+    check_X,
+    check_y,
+    int_at_least,
+    nonneg_float,
+    one_of,
+    open_unit_float,
+    parameter_names,
+)
 from sbaes.learn.grid import SAMPLES_PER_BIN, HyperGrid, default_bins
-from sbaes.learn.region import Region
 from sbaes.learn.validation import wilson
-from sbaes.learn.weights import WeightAccumulator, WeightIndexes, normalise, weight_indexes
+from sbaes.learn.weights import (
+    WeightAccumulator,
+    WeightIndexes,
+    normalise,
+    weight_indexes,
+)
+from sbaes.model.constants import PARAMETERS
+from sbaes.model.region import Region
 
 #: Largest n-D histogram the streaming path accumulates (two int64 arrays).
 MAX_HIST_CELLS = 1 << 24
@@ -153,8 +169,8 @@ class FindHist(LearnerMixin):
     grid:
         How many bins when ``bins`` is None.  ``"paper"``: the histogram over
         *all* n parameters holds ``samples_per_bin`` samples per cell on average,
-        ``b = floor((m / 50) ** (1 / n))`` (the paper's rule).  ``"relevant"``:
-        the same rule over the parameters WEIGHT-INDEXES kept (non-zero
+        ``b = floor((m / 50) ** (1 / n))`` (the paper's rule).  ``"relevant"``
+        (the default, as in the pipeline): the same rule over the parameters WEIGHT-INDEXES kept (non-zero
         weight), the only ones FIND-HIST ever histograms; with 6 parameters of
         which 3 matter, 60 000 samples give 10 bins per dimension instead of 3.
     samples_per_bin:
@@ -184,10 +200,10 @@ class FindHist(LearnerMixin):
     }
 
     def __init__(self, threshold: float = 0.9, bins: int | Mapping[str, int] | None = None,
-                 grid: str = "paper", samples_per_bin: int = SAMPLES_PER_BIN,
+                 grid: str = "relevant", samples_per_bin: int = SAMPLES_PER_BIN,
                  min_count: int = 30, certified: bool = False, alpha: float = 1e-3,
                  min_effect: float = 0.02,
-                 parameters: Sequence[str] = DEFAULT_PARAMETERS) -> None:
+                 parameters: Sequence[str] = PARAMETERS) -> None:
         self.threshold = threshold
         self.bins = bins
         self.grid = grid

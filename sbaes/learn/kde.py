@@ -19,12 +19,18 @@ import numpy as np
 from scipy import ndimage
 
 from sbaes.errors import SbaesValueError
-from sbaes.learn.base import (DEFAULT_PARAMETERS, LearnerMixin, int_at_least_or_none,
-                              nonneg_float, open_unit_float, parameter_names,
-                              positive_float_or_none)
+from sbaes.learn.base import (
+    LearnerMixin,
+    int_at_least_or_none,
+    nonneg_float,
+    open_unit_float,
+    parameter_names,
+    positive_float_or_none,
+)
 from sbaes.learn.grid import HyperGrid
-from sbaes.learn.region import Region
 from sbaes.learn.weights import normalise, weight_indexes
+from sbaes.model.constants import PARAMETERS
+from sbaes.model.region import Region
 
 #: Grid cells of the binned KDE when ``grid_points`` is None.
 _MAX_GRID_CELLS = 1 << 20
@@ -60,7 +66,7 @@ class KDESuccess(LearnerMixin):
 
     def __init__(self, threshold: float = 0.9, bandwidth: float | None = None,
                  grid_points: int | None = None, alpha: float = 1e-3, min_effect: float = 0.02,
-                 parameters: Sequence[str] = DEFAULT_PARAMETERS) -> None:
+                 parameters: Sequence[str] = PARAMETERS) -> None:
         self.threshold = threshold
         self.bandwidth = bandwidth
         self.grid_points = grid_points

@@ -14,11 +14,11 @@ from typing import Any
 import numpy as np
 
 from sbaes.errors import SbaesValueError
-from sbaes.learn.base import (DEFAULT_PARAMETERS, LearnerMixin, bins_spec, int_at_least,
-                              parameter_names)
+from sbaes.learn.base import LearnerMixin, bins_spec, int_at_least, parameter_names
 from sbaes.learn.grid import HyperGrid
-from sbaes.learn.region import Box, Region
 from sbaes.learn.weights import normalise
+from sbaes.model.constants import PARAMETERS
+from sbaes.model.region import Box, Region
 
 
 class NBins(LearnerMixin):
@@ -42,7 +42,7 @@ class NBins(LearnerMixin):
     }
 
     def __init__(self, bins: int | Mapping[str, int] | None = None, min_count: int = 30,
-                 parameters: Sequence[str] = DEFAULT_PARAMETERS) -> None:
+                 parameters: Sequence[str] = PARAMETERS) -> None:
         self.bins = bins
         self.min_count = min_count
         self.parameters = parameters

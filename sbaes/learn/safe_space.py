@@ -13,9 +13,10 @@ from dataclasses import dataclass, field
 from typing import Any
 
 from sbaes.errors import SbaesValueError
-from sbaes.learn.base import SIZES, LearnerMixin, clone
+from sbaes.learn.base import LearnerMixin, clone
 from sbaes.learn.findhist import FindHist
-from sbaes.learn.region import Region, intersect_all
+from sbaes.model.constants import SIZES
+from sbaes.model.region import Region, intersect_all
 
 
 @dataclass(frozen=True, slots=True)
@@ -32,14 +33,11 @@ class SafeSpace:
     threshold: float
     samples: dict[str, int]
     learners: dict[str, Any] = field(repr=False, default_factory=dict)
+    history: dict[str, list[tuple[tuple[str, ...], float]]] = field(default_factory=dict)
 
     @property
     def all(self) -> Region:
         return self.regions["all"]
-
-    def regions_dict(self) -> dict[str, Any]:
-        """The ``regions`` object of ``safe_region.json`` (DESIGN.md)."""
-        return {name: r.to_dict() for name, r in self.regions.items()}
 
 
 def find_safe_state_space(samples: Mapping[str, tuple[Any, Any]],
@@ -51,7 +49,9 @@ def find_safe_state_space(samples: Mapping[str, tuple[Any, Any]],
     Parameters
     ----------
     samples:
-        ``{size: (X, y)}`` per size category (Algorithm 1, line 2).
+        ``{size: (X, y)}`` per size category (Algorithm 1, line 2), or
+        ``{size: source}`` with ``source()`` a fresh iterator of ``(X, y)``
+        chunks, for learners that stream (``fit_chunks``) over a sample store.
     limits:
         Either one dict ``name -> (lo, hi)`` shared by all sizes, or
         ``{size: limits}`` per size.
@@ -76,18 +76,24 @@ def find_safe_state_space(samples: Mapping[str, tuple[Any, Any]],
     weights: dict[str, dict[str, float]] = {}
     learners: dict[str, Any] = {}
     counts: dict[str, int] = {}
+    history: dict[str, list[tuple[tuple[str, ...], float]]] = {}
     for size in sizes:                                        # Algorithm 1, line 1
         if size not in samples:
             raise SbaesValueError(f"no samples for size {size!r}; have {sorted(samples)}.")
-        X, y = samples[size]                                  # line 2
         lim = limits[size] if per_size_limits else limits
         est = clone(proto)
         if "threshold" in est.get_params():
             est.set_params(threshold=threshold)
-        est.fit(X, y, lim)                                    # lines 3-7
+        if callable(samples[size]):                           # line 2, streamed
+            est.fit_chunks(samples[size], lim)                # lines 3-7
+            counts[size] = int(est.n_samples_)
+        else:
+            X, y = samples[size]                              # line 2
+            est.fit(X, y, lim)                                # lines 3-7
+            counts[size] = int(len(y))
         regions[size] = est.region_
         weights[size] = dict(getattr(est, "weights_", {}))
         learners[size] = est
-        counts[size] = int(len(y))
+        history[size] = [(tuple(s.dims), s.max_rate) for s in getattr(est, "history_", [])]
     regions["all"] = intersect_all(regions[s] for s in sizes)  # line 9
-    return SafeSpace(regions, weights, float(threshold), counts, learners)
+    return SafeSpace(regions, weights, float(threshold), counts, learners, history)

@@ -12,7 +12,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from sbaes.learn.base import DEFAULT_PARAMETERS
+from sbaes.model.constants import PARAMETERS
 
 LIMITS = {"x": (-0.4, 0.4), "y": (-0.4, 0.4), "z": (0.75, 1.2),
           "roll": (-np.pi, np.pi), "pitch": (-np.pi, np.pi), "yaw": (-np.pi, np.pi)}
@@ -22,7 +22,7 @@ LIMITS = {"x": (-0.4, 0.4), "y": (-0.4, 0.4), "z": (0.75, 1.2),
 class SyntheticTask:
     """Ground-truth success rule over named parameters."""
 
-    parameters: tuple[str, ...] = DEFAULT_PARAMETERS
+    parameters: tuple[str, ...] = PARAMETERS
     coupling: bool = False
     noise: float = 0.05
     half_width: float = 0.3

@@ -14,8 +14,9 @@ from dataclasses import dataclass
 import numpy as np
 
 from sbaes.errors import SbaesValueError
-from sbaes.learn.base import DEFAULT_PARAMETERS, check_limits
-from sbaes.learn.region import Region
+from sbaes.learn.base import check_limits
+from sbaes.model.constants import PARAMETERS
+from sbaes.model.region import Region
 
 
 def wilson(successes, n, z: float = 1.96):
@@ -60,27 +61,44 @@ class ValidationResult:
                 "passed": self.passed}
 
 
+def from_counts(successes: int, n: int, threshold: float) -> ValidationResult:
+    """The verdict on ``successes`` out of ``n`` fresh releases; ``n == 0`` never passes
+    and has the uninformative interval (0, 1)."""
+    lo, hi = wilson(successes, n) if n else (0.0, 1.0)
+    rate = successes / n if n else math.nan
+    return ValidationResult(n, successes, rate, (float(lo), float(hi)), threshold,
+                            bool(n > 0 and lo >= threshold))
+
+
 def _summarise(labels, n: int, threshold: float) -> ValidationResult:
     lab = np.asarray(labels)
     if lab.shape != (n,):
         raise SbaesValueError(f"simulate must return {n} labels; got shape {lab.shape}.")
     ok = lab if lab.dtype == np.bool_ else (lab == 1)
-    k = int(np.count_nonzero(ok))
-    lo, hi = wilson(k, n) if n else (0.0, 1.0)
-    rate = k / n if n else math.nan
-    return ValidationResult(n, k, rate, (lo, hi), threshold, bool(n > 0 and lo >= threshold))
+    return from_counts(int(np.count_nonzero(ok)), n, threshold)
+
+
+def pooled(results: Mapping[str, ValidationResult], threshold: float) -> dict:
+    """Several sizes' results together, with each size's entry; passed only if every
+    size passed (the ``validation`` entry of one region in safe_region.json)."""
+    n = sum(r.n for r in results.values())
+    s = sum(r.successes for r in results.values())
+    total = from_counts(s, n, threshold)
+    return {"n": n, "success_rate": total.success_rate, "wilson95": list(total.wilson95),
+            "threshold": threshold, "passed": bool(n) and all(r.passed for r in results.values()),
+            "by_size": {k: r.to_dict() for k, r in results.items()}}
 
 
 def validate_region(region: Region, simulate: Callable[[np.ndarray], np.ndarray], n: int,
                     rng: np.random.Generator, *, threshold: float = 0.9,
-                    parameters: Sequence[str] = DEFAULT_PARAMETERS) -> ValidationResult:
+                    parameters: Sequence[str] = PARAMETERS) -> ValidationResult:
     """Draw ``n`` states uniformly inside ``region`` and simulate them.
 
     ``simulate(states)`` gets an (n, len(parameters)) array and returns labels
     (+1/-1 or bools).  An empty region yields ``n = 0`` and ``passed = False``.
     """
     if region.is_empty():
-        return ValidationResult(0, 0, math.nan, (0.0, 1.0), threshold, False)
+        return from_counts(0, 0, threshold)
     states = region.sample(n, rng, parameters)
     return _summarise(simulate(states), n, threshold)
 
@@ -89,7 +107,7 @@ def validate_predicate(predict: Callable[[np.ndarray], np.ndarray],
                        limits: Mapping[str, Sequence[float]],
                        simulate: Callable[[np.ndarray], np.ndarray], n: int,
                        rng: np.random.Generator, *, threshold: float = 0.9,
-                       parameters: Sequence[str] = DEFAULT_PARAMETERS,
+                       parameters: Sequence[str] = PARAMETERS,
                        max_draws: int = 50_000_000) -> ValidationResult:
     """As :func:`validate_region` for any learned set given by ``predict``.
 
@@ -111,6 +129,6 @@ def validate_predicate(predict: Callable[[np.ndarray], np.ndarray],
         kept.append(sel)
         have += sel.shape[0]
     if have == 0:
-        return ValidationResult(0, 0, math.nan, (0.0, 1.0), threshold, False)
+        return from_counts(0, 0, threshold)
     states = np.concatenate(kept)[:n]
     return _summarise(simulate(states), states.shape[0], threshold)

@@ -8,10 +8,13 @@ argument costs more than grounding the whole batch.
 from __future__ import annotations
 
 import math
+import re
+from functools import lru_cache
 from typing import Iterable, Iterator
 
 from clingo import Function, Number, Symbol
 
+from sbaes.errors import SbaesValueError
 from sbaes.model.world import Physics
 from sbaes.sim.state import SimState
 from sbaes.units import to_fact
@@ -78,10 +81,28 @@ def to_symbol(fact: Fact) -> Symbol:
                            else Function(a) for a in args])
 
 
+_CONSTANT = re.compile(r"[a-z][a-z0-9_]*")
+
+
+@lru_cache(maxsize=4096)
+def _constant(name: str) -> str:
+    if not _CONSTANT.fullmatch(name):
+        raise SbaesValueError(f"A fact argument must be an integer or a name of lower-case "
+                              f"letters, digits and '_'. Got {name!r} instead.")
+    return name
+
+
+def _argument(value) -> str:
+    if isinstance(value, bool) or not isinstance(value, (int, str)):
+        raise SbaesValueError(f"A fact argument must be an integer or a name. Got {value!r}.")
+    return str(value) if isinstance(value, int) else _constant(value)
+
+
 def to_text(facts: Iterable[Fact]) -> str:
-    """Facts as ASP text; constants are checked names, so no text can inject rules."""
-    return "".join(f"{f[0]}({','.join(map(str, f[1:]))}).\n" if len(f) > 1 else f"{f[0]}.\n"
-                   for f in facts)
+    """Facts as ASP text; every argument is an integer or a checked name, so no text
+    can add a rule."""
+    return "".join(f"{_constant(f[0])}({','.join(map(_argument, f[1:]))}).\n" if len(f) > 1
+                   else f"{_constant(f[0])}.\n" for f in facts)
 
 
 def atoms_by_state(symbols: Iterable[Symbol]) -> dict[str, list[str]]:

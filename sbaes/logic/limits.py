@@ -11,11 +11,10 @@ from pathlib import Path
 from clingo import Function, Number, Symbol, parse_term
 
 from sbaes.errors import InputError, LogicError
-from sbaes.io.experiments import Setup
 from sbaes.logic import PROGRAMS
 from sbaes.logic.solver import solve
-from sbaes.model.experiment import PARAMETERS
-from sbaes.model.world import SIZE_CATEGORIES
+from sbaes.model.constants import PARAMETERS, SIZES
+from sbaes.model.setup import Setup
 from sbaes.units import from_fact, to_fact
 
 LIMITS_PROGRAM = PROGRAMS / "limits.lp"
@@ -86,7 +85,7 @@ def derive_limits(setup: Setup, end_atoms: tuple[str, ...] = (),
         found.setdefault(size.name, {}).setdefault(param.name, []).append(
             (from_fact(lo.number), from_fact(hi.number)))
     limits: Limits = {}
-    for size in SIZE_CATEGORIES:
+    for size in SIZES:
         per = found.get(size, {})
         limits[size] = {}
         for param in PARAMETERS:

@@ -1,7 +1,9 @@
 """Ground and solve clingo programs with facts added from Python.
 
-Programs stay in ``.lp`` files; Python only adds facts (through the backend, never
-by formatting program text) and reads atoms back.  A logic file may not run
+Programs stay in ``.lp`` files; Python only adds facts and reads atoms back.  Facts
+go in as clingo symbols through the backend or, for big batches, as fact text
+rendered by :func:`sbaes.logic.facts.to_text` from integers and names it checks
+against the constant grammar, so no text can add a rule.  A logic file may not run
 scripts: ``#script`` (and ``#include``, which could pull one in) is refused
 with an error naming the file and line.
 """

@@ -6,8 +6,7 @@ from dataclasses import dataclass
 from typing import Mapping
 
 from sbaes.errors import SbaesValueError
-
-PARAMETERS = ("x", "y", "z", "roll", "pitch", "yaw")
+from sbaes.model.constants import PARAMETERS
 
 
 @dataclass(frozen=True, slots=True)

@@ -12,7 +12,6 @@ import numpy as np
 
 from sbaes.errors import SbaesValueError
 
-SIZE_CATEGORIES = ("small", "middle", "large")
 SHAPES = ("box", "cylinder")
 SYMMETRIES = ("none", "box", "cube", "cylinder")
 

@@ -17,9 +17,10 @@ from typing import Any
 import pyarrow as pa
 
 from sbaes.errors import SbaesValueError
+from sbaes.model.constants import SIZES
 from sbaes.sampling.executors import Executor
 from sbaes.sampling.progress import Progress, summary_line
-from sbaes.sampling.sampler import SIZES, ChunkTask, chunk_layout, normalize_limits, size_index
+from sbaes.sampling.sampler import ChunkTask, chunk_layout, normalize_limits, size_index
 from sbaes.sampling.store import SampleStore, SizeTally, canonical_config
 
 Labeller = Callable[[ChunkTask], pa.Table]

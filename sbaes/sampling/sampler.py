@@ -15,9 +15,7 @@ from typing import Any
 import numpy as np
 
 from sbaes.errors import SbaesValueError
-
-PARAMETERS = ("x", "y", "z", "roll", "pitch", "yaw")
-SIZES = ("small", "middle", "large")
+from sbaes.model.constants import PARAMETERS, SIZES
 
 Limits = tuple[tuple[str, float, float], ...]
 

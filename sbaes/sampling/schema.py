@@ -13,7 +13,8 @@ import pyarrow as pa
 import pyarrow.compute as pc
 
 from sbaes.errors import StoreError
-from sbaes.sampling.sampler import PARAMETERS, ChunkTask
+from sbaes.model.constants import PARAMETERS
+from sbaes.sampling.sampler import ChunkTask
 
 STATUSES = ("ok", "timeout", "diverged", "skipped", "overlap")
 FINAL_POSE = ("final_x", "final_y", "final_z", "final_qx", "final_qy", "final_qz", "final_qw")

@@ -22,7 +22,6 @@ import json
 import logging
 import math
 import os
-import secrets
 from collections.abc import Iterator, Mapping, Sequence
 from contextlib import contextmanager
 from dataclasses import dataclass, field
@@ -34,8 +33,10 @@ import pyarrow as pa
 import pyarrow.compute as pc
 import pyarrow.parquet as pq
 
-from sbaes.errors import SbaesValueError, StoreError
-from sbaes.sampling.sampler import SIZES, ChunkTask, size_index
+from sbaes.errors import InputError, SbaesValueError, StoreError
+from sbaes.io.files import TEMPORARY_PREFIX, atomic_write
+from sbaes.model.constants import SIZES
+from sbaes.sampling.sampler import ChunkTask, size_index
 from sbaes.sampling.schema import RESULT_SCHEMA, STATUSES, validate_result
 
 try:
@@ -203,22 +204,10 @@ def _sha256(data: bytes) -> str:
 
 
 def _atomic_write(path: Path, data: bytes) -> None:
-    """Write ``data`` to a temporary file beside ``path``, flush it to disk, rename it over ``path``."""
-    tmp = path.with_name(f".tmp-{path.name}.{os.getpid()}.{secrets.token_hex(4)}")
     try:
-        with open(tmp, "wb") as fh:
-            fh.write(data)
-            fh.flush()
-            os.fsync(fh.fileno())
-        os.replace(tmp, path)
-        dir_fd = os.open(path.parent, os.O_RDONLY)
-        try:
-            os.fsync(dir_fd)
-        finally:
-            os.close(dir_fd)
-    except OSError as exc:
-        tmp.unlink(missing_ok=True)
-        raise StoreError(f"could not write {path}: {exc.strerror or exc}") from exc
+        atomic_write(path, data)
+    except InputError as exc:
+        raise StoreError(f"could not write {path}: {exc.message}") from None
 
 
 class SampleStore:
@@ -371,7 +360,7 @@ class SampleStore:
         self._save()
 
     def _remove_stale_temporaries(self) -> None:
-        for pattern in (".tmp-*", "*/.tmp-*"):
+        for pattern in (f"{TEMPORARY_PREFIX}*", f"*/{TEMPORARY_PREFIX}*"):
             for tmp in self.root.glob(pattern):
                 tmp.unlink(missing_ok=True)
 

@@ -1,8 +1,8 @@
 """The example simulation of an experiment: release once, record first and last state."""
 from __future__ import annotations
 
-from sbaes.io.experiments import Setup
 from sbaes.model.experiment import Release
+from sbaes.model.setup import Setup
 from sbaes.sim.scene import build_scene
 from sbaes.sim.settle import settle
 from sbaes.sim.state import Trajectory

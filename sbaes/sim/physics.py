@@ -8,10 +8,10 @@ from __future__ import annotations
 import math
 
 import numpy as np
-from sbaes.sim._bullet import pybullet as p
 
 from sbaes.errors import PhysicsError
 from sbaes.model.world import Geometry, Material
+from sbaes.sim._bullet import pybullet as p
 
 
 class Physics:

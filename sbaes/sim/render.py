@@ -12,8 +12,8 @@ from typing import Sequence
 
 import numpy as np
 
-from sbaes.io.experiments import Setup
 from sbaes.model.experiment import Release
+from sbaes.model.setup import Setup
 from sbaes.sim._bullet import pybullet as p
 from sbaes.sim.physics import quaternion
 from sbaes.sim.scene import build_scene

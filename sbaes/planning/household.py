@@ -13,10 +13,23 @@ from collections.abc import Mapping, Sequence
 from dataclasses import dataclass
 
 from sbaes.errors import SbaesValueError
-from sbaes.export.model import SafeRelease
-from sbaes.export.pddl import (FLUENTS, Action, Domain, Problem, Sexp, Steps, classical_domain,
-                               init_number, kind_predicate, named_poses, numeric_domain,
-                               numeric_facts, numeric_settings, object_types)
+from sbaes.planning.model import SafeRelease
+from sbaes.planning.pddl import (
+    FLUENTS,
+    Action,
+    Domain,
+    Problem,
+    Sexp,
+    Steps,
+    classical_domain,
+    init_number,
+    kind_predicate,
+    named_poses,
+    numeric_domain,
+    numeric_facts,
+    numeric_settings,
+    object_types,
+)
 from sbaes.units import to_fact
 
 HAND_FREE: Sexp = ("handempty",)

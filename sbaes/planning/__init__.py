@@ -1,6 +1,6 @@
-"""SBAES step 5 for planners: the learned safe region as ASP facts and PDDL.
+"""The planner-facing model and writers: a learned safe region as ASP facts and PDDL.
 
-``export_all(setup, run_dir)`` reads ``RUN/safe_region.json`` and writes
+``export_release(release, run_dir)`` writes, from one quantised :class:`SafeRelease`,
 
 - ``safe_region.lp``: integer facts for ``sbaes/logic/programs/safe_release.lp``;
 - ``pddl/numeric_domain.pddl`` (union of boxes), ``pddl/numeric_box_domain.pddl``
@@ -16,14 +16,22 @@ import json
 from dataclasses import dataclass
 from pathlib import Path
 
-from sbaes.export.asp import RULES, facts, get_asp, write_asp
-from sbaes.export.files import write_text
-from sbaes.export.model import QuantisedRegion, SafeRelease, inward
-from sbaes.export.pddl import (Action, Domain, PDDLWriter, Problem, Steps, classical_domain,
-                               named_poses, numeric_domain, poses_document, release_problem,
-                               stream_declaration)
-from sbaes.io.experiments import Setup
-from sbaes.io.safe_region import load_safe_region
+from sbaes.io.files import write_text
+from sbaes.planning.asp import RULES, facts, get_asp, write_asp
+from sbaes.planning.model import QuantisedRegion, SafeRelease, inward
+from sbaes.planning.pddl import (
+    Action,
+    Domain,
+    PDDLWriter,
+    Problem,
+    Steps,
+    classical_domain,
+    named_poses,
+    numeric_domain,
+    poses_document,
+    release_problem,
+    stream_declaration,
+)
 
 
 @dataclass(frozen=True, slots=True)
@@ -34,12 +42,6 @@ class ExportResult:
     @property
     def passed(self) -> bool:
         return self.release.passed
-
-
-def load_release(setup: Setup, run_dir: str | Path) -> SafeRelease:
-    """The run's safe region, quantised, with the example release as reference pose."""
-    sr = load_safe_region(Path(run_dir) / "safe_region.json")
-    return SafeRelease.from_file(sr, setup.operator, setup.experiment.release.as_dict())
 
 
 def export_release(release: SafeRelease, run_dir: str | Path, *, poses_per_box: int = 1,
@@ -65,18 +67,8 @@ def export_release(release: SafeRelease, run_dir: str | Path, *, poses_per_box: 
     return ExportResult(release, tuple(paths))
 
 
-def export_run(setup: Setup, run_dir: str | Path, **options) -> ExportResult:
-    return export_release(load_release(setup, run_dir), run_dir, **options)
-
-
-def export_all(setup: Setup, run_dir: str | Path) -> list[Path]:
-    """Export the run's safe region for planners; the paths written (the ``run`` verb's
-    last step)."""
-    return list(export_run(setup, run_dir).paths)
-
-
 __all__ = ["Action", "Domain", "ExportResult", "PDDLWriter", "Problem", "QuantisedRegion", "RULES",
-           "SafeRelease", "Steps", "classical_domain", "export_all", "export_release",
-           "export_run", "facts", "get_asp", "inward", "load_release", "named_poses",
+           "SafeRelease", "Steps", "classical_domain", "export_release",
+           "facts", "get_asp", "inward", "named_poses",
            "numeric_domain", "poses_document", "release_problem", "stream_declaration",
            "write_asp"]

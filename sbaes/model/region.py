@@ -6,7 +6,7 @@ intersects (Algorithm 1, line 9).  It lives on its own ``dims``; every other
 parameter of ``limits`` is free within its limits.  Boxes are closed
 intervals, so two cells that share a face both contain the face.
 
-The serial form is the ``regions`` entry of ``safe_region.json`` (DESIGN.md):
+The serial form is the ``regions`` entry of ``safe_region.json`` (docs/formats.md):
 ``{"dims": [...], "boxes": [{"x": [lo, hi], ...}]}``; the limits are stored
 next to it in that file, so :meth:`Region.from_dict` takes them separately.
 """
@@ -21,7 +21,7 @@ import networkx as nx
 import numpy as np
 
 from sbaes.errors import SbaesValueError
-from sbaes.learn.base import DEFAULT_PARAMETERS, point_to_array
+from sbaes.model.constants import PARAMETERS
 
 # Above this many elementary cells a merge is skipped (the boxes stay as they are).
 _MAX_SIMPLIFY_CELLS = 2_000_000
@@ -157,7 +157,7 @@ class Region:
 
     @classmethod
     def from_dict(cls, data: Mapping[str, Any], limits: Mapping[str, Sequence[float]]) -> "Region":
-        """Read the DESIGN.md shape ``{"dims": [...], "boxes": [{dim: [lo, hi]}]}``."""
+        """Read the serial shape ``{"dims": [...], "boxes": [{dim: [lo, hi]}]}``."""
         if not isinstance(data, Mapping) or "dims" not in data or "boxes" not in data:
             raise SbaesValueError('a region must be an object with keys "dims" and "boxes".')
         dims = data["dims"]
@@ -173,7 +173,7 @@ class Region:
         return cls(tuple(dims), tuple(boxes), limits)
 
     def to_dict(self) -> dict[str, Any]:
-        """The DESIGN.md shape; box intervals listed in ``dims`` order."""
+        """The serial shape; box intervals listed in ``dims`` order."""
         return {"dims": list(self.dims),
                 "boxes": [{d: [b[d][0], b[d][1]] for d in self.dims} for b in self.boxes]}
 
@@ -279,7 +279,7 @@ class Region:
 
     # ------------------------------------------------------------ membership
 
-    def contains(self, X: Any, parameters: Sequence[str] = DEFAULT_PARAMETERS) -> np.ndarray:
+    def contains(self, X: Any, parameters: Sequence[str] = PARAMETERS) -> np.ndarray:
         """Boolean membership of each state.
 
         ``X`` is an (m, n) array whose columns are ``parameters``, or a dict of
@@ -384,14 +384,14 @@ class Region:
 
     # ------------------------------------------------------------ geometry
 
-    def distance(self, point: Any, parameters: Sequence[str] = DEFAULT_PARAMETERS) -> Distance:
+    def distance(self, point: Any, parameters: Sequence[str] = PARAMETERS) -> Distance:
         """Distance of one state to the region, normalised by the limit spans."""
         near, box, dist = self._nearest(point, parameters)
         x = point_to_array(point, parameters)
         shift = {p: float(near[j] - x[j]) for j, p in enumerate(parameters)}
         return Distance(dist, shift, box)
 
-    def nearest_point(self, point: Any, parameters: Sequence[str] = DEFAULT_PARAMETERS
+    def nearest_point(self, point: Any, parameters: Sequence[str] = PARAMETERS
                       ) -> dict[str, float] | None:
         """The region's point closest to ``point`` (normalised Euclidean); None if empty."""
         near, box, _ = self._nearest(point, parameters)
@@ -432,7 +432,7 @@ class Region:
     # ------------------------------------------------------------ sampling
 
     def sample(self, n: int, rng: np.random.Generator,
-               parameters: Sequence[str] = DEFAULT_PARAMETERS) -> np.ndarray:
+               parameters: Sequence[str] = PARAMETERS) -> np.ndarray:
         """``n`` states uniform in the region, as an (n, len(parameters)) array.
 
         A box is chosen with probability proportional to its volume and a point
@@ -485,6 +485,21 @@ class Region:
 # --------------------------------------------------------------------------
 # helpers
 # --------------------------------------------------------------------------
+
+def point_to_array(point: Any, parameters: Sequence[str]) -> np.ndarray:
+    """A single state given as dict or sequence -> 1-D array in ``parameters`` order."""
+    if isinstance(point, Mapping):
+        missing = [p for p in parameters if p not in point]
+        if missing:
+            raise SbaesValueError(f"point has no value for {missing}.")
+        return np.array([float(point[p]) for p in parameters])
+    arr = np.asarray(point, dtype=np.float64).ravel()
+    if arr.shape[0] != len(parameters):
+        raise SbaesValueError(
+            f"point must have {len(parameters)} values ({', '.join(parameters)}); "
+            f"got {arr.shape[0]}.")
+    return arr
+
 
 def _columns(X: Any, parameters: Sequence[str]) -> dict[str, np.ndarray]:
     if isinstance(X, Mapping):
@@ -610,11 +625,6 @@ def _largest_true_box(mask: np.ndarray, widths: Sequence[np.ndarray]
     return best, best_ranges
 
 
-def regions_to_dict(regions: Mapping[str, Region]) -> dict[str, Any]:
-    """The ``regions`` object of ``safe_region.json`` from named regions."""
-    return {name: r.to_dict() for name, r in regions.items()}
-
-
 def intersect_all(regions: Iterable[Region]) -> Region:
     """Intersection of several regions (Algorithm 1, line 9)."""
     it = iter(regions)
@@ -627,4 +637,4 @@ def intersect_all(regions: Iterable[Region]) -> Region:
     return out
 
 
-__all__ = ["Box", "Distance", "Region", "intersect_all", "regions_to_dict"]
+__all__ = ["Box", "Distance", "Region", "intersect_all"]

@@ -1,8 +1,9 @@
-"""Validate a learned region on fresh releases simulated inside it.
+"""Validate a learned region on fresh releases simulated inside it, in the physics engine.
 
 Never the training samples: the states are drawn anew, uniformly inside the
 region, at each size category and at held-out sizes between small and large
-(the paper claims the intersection is safe for every graspable size).
+(the paper claims the intersection is safe for every graspable size).  The
+verdict statistics are :mod:`sbaes.learn.validation`'s.
 """
 from __future__ import annotations
 
@@ -10,12 +11,12 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from sbaes.labeller import LabelConfig, label_states
-from sbaes.learn.region import Region
-from sbaes.learn.validation import ValidationResult, wilson
-from sbaes.model.experiment import PARAMETERS
+from sbaes.learn.validation import ValidationResult, from_counts
+from sbaes.model.constants import PARAMETERS
+from sbaes.model.region import Region
 from sbaes.sampling.executors import Executor
 from sbaes.sampling.progress import Progress
+from sbaes.sampling.worker import LabelConfig, label_states
 
 VALIDATION_STREAM = 7_000_000  # spawn key offset: validation draws never meet training draws
 CHUNK = 1000
@@ -29,8 +30,7 @@ class _Job:
 
 
 def _simulate(job: _Job) -> np.ndarray:
-    labels, _, _ = label_states(job.config, job.size, job.states)
-    return labels
+    return label_states(job.config, job.size, job.states).labels
 
 
 def held_out_extents(small: float, middle: float, large: float) -> list[float]:
@@ -47,36 +47,17 @@ def validate(region: Region, sizes: list[str | float], config: LabelConfig, *, n
              desc: str = "validating") -> dict[str, ValidationResult]:
     """Success rate and Wilson interval of ``n`` fresh releases inside ``region`` per size."""
     if region.is_empty():
-        return {size_key(s): ValidationResult(0, 0, float("nan"), (0.0, 0.0), threshold, False)
-                for s in sizes}
+        return {size_key(s): from_counts(0, 0, threshold) for s in sizes}
     jobs = []
     for k, size in enumerate(sizes):
         rng = np.random.default_rng(np.random.SeedSequence(seed, spawn_key=(VALIDATION_STREAM, k)))
         states = region.sample(n, rng, PARAMETERS)
         for start in range(0, n, CHUNK):
-            jobs.append((size_key(size), _Job(config, size, states[start:start + CHUNK])))
+            jobs.append(_Job(config, size, states[start:start + CHUNK]))
     successes = {size_key(s): 0 for s in sizes}
     with Progress(n * len(sizes), desc=desc) as bar:
-        for job, labels in executor.map_unordered(_simulate, [j for _, j in jobs]):
+        for job, labels in executor.map_unordered(_simulate, jobs):
             won = int(np.sum(labels == 1))
             successes[size_key(job.size)] += won
             bar.update(len(labels), won)
-    out = {}
-    for size in sizes:
-        key = size_key(size)
-        rate = successes[key] / n
-        lo, hi = wilson(successes[key], n)
-        out[key] = ValidationResult(n, successes[key], rate, (float(lo), float(hi)), threshold,
-                                    bool(lo >= threshold))
-    return out
-
-
-def pooled(results: dict[str, ValidationResult], threshold: float) -> dict:
-    """All sizes together, with each size's entry; passed only if every size passed."""
-    n = sum(r.n for r in results.values())
-    s = sum(r.successes for r in results.values())
-    lo, hi = wilson(s, n) if n else (0.0, 0.0)
-    return {"n": n, "success_rate": s / n if n else float("nan"),
-            "wilson95": [float(lo), float(hi)], "threshold": threshold,
-            "passed": bool(n) and all(r.passed for r in results.values()),
-            "by_size": {k: r.to_dict() for k, r in results.items()}}
+    return {size_key(s): from_counts(successes[size_key(s)], n, threshold) for s in sizes}

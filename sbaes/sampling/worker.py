@@ -1,4 +1,4 @@
-"""SBAES step 3, inside a worker: simulate one chunk of releases and label it.
+"""SBAES step 3, inside a worker: simulate releases and label them by the postcondition.
 
 ``label_chunk`` is the labeller the sample store's orchestration calls for each
 chunk (in-process, in a process pool or on Ray).  It reloads the experiment
@@ -14,11 +14,12 @@ from functools import lru_cache
 import numpy as np
 import pyarrow as pa
 
-from sbaes.io.experiments import Setup, load_setup
+from sbaes.io.experiments import load_setup
 from sbaes.logic.postconditions import Postcondition
+from sbaes.model.setup import Setup
 from sbaes.sampling.sampler import ChunkTask
 from sbaes.sampling.schema import result_table
-from sbaes.sim.engine import BatchEngine, EngineSettings
+from sbaes.sim.engine import BatchEngine, BatchResult, EngineSettings
 
 
 @dataclass(frozen=True, slots=True)
@@ -39,18 +40,20 @@ def _context(simulation: str, end_atoms: tuple[str, ...]) -> tuple[Setup, Postco
     return setup, post
 
 
-@dataclass(slots=True)
-class ChunkTiming:
-    simulate: float = 0.0
-    check: float = 0.0
+@dataclass(frozen=True, slots=True)
+class Labelled:
+    """Labelled releases: +1/-1 per state, the engine's result, the failed atoms, timings."""
 
-
-LAST_TIMING = ChunkTiming()  # of the last chunk in this process, for the benchmark
+    labels: np.ndarray
+    result: BatchResult
+    failures: list
+    simulate_seconds: float
+    check_seconds: float
 
 
 def label_states(config: LabelConfig, size: str | float, states: np.ndarray,
-                 ids: np.ndarray | None = None):
-    """Simulate and label releasing states; returns (labels, BatchResult, failures)."""
+                 ids: np.ndarray | None = None) -> Labelled:
+    """Simulate releasing states in the batched engine and label their end states."""
     setup, post = _context(config.simulation, config.end_atoms)
     exp = setup.experiment
     settings = config.engine
@@ -66,10 +69,9 @@ def label_states(config: LabelConfig, size: str | float, states: np.ndarray,
     t1 = time.perf_counter()
     labels, failures = post.check(result.end_states, scene,
                                   ids=None if ids is None else [int(i) for i in ids])
-    LAST_TIMING.simulate, LAST_TIMING.check = t1 - t0, time.perf_counter() - t1
     ok = np.array([s == "ok" for s in result.status])
     labels = np.where(ok, labels, -1).astype(np.int8)   # a timeout is a failure
-    return labels, result, failures
+    return Labelled(labels, result, failures, t1 - t0, time.perf_counter() - t1)
 
 
 def _asdict(settings: EngineSettings) -> dict:
@@ -80,5 +82,6 @@ def label_chunk(task: ChunkTask) -> pa.Table:
     """The labeller for one chunk: the store's result table."""
     config: LabelConfig = task.config
     states = task.states()
-    labels, result, _ = label_states(config, task.size, states, task.sample_ids())
-    return result_table(task, states, labels, result.final, result.settle_time, result.status)
+    out = label_states(config, task.size, states, task.sample_ids())
+    r = out.result
+    return result_table(task, states, out.labels, r.final, r.settle_time, r.status)

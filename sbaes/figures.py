@@ -20,15 +20,14 @@ import matplotlib
 matplotlib.use("Agg")
 import matplotlib.pyplot as plt  # noqa: E402
 import numpy as np  # noqa: E402
-from matplotlib.patches import Patch, Rectangle  # noqa: E402
 from matplotlib.lines import Line2D  # noqa: E402
+from matplotlib.patches import Patch, Rectangle  # noqa: E402
 
 from sbaes.errors import InputError  # noqa: E402
-from sbaes.io.experiments import Setup  # noqa: E402
-from sbaes.io.safe_region import REGION_NAMES, SafeRegionFile, load_safe_region  # noqa: E402
-from sbaes.learn.region import Region  # noqa: E402
-from sbaes.model.experiment import PARAMETERS  # noqa: E402
-from sbaes.model.world import SIZE_CATEGORIES  # noqa: E402
+from sbaes.io.safe_region import SafeRegionDocument, load_safe_region  # noqa: E402
+from sbaes.model.constants import PARAMETERS, REGION_NAMES, SIZES  # noqa: E402
+from sbaes.model.region import Region  # noqa: E402
+from sbaes.model.setup import Setup  # noqa: E402
 from sbaes.sampling.store import SampleStore  # noqa: E402
 
 REGION_COLOUR = "#d62728"           # the paper's red safe areas
@@ -40,7 +39,7 @@ ANGLES = ("roll", "pitch", "yaw")
 SLAB = 0.1          # samples within this share of a slice dim's span are drawn in a slice
 
 
-def plot_axes(file: SafeRegionFile) -> tuple[tuple[str, str], tuple[str, ...]]:
+def plot_axes(file: SafeRegionDocument) -> tuple[tuple[str, str], tuple[str, ...]]:
     """The two plotted dims and the further dims the regions are cut along.
 
     The regions' dims in order of weight; padded with the most important free
@@ -216,7 +215,7 @@ def _legend(fig, with_sizes: bool) -> None:
     fig.legend(handles=handles, loc="lower center", ncol=len(handles), fontsize=8, frameon=False)
 
 
-def _fixed_at(file: SafeRegionFile, cut: Sequence[str]) -> dict[str, float]:
+def _fixed_at(file: SafeRegionDocument, cut: Sequence[str]) -> dict[str, float]:
     """Where to cut: the centre of the intersection's largest box, else of the limits."""
     big = file.all.largest_box()
     centre = {} if big is None else big.centre()
@@ -232,21 +231,20 @@ def _size_name(setup: Setup, name: str) -> str:
     return f"{name} {setup.experiment.object} ({extent * 1000:.3g} mm)"
 
 
-def region_figure(setup: Setup, file: SafeRegionFile, samples: Mapping[str, dict | None],
+def region_figure(setup: Setup, file: SafeRegionDocument, samples: Mapping[str, dict | None],
                   path: Path, fixed: Mapping[str, float] | None = None,
                   points: int = 20000) -> Path:
     """Four panels: small, middle, large and their intersection."""
     (h, v), cut = plot_axes(file)
     fixed = _fixed_at(file, cut) if fixed is None else fixed
     fig, axes = plt.subplots(2, 2, figsize=(10, 10.6))
-    doc = file.document
     for ax, name in zip(axes.ravel(), REGION_NAMES):
-        outlines = {s: file.regions[s] for s in SIZE_CATEGORIES} if name == "all" else None
+        outlines = {s: file.regions[s] for s in SIZES} if name == "all" else None
         data = _pooled(samples, points) if name == "all" else samples.get(name)
         title = "intersection of all sizes" if name == "all" else _size_name(setup, name)
         _panel(ax, setup, file.regions[name], h, v, fixed, data, title, outlines)
-    sup = (f"Safe region of {doc.get('operator')}({doc.get('object')}, {doc.get('target')}), "
-           f"threshold {doc.get('threshold')}")
+    sup = (f"Safe region of {file.operator}({file.object}, {file.target}), "
+           f"threshold {file.threshold}")
     if fixed:
         sup += f"\nslice at {_fmt_cut(fixed)} (training samples within ±{SLAB:.0%} of its span)"
     fig.suptitle(sup, fontsize=11)
@@ -257,7 +255,7 @@ def region_figure(setup: Setup, file: SafeRegionFile, samples: Mapping[str, dict
     return path
 
 
-def slices_figure(setup: Setup, file: SafeRegionFile, samples: Mapping[str, dict | None],
+def slices_figure(setup: Setup, file: SafeRegionDocument, samples: Mapping[str, dict | None],
                   path: Path, points: int = 20000) -> Path:
     """For regions over three or more dims: three cuts along the first further dim."""
     (h, v), cut = plot_axes(file)
@@ -271,7 +269,7 @@ def slices_figure(setup: Setup, file: SafeRegionFile, samples: Mapping[str, dict
         for ax, name in zip(row, REGION_NAMES):
             data = _pooled(samples, points) if name == "all" else samples.get(name)
             _panel(ax, setup, file.regions[name], h, v, fixed, data, f"{name}: {_fmt_cut(fixed)}")
-    fig.suptitle(f"Safe regions of {file.document.get('experiment')} cut along {first}", fontsize=12)
+    fig.suptitle(f"Safe regions of {file.experiment} cut along {first}", fontsize=12)
     _legend(fig, with_sizes=False)
     fig.tight_layout(rect=(0, 0.03, 1, 0.97))
     fig.savefig(path, dpi=90, bbox_inches="tight")
@@ -287,7 +285,7 @@ def footprint(region: Region) -> list[tuple[tuple[float, float], tuple[float, fl
             for box in region.boxes]
 
 
-def scene_figure(setup: Setup, file: SafeRegionFile, path: Path) -> Path:
+def scene_figure(setup: Setup, file: SafeRegionDocument, path: Path) -> Path:
     """The rendered scene from a corner and from above, the intersection painted in red."""
     from sbaes.sim.render import default_cameras, render
 
@@ -305,9 +303,8 @@ def scene_figure(setup: Setup, file: SafeRegionFile, path: Path) -> Path:
     axes[1].set_xlabel("x (m)")
     axes[1].set_ylabel("y (m)")
     axes[1].set_title("from above", fontsize=10)
-    doc = file.document
-    fig.suptitle(f"{doc.get('experiment')}: safe region for all graspable sizes (red, projected "
-                 f"onto x-y) on the {doc.get('target')}", fontsize=11)
+    fig.suptitle(f"{file.experiment}: safe region for all graspable sizes (red, projected "
+                 f"onto x-y) on the {file.target}", fontsize=11)
     fig.tight_layout(rect=(0, 0, 1, 0.95))
     fig.savefig(path, dpi=100, bbox_inches="tight")
     plt.close(fig)
@@ -326,7 +323,7 @@ def plot_run(setup: Setup, run_dir: Path, out_dir: Path | None = None, *, points
     out_dir.mkdir(parents=True, exist_ok=True)
     (h, v), cut = plot_axes(file)
     rng = np.random.default_rng(seed)
-    samples = {s: load_samples(run_dir, s, (h, v, *cut), points, rng) for s in SIZE_CATEGORIES}
+    samples = {s: load_samples(run_dir, s, (h, v, *cut), points, rng) for s in SIZES}
     written = [region_figure(setup, file, samples, out_dir / "safe_region.png", points=points)]
     if cut:
         written.append(slices_figure(setup, file, samples, out_dir / "safe_region_slices.png",

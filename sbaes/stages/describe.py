@@ -1,14 +1,17 @@
-"""SBAES step 1: abstract the example simulation into two logical sentences."""
+"""SBAES step 1: abstract the example simulation into two logical sentences.
+
+Also where a run lives: every step reads and writes one run directory."""
 from __future__ import annotations
 
 from dataclasses import dataclass
 from pathlib import Path
 
 from sbaes.errors import InputError
-from sbaes.io.experiments import Setup
+from sbaes.io.files import write_text
 from sbaes.logic import PROGRAMS
 from sbaes.logic.facts import atoms_by_state, parameter_facts, scene_facts, state_facts
 from sbaes.logic.solver import solve
+from sbaes.model.setup import Setup
 from sbaes.sim.example import simulate_release
 from sbaes.sim.state import SimState, Trajectory
 
@@ -60,12 +63,7 @@ def describe(setup: Setup) -> Description:
 
 def write_description(description: Description, out_dir: Path) -> Path:
     """Write ``description.lp`` atomically, so an interrupted run leaves no half file."""
-    out_dir.mkdir(parents=True, exist_ok=True)
-    path = out_dir / "description.lp"
-    tmp = path.with_suffix(".lp.tmp")
-    tmp.write_text(description.to_lp(), encoding="utf-8")
-    tmp.replace(path)
-    return path
+    return write_text(out_dir / "description.lp", description.to_lp())
 
 
 def read_description(path: Path) -> tuple[tuple[str, ...], tuple[str, ...]]:
@@ -77,3 +75,19 @@ def read_description(path: Path) -> tuple[tuple[str, ...], tuple[str, ...]]:
         raise InputError("the description has no end(...) facts; run 'sbaes describe' again",
                          path=path)
     return tuple(start), tuple(end)
+
+
+def run_dir_for(setup: Setup, run: str | Path | None) -> Path:
+    """The run directory: ``--run DIR``, else ``runs/<experiment>/``."""
+    return Path(run) if run else Path("runs") / setup.experiment.name
+
+
+def ensure_description(setup: Setup, run_dir: Path) -> Description:
+    """The example's description from the run directory, made if missing."""
+    path = run_dir / "description.lp"
+    if path.exists():
+        start, end = read_description(path)
+        return Description(setup.experiment.name, start, end)
+    description = describe(setup)
+    write_description(description, run_dir)
+    return description

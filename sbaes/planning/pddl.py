@@ -18,14 +18,15 @@ from __future__ import annotations
 import io
 import sys
 from collections.abc import Iterable, Mapping, Sequence
-from dataclasses import dataclass, field
+from dataclasses import dataclass
 from pathlib import Path
 from typing import TextIO, Union
 
 from sbaes.errors import SbaesValueError
-from sbaes.export.files import write_text
-from sbaes.export.model import QuantisedRegion, SafeRelease
+from sbaes.io.files import write_text
 from sbaes.model.operator import Literal
+from sbaes.planning.model import QuantisedRegion, SafeRelease
+from sbaes.units import SCALE, from_fact, to_fact
 
 Sexp = Union[str, tuple["Sexp", ...]]
 
@@ -84,9 +85,13 @@ def init_number(value: int) -> str:
     return ("-" if value < 0 else "") + _decimal(abs(value))
 
 
+_DIGITS = len(str(SCALE)) - 1  # decimals of one integer fact unit in SI
+
+
 def _decimal(value: int) -> str:
-    whole, frac = divmod(value, 1000)
-    return f"{whole}.{frac:03d}".rstrip("0").rstrip(".") if frac else str(whole)
+    """A non-negative integer fact value (mm / mrad) as an exact SI decimal."""
+    whole, frac = divmod(value, SCALE)
+    return f"{whole}.{frac:0{_DIGITS}d}".rstrip("0").rstrip(".") if frac else str(whole)
 
 
 # ------------------------------------------------------------------ writer
@@ -308,8 +313,7 @@ def _atoms(node: Sexp) -> Iterable[tuple[str, ...]]:
         yield node
 
 
-def infer_predicates(actions: Sequence[Action], known: Mapping[str, str] = {}
-                     ) -> tuple[tuple[str, tuple[tuple[str, str], ...]], ...]:
+def infer_predicates(actions: Sequence[Action]) -> tuple[tuple[str, tuple[tuple[str, str], ...]], ...]:
     """Predicate signatures from the actions' use; a position typed differently by two
     uses gets the root type."""
     sig: dict[str, list[str]] = {}
@@ -332,8 +336,9 @@ def infer_predicates(actions: Sequence[Action], known: Mapping[str, str] = {}
 
 
 def _types(actions: Sequence[Action], extra: Iterable[str] = (),
-           parents: Mapping[str, str] = {}) -> tuple[tuple[str, str], ...]:
+           parents: Mapping[str, str] | None = None) -> tuple[tuple[str, str], ...]:
     """Every type the actions use, under the root unless ``parents`` says otherwise."""
+    parents = parents or {}
     used = [t for a in actions for _, t in a.parameters] + list(extra)
     order = list(dict.fromkeys(list(parents.values()) + used))
     return tuple((t, parents.get(t, ROOT)) for t in order if t != ROOT)
@@ -432,7 +437,7 @@ def numeric_settings(releases: Sequence[SafeRelease], steps: Steps = Steps()) ->
     for p in releases[0].parameters:
         lo = min(r.region.limits[p][0] for r in releases)
         hi = max(r.region.limits[p][1] for r in releases)
-        step = round(steps.of(p) * 1000)
+        step = to_fact(steps.of(p))
         out += [("=", (f"step-{p}",), init_number(step)), ("=", (f"min-{p}",), init_number(lo)),
                 ("=", (f"max-{p}",), init_number(hi))]
     return out
@@ -482,7 +487,7 @@ def poses_document(poses: Mapping[str, tuple[SafeRelease, Mapping[str, int]]]) -
     return {
         "format": "sbaes.poses/1",
         "units": "metres and radians; exact multiples of 1 mm / 1 mrad",
-        "poses": {name: {p: v / 1000 for p, v in pose.items()} for name, (_, pose) in poses.items()},
+        "poses": {name: {p: from_fact(v) for p, v in pose.items()} for name, (_, pose) in poses.items()},
         "certified": {name: {"operator": r.operator.name, "object": r.object, "target": r.target,
                              "validated": r.passed}
                       for name, (r, _) in poses.items()},

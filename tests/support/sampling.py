@@ -7,7 +7,8 @@ from __future__ import annotations
 import numpy as np
 import pyarrow as pa
 
-from sbaes.sampling import SIZES, ChunkTask, LocalExecutor, label_run
+from sbaes.model.constants import SIZES
+from sbaes.sampling import ChunkTask, LocalExecutor, label_run
 from sbaes.sampling.analytic import AnalyticConfig, analytic_labeller
 
 LIMITS = {"x": (-0.4, 0.4), "y": (-0.4, 0.4), "z": (0.75, 1.2),

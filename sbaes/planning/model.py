@@ -15,13 +15,12 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from sbaes.errors import SbaesValueError
-from sbaes.io.safe_region import SafeRegionFile
-from sbaes.learn.region import Box, Region
-from sbaes.model.experiment import PARAMETERS
+from sbaes.io.safe_region import SafeRegionDocument
+from sbaes.model.constants import PARAMETERS, SIZES
 from sbaes.model.operator import Operator
+from sbaes.model.region import Box, Region
 from sbaes.units import SCALE, from_fact
 
-SIZES = ("small", "middle", "large")
 # Float noise tolerated when snapping an edge to the integer grid (in mm / mrad):
 # 0.19999999999999996 m is the 200 mm edge, not 199 mm.
 _SNAP = 1e-6
@@ -126,11 +125,10 @@ class SafeRelease:
             object.__setattr__(self, "action", self.operator.name)
 
     @classmethod
-    def from_file(cls, sr: SafeRegionFile, operator: Operator,
-                  reference: Mapping[str, float] | None = None) -> "SafeRelease":
-        doc = sr.document
-        if doc.get("operator", operator.name) != operator.name:
-            raise SbaesValueError(f"{sr.path} was learned for operator {doc.get('operator')!r}, "
+    def from_document(cls, sr: SafeRegionDocument, operator: Operator,
+                      reference: Mapping[str, float] | None = None) -> "SafeRelease":
+        if (sr.operator or operator.name) != operator.name:
+            raise SbaesValueError(f"{sr.path} was learned for operator {sr.operator!r}, "
                                   f"not {operator.name!r}.")
         regions = {"all": QuantisedRegion.from_region(sr.all, sr.parameters)}
         for size in SIZES:
@@ -142,10 +140,10 @@ class SafeRelease:
             lo, hi = limits[p]
             value = (reference or {}).get(p)
             ref[p] = (lo + hi) // 2 if value is None else int(np.clip(round(value * SCALE), lo, hi))
-        return cls(experiment=str(doc.get("experiment", "")), operator=operator,
-                   object=str(doc.get("object", "")), target=str(doc.get("target", "")),
-                   regions=regions, reference=ref, threshold=float(doc.get("threshold", 0.0)),
-                   passed=sr.passed, source=str(sr.path), parameters=tuple(sr.parameters))
+        return cls(experiment=sr.experiment, operator=operator, object=sr.object,
+                   target=sr.target, regions=regions, reference=ref, threshold=sr.threshold,
+                   passed=sr.passed, source="" if sr.path is None else str(sr.path),
+                   parameters=tuple(sr.parameters))
 
     @property
     def region(self) -> QuantisedRegion:

@@ -13,8 +13,10 @@ from typing import TextIO
 
 from clingo import Function, Number, Symbol
 
-from sbaes.export.model import SafeRelease
+from sbaes.io.files import write_text
 from sbaes.logic import PROGRAMS
+from sbaes.planning.model import SafeRelease
+from sbaes.units import to_fact
 
 RULES = PROGRAMS / "safe_release.lp"
 
@@ -29,28 +31,48 @@ def box_id(release: SafeRelease, region: str, index: int) -> Symbol:
                             _c(region), Number(index)])
 
 
+def _limit_facts(release: SafeRelease, name: str) -> list[Symbol]:
+    op, o, s = _c(release.operator.name), _c(release.object), _c(release.target)
+    out = []
+    for p in release.parameters:
+        lo, hi = release.regions[name].limits[p]
+        args = [_c(p), Number(lo), Number(hi)]
+        out.append(Function("release_limit", [op, o, s, *args]) if name == "all"
+                   else Function("release_limit_size", [op, o, s, _c(name), *args]))
+    return out
+
+
+def box_facts(release: SafeRelease, name: str, index: int) -> list[Symbol]:
+    """The facts of box ``index`` (1-based, as exported) of region ``name``."""
+    op, o, s = _c(release.operator.name), _c(release.object), _c(release.target)
+    region = release.regions[name]
+    box = region.boxes[index - 1]
+    b = box_id(release, name, index)
+    out = [Function("safe_box", [op, o, s, b]) if name == "all"
+           else Function("safe_box_size", [op, o, s, _c(name), b])]
+    for d in region.dims:
+        lo, hi = box[d]
+        out.append(Function("safe_interval", [b, _c(d), Number(lo), Number(hi)]))
+    return out
+
+
 def facts(release: SafeRelease) -> list[Symbol]:
     """All facts of one safe region: boxes, intervals, dims, limits, status."""
     op, o, s = _c(release.operator.name), _c(release.object), _c(release.target)
-    out = [Function("safe_threshold", [op, o, s, Number(round(release.threshold * 1000))]),
+    out = [Function("safe_threshold", [op, o, s, Number(to_fact(release.threshold))]),
            Function("safe_region_status", [op, o, s, _c("passed" if release.passed else "failed")])]
     for name, region in release.regions.items():
-        rg = _c(name)
-        for d in region.dims:
-            out.append(Function("safe_dim", [op, o, s, rg, _c(d)]))
-        for p in release.parameters:
-            lo, hi = region.limits[p]
-            args = [op, o, s, _c(p), Number(lo), Number(hi)]
-            out.append(Function("release_limit", args) if name == "all"
-                       else Function("release_limit_size", [op, o, s, rg, *args[3:]]))
-        for i, box in enumerate(region.boxes, 1):
-            b = box_id(release, name, i)
-            out.append(Function("safe_box", [op, o, s, b]) if name == "all"
-                       else Function("safe_box_size", [op, o, s, rg, b]))
-            for d in region.dims:
-                lo, hi = box[d]
-                out.append(Function("safe_interval", [b, _c(d), Number(lo), Number(hi)]))
+        out += [Function("safe_dim", [op, o, s, _c(name), _c(d)]) for d in region.dims]
+        out += _limit_facts(release, name)
+        for i in range(1, len(region.boxes) + 1):
+            out += box_facts(release, name, i)
     return out
+
+
+def region_box_facts(release: SafeRelease, name: str, index: int) -> list[Symbol]:
+    """What a planner needs to assert one box of region ``name``: the box and the limits
+    of the parameters it leaves free (every fact also stands in ``safe_region.lp``)."""
+    return box_facts(release, name, index) + _limit_facts(release, name)
 
 
 def _write(out: TextIO, releases: Iterable[SafeRelease]) -> None:
@@ -76,5 +98,4 @@ def get_asp(releases: Iterable[SafeRelease]) -> str:
 
 
 def write_asp(releases: Iterable[SafeRelease], path: str | Path) -> Path:
-    from sbaes.export.files import write_text
     return write_text(Path(path), get_asp(releases))

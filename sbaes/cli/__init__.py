@@ -1,0 +1,41 @@
+"""The ``sbaes`` command: thin verbs over the library; no logic lives here.
+
+Each verb module registers its verbs in :data:`sbaes.cli.args.VERBS`;
+:func:`main` parses, dispatches and turns an :class:`SbaesError` into one
+line on stderr and exit status 2.
+"""
+from __future__ import annotations
+
+import argparse
+import sys
+from typing import Sequence
+
+from sbaes.cli import diagnosis, figures, pipeline, planning  # noqa: F401  (register the verbs)
+from sbaes.cli.args import VERBS
+from sbaes.errors import SbaesError
+
+ORDER = ("run", "describe", "limits", "label", "learn", "export", "predict", "diagnose", "plot")
+
+
+def build_parser() -> argparse.ArgumentParser:
+    parser = argparse.ArgumentParser(
+        prog="sbaes", description="Learn safe releasing regions from an example simulation.")
+    sub = parser.add_subparsers(dest="verb", metavar="VERB", required=True)
+    for name in sorted(VERBS, key=lambda n: ORDER.index(n) if n in ORDER else len(ORDER)):
+        help_, arguments, handler = VERBS[name]
+        p = sub.add_parser(name, help=help_, description=help_)
+        arguments(p)
+        p.set_defaults(handler=handler)
+    return parser
+
+
+def main(argv: Sequence[str] | None = None) -> int:
+    args = build_parser().parse_args(argv)
+    try:
+        return args.handler(args)
+    except SbaesError as exc:
+        print(f"sbaes: error: {exc}", file=sys.stderr)
+        return 2
+    except KeyboardInterrupt:
+        print("sbaes: interrupted; completed work is kept", file=sys.stderr)
+        return 130

@@ -1,0 +1,5 @@
+import sys
+
+from sbaes.cli import main
+
+sys.exit(main())

@@ -1,0 +1,167 @@
+"""The command line's vocabulary: the verb registry, argument types and shared options.
+
+Verb modules register themselves with :func:`verb`; values a user types are
+parsed here into model values, with one message shape for every mistake.
+"""
+from __future__ import annotations
+
+import argparse
+import math
+import os
+import re
+from typing import Callable
+
+from clingo import parse_term
+
+from sbaes.errors import InputError
+from sbaes.logic import PROGRAMS
+from sbaes.model.constants import PARAMETERS, REGION_NAMES, SIZES
+from sbaes.model.experiment import Release
+
+Handler = Callable[[argparse.Namespace], int]
+Arguments = Callable[[argparse.ArgumentParser], None]
+VERBS: dict[str, tuple[str, Arguments, Handler]] = {}
+
+
+def verb(name: str, help_: str, arguments: Arguments):
+    """Register ``handler`` as the verb ``name`` with its arguments."""
+    def register(handler: Handler) -> Handler:
+        VERBS[name] = (help_, arguments, handler)
+        return handler
+    return register
+
+
+# -- argument types ---------------------------------------------------------------------
+
+def _whole_number(minimum: int, what: str) -> Callable[[str], int]:
+    def parse(text: str) -> int:
+        try:
+            value = int(text)
+        except ValueError:
+            raise argparse.ArgumentTypeError(f"expected a whole number, got {text!r}") from None
+        if value < minimum:
+            raise argparse.ArgumentTypeError(f"expected {what} >= {minimum}, got {value}")
+        return value
+    return parse
+
+
+positive_int = _whole_number(1, "a number")
+seed = _whole_number(0, "a seed")
+
+
+def probability(text: str) -> float:
+    try:
+        value = float(text)
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"expected a number in (0, 1), got {text!r}") from None
+    if not 0 < value < 1:
+        raise argparse.ArgumentTypeError(f"expected a number in (0, 1), got {value:g}")
+    return value
+
+
+# -- shared options -----------------------------------------------------------------------
+
+def simulation(parser: argparse.ArgumentParser) -> None:
+    parser.add_argument("simulation", metavar="SIMULATION",
+                        help="a file in simulations/ or its bare name, e.g. die_on_table")
+
+
+def run_option(parser: argparse.ArgumentParser) -> None:
+    """``--run DIR``, the one name of the run directory in every verb (``--out`` is an alias)."""
+    parser.add_argument("--run", "--out", dest="run", metavar="DIR",
+                        help="run directory (default runs/<experiment>/)")
+
+
+def json_option(parser: argparse.ArgumentParser, what: str) -> None:
+    parser.add_argument("--json", action="store_true", help=f"print {what} as JSON")
+
+
+def workers_option(parser: argparse.ArgumentParser, what: str = "") -> None:
+    parser.add_argument("--workers", type=positive_int, default=os.cpu_count() or 1,
+                        help=f"{what}worker processes (default: one per core)")
+
+
+def region_option(parser: argparse.ArgumentParser) -> None:
+    parser.add_argument("--region", choices=REGION_NAMES, default="all",
+                        help="which learned region to hold the release against (default all: "
+                             "the intersection the planner gets)")
+
+
+# -- values typed by a user ---------------------------------------------------------------
+
+def parse_release(text: str, option: str = "--release") -> Release:
+    """``x=0.35,y=0,z=0.8[,roll=..,pitch=..,yaw=..]``; missing angles are 0."""
+    values: dict[str, float] = {}
+    for item in (part.strip() for part in text.split(",")):
+        if not item:
+            continue
+        key, sep, raw = item.partition("=")
+        key = key.strip()
+        if not sep:
+            raise InputError(f"expected name=value, got {item!r}", key=option)
+        if key not in PARAMETERS:
+            raise InputError(f"unknown parameter; expected one of {', '.join(PARAMETERS)}",
+                             key=f"{option} {key}")
+        if key in values:
+            raise InputError("given twice", key=f"{option} {key}")
+        try:
+            value = float(raw)
+        except ValueError:
+            raise InputError(f"expected a number (metres or radians), got {raw.strip()!r}",
+                             key=f"{option} {key}") from None
+        if not math.isfinite(value):
+            raise InputError(f"expected a finite number, got {raw.strip()!r}",
+                             key=f"{option} {key}")
+        values[key] = value
+    for key in ("x", "y", "z"):
+        if key not in values:
+            raise InputError("missing; the position x, y, z is required (angles default to 0)",
+                             key=f"{option} {key}")
+    return Release.from_mapping(values)
+
+
+def parse_size(text: str, option: str = "--size") -> str | float:
+    """A size category, or the object's largest extent in metres."""
+    if text in SIZES:
+        return text
+    try:
+        value = float(text)
+    except ValueError:
+        raise InputError(f"expected {', '.join(SIZES)} or an edge length in metres, "
+                         f"got {text!r}", key=option) from None
+    if not (math.isfinite(value) and 0 < value < 1):
+        raise InputError(f"expected an edge length in metres in (0, 1), got {text!r}", key=option)
+    return value
+
+
+def _vocabulary() -> frozenset[str]:
+    text = (PROGRAMS / "vocabulary.lp").read_text(encoding="utf-8")
+    return frozenset(re.findall(r"holds\(S,\s*(\w+)\(", text))
+
+
+def parse_atoms(text: str, option: str = "--observed") -> tuple[str, ...]:
+    """Comma-separated ground atoms of the vocabulary, e.g. ``on_floor(die),at_rest(die)``."""
+    atoms, depth, start = [], 0, 0
+    for i, ch in enumerate(text + ","):
+        if ch == "(":
+            depth += 1
+        elif ch == ")":
+            depth -= 1
+        elif ch == "," and depth == 0:
+            if text[start:i].strip():
+                atoms.append(text[start:i].strip())
+            start = i + 1
+    if depth != 0:
+        raise InputError(f"unbalanced parentheses in {text!r}", key=option)
+    known = _vocabulary()
+    out = []
+    for atom in atoms:
+        try:
+            term = parse_term(atom)
+        except RuntimeError:
+            raise InputError(f"not a ground atom: {atom!r}", key=option) from None
+        if term.name not in known:
+            raise InputError(f"unknown predicate {term.name!r}; the vocabulary has "
+                             f"{', '.join(sorted(known))}", key=option)
+        out.append(str(term))
+    return tuple(out)

@@ -1,0 +1,190 @@
+"""The pipeline verbs: ``describe``, ``limits``, ``label``, ``learn`` and ``run``."""
+from __future__ import annotations
+
+import argparse
+import json
+import sys
+from pathlib import Path
+
+from sbaes.cli.args import (
+    json_option,
+    positive_int,
+    probability,
+    run_option,
+    seed,
+    simulation,
+    verb,
+    workers_option,
+)
+
+
+def _printing(what: str):
+    """Arguments of a verb that prints ``what`` (as JSON with --json) and writes a run dir."""
+    def arguments(parser: argparse.ArgumentParser) -> None:
+        simulation(parser)
+        json_option(parser, what)
+        run_option(parser)
+    return arguments
+
+
+@verb("describe", "run the example simulation and print its start and end sentences",
+      _printing("the description"))
+def _describe(args: argparse.Namespace) -> int:
+    from sbaes.io.experiments import load_setup
+    from sbaes.stages import describe, run_dir_for
+    from sbaes.stages.describe import write_description
+
+    setup = load_setup(args.simulation)
+    description = describe(setup)
+    path = write_description(description, run_dir_for(setup, args.run))
+    if args.json:
+        print(json.dumps(description.to_json()))
+    else:
+        tr = description.trajectory
+        print(f"{description.experiment}: example release {tr.status} after {tr.settle_time:.2f} s")
+        print("  start: " + ", ".join(description.start))
+        print("  end:   " + ", ".join(description.end))
+        print(f"  written to {path}")
+    return 0
+
+
+@verb("limits", "derive the limits of the releasing state per size category",
+      _printing("the limits (SI units)"))
+def _limits(args: argparse.Namespace) -> int:
+    from sbaes.io.experiments import load_setup
+    from sbaes.stages import ensure_description, limits_step, postcondition, run_dir_for
+
+    setup = load_setup(args.simulation)
+    run_dir = run_dir_for(setup, args.run)
+    limits = limits_step(setup, run_dir)
+    if args.json:
+        print(json.dumps({size: {p: list(v) for p, v in per.items()} for size, per in limits.items()}))
+        return 0
+    post = postcondition(setup, ensure_description(setup, run_dir))
+    print(f"{setup.experiment.name}: limits of the releasing state (m, rad)")
+    for size, per in limits.items():
+        print(f"  {size:<6} " + "  ".join(f"{p} [{lo:.4g}, {hi:.4g}]" for p, (lo, hi) in per.items()))
+    print("  success requires: " + ", ".join(post.required)
+          + ("; and not " + ", ".join(post.forbidden) if post.forbidden else ""))
+    print(f"  written to {run_dir / 'limits.json'}")
+    return 0
+
+
+def _label_options(parser: argparse.ArgumentParser) -> None:
+    parser.add_argument("--samples", type=positive_int, required=True, metavar="N",
+                        help="releases per size category")
+    parser.add_argument("--seed", type=seed, default=0, help="the run's seed (default 0)")
+    workers_option(parser)
+    parser.add_argument("--executor", choices=("local", "ray"), default="local",
+                        help="where chunks run: a local process pool or a Ray cluster")
+    parser.add_argument("--address", help="address of a running Ray cluster (with --executor ray)")
+    run_option(parser)
+
+
+def _label_args(parser: argparse.ArgumentParser) -> None:
+    simulation(parser)
+    _label_options(parser)
+
+
+def _label_into(setup, run_dir: Path, args: argparse.Namespace) -> None:
+    """Label with the command line's options and print the summary line."""
+    from sbaes.stages import label_step
+
+    summary = label_step(setup, run_dir, samples=args.samples, seed=args.seed,
+                         workers=args.workers, executor=args.executor, address=args.address)
+    print(summary.line())
+
+
+@verb("label", "simulate random releases and label them by the postconditions", _label_args)
+def _label(args: argparse.Namespace) -> int:
+    from sbaes.io.experiments import load_setup
+    from sbaes.stages import run_dir_for
+
+    setup = load_setup(args.simulation)
+    run_dir = run_dir_for(setup, args.run)
+    _label_into(setup, run_dir, args)
+    print(f"samples in {run_dir / 'samples'}")
+    return 0
+
+
+def _learn_options(parser: argparse.ArgumentParser) -> None:
+    parser.add_argument("--threshold", type=probability, default=0.9,
+                        help="desired success probability inside the region (default 0.9)")
+    parser.add_argument("--certified", action="store_true",
+                        help="a cell is safe only if the Wilson 95%% lower bound of its success "
+                             "rate exceeds the threshold")
+    parser.add_argument("--grid", choices=("relevant", "paper"), default="relevant",
+                        help="bins per dimension: 'paper' from all six parameters, 'relevant' "
+                             "from those with a non-zero weight (default)")
+    parser.add_argument("--validation-samples", type=positive_int, default=2000, metavar="N",
+                        help="fresh releases simulated inside each region and size (default 2000)")
+
+
+def _learn_args(parser: argparse.ArgumentParser) -> None:
+    simulation(parser)
+    run_option(parser)
+    workers_option(parser, "validation: ")
+    parser.add_argument("--executor", choices=("local", "ray"), default="local",
+                        help="where validation releases run: a local process pool or Ray")
+    parser.add_argument("--address", help="address of a running Ray cluster (with --executor ray)")
+    parser.add_argument("--seed", type=seed, default=0, help="seed of the validation draws")
+    _learn_options(parser)
+
+
+def _learn_report(result) -> int:
+    doc = result.document
+    v = doc.validation["all"]
+    print(f"{doc.experiment}: safe region over ({', '.join(doc.all.dims)}), "
+          f"{len(doc.all.boxes)} boxes, {doc.all.fraction():.1%} of the limits")
+    print(f"  validation inside the intersection: {v['success_rate']:.3f} "
+          f"(Wilson 95% [{v['wilson95'][0]:.3f}, {v['wilson95'][1]:.3f}]) over {v['n']} releases "
+          f"at {len(v['by_size'])} sizes: {'passed' if result.passed else 'FAILED'}")
+    print(f"  written to {result.path} and {result.report_path}")
+    if not result.passed:
+        failing = [n for n, v in doc.validation.items() if not v["passed"]]
+        print(f"sbaes: regions failed validation: {', '.join(failing)}; see {result.report_path}",
+              file=sys.stderr)
+    return 0 if result.passed else 1
+
+
+def _options(args: argparse.Namespace):
+    from sbaes.stages import LearnOptions
+    return LearnOptions(threshold=args.threshold, certified=args.certified, grid=args.grid,
+                        validation_samples=args.validation_samples, seed=args.seed,
+                        workers=args.workers, executor=args.executor, address=args.address)
+
+
+@verb("learn", "learn the safe region from the labelled samples (WEIGHT-INDEXES + FIND-HIST)",
+      _learn_args)
+def _learn(args: argparse.Namespace) -> int:
+    from sbaes.io.experiments import load_setup
+    from sbaes.stages import learn_step, run_dir_for
+
+    setup = load_setup(args.simulation)
+    return _learn_report(learn_step(setup, run_dir_for(setup, args.run), _options(args)))
+
+
+def _run_args(parser: argparse.ArgumentParser) -> None:
+    simulation(parser)
+    _label_options(parser)
+    _learn_options(parser)
+
+
+@verb("run", "describe, limits, label, learn, export and plot in one go, resuming what exists",
+      _run_args)
+def _run(args: argparse.Namespace) -> int:
+    from sbaes.figures import plot_run
+    from sbaes.io.experiments import load_setup
+    from sbaes.stages import ensure_description, export_step, learn_step, run_dir_for
+
+    setup = load_setup(args.simulation)
+    run_dir = run_dir_for(setup, args.run)
+    description = ensure_description(setup, run_dir)
+    print(f"{setup.experiment.name}: example ends in " + ", ".join(description.end))
+    _label_into(setup, run_dir, args)
+    code = _learn_report(learn_step(setup, run_dir, _options(args)))
+    paths = export_step(setup, run_dir).paths
+    print(f"  exported for planners: {', '.join(str(p.relative_to(run_dir)) for p in paths)}")
+    figures = plot_run(setup, run_dir)
+    print(f"  figures: {', '.join(str(p.relative_to(run_dir)) for p in figures)}")
+    return code

@@ -1,0 +1,126 @@
+"""Where a release stands against the exported safe region, and how to move it inside.
+
+The regions are exactly those ``sbaes export`` hands to planners: rounded inward
+to millimetres and milliradians, empty boxes dropped, boxes numbered as in
+``safe_region.lp``; so every proposal and every fact ``diagnose`` prints is one a
+planner would accept.
+"""
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+from pathlib import Path
+
+import numpy as np
+
+from sbaes.diagnosis.results import JITTER_ANGLE, JITTER_LENGTH, RegionCheck, Violation
+from sbaes.model.constants import ANGLES, PARAMETERS, REGION_NAMES
+from sbaes.model.experiment import Release
+from sbaes.model.region import Box, Region
+from sbaes.model.setup import Setup
+from sbaes.planning.asp import region_box_facts
+from sbaes.planning.model import SafeRelease
+from sbaes.stages.export import load_run_region
+
+JITTER = {p: (JITTER_ANGLE if p in ANGLES else JITTER_LENGTH) for p in PARAMETERS}
+# How far a repaired parameter goes inside its interval: several jitters, so
+# the jittered copies stay inside too.
+MARGIN = {p: (0.05 if p in ANGLES else 0.01) for p in PARAMETERS}
+_TOL = 1e-9
+
+
+@dataclass(frozen=True, slots=True)
+class ExportedRegions:
+    """A run's safe regions as exported for planners, with what a diagnosis needs."""
+
+    path: Path
+    release: SafeRelease
+    regions: dict[str, Region]         # small, middle, large, all: the exported sets in SI
+    weights: dict[str, float]
+    threshold: float
+
+    @classmethod
+    def load(cls, setup: Setup, run_dir: Path) -> "ExportedRegions | None":
+        """The run's regions, or None if none was learned; refuses another experiment's."""
+        path = run_dir / "safe_region.json"
+        if not path.exists():
+            return None
+        document = load_run_region(setup, run_dir)
+        release = SafeRelease.from_document(document, setup.operator,
+                                            setup.experiment.release.as_dict())
+        regions = {name: release.regions[name].to_region() for name in REGION_NAMES}
+        return cls(path, release, regions, dict(document.weights), document.threshold)
+
+    def facts(self, region_name: str, box: int) -> tuple[str, ...]:
+        """The ASP facts (mm, mrad) of 0-based ``box`` of ``region_name``, as in
+        ``safe_region.lp``: with ``safe_release.lp`` they make a planner's
+        ``safe_release/8`` accept exactly that box."""
+        return tuple(f"{f}." for f in region_box_facts(self.release, region_name, box + 1))
+
+
+def _interval(region: Region, box: Box, p: str) -> tuple[float, float]:
+    return box[p] if p in region.dims else region.limits[p]
+
+
+def check_region(file: ExportedRegions, name: str, release: Release) -> RegionCheck:
+    """Membership in every region, and the violations against region ``name``."""
+    point = release.as_tuple()
+    membership = {n: point_in(file.regions[n], release) for n in REGION_NAMES}
+    region = file.regions[name]
+    weights = file.weights
+    if region.is_empty():
+        return RegionCheck(file.path, name, False, membership, math.inf, ())
+    dist = region.distance(point, PARAMETERS)
+    box = region.boxes[dist.box]
+    violations = []
+    for p in PARAMETERS:
+        shift = dist.shift.get(p, 0.0)
+        if abs(shift) > _TOL:
+            violations.append(Violation(p, getattr(release, p), _interval(region, box, p), shift,
+                                        float(weights.get(p, 0.0))))
+    # Most important first (WEIGHT-INDEXES), then the larger miss.
+    violations.sort(key=lambda v: (-v.weight, -v.distance))
+    inside = membership[name]
+    return RegionCheck(file.path, name, inside, membership, 0.0 if inside else dist.distance,
+                       tuple(violations))
+
+
+def point_in(region: Region, release: Release) -> bool:
+    return bool(region.contains(np.asarray([release.as_tuple()]), PARAMETERS)[0])
+
+
+def containing_box(region: Region, release: Release) -> int:
+    v = release.as_dict()
+    for i, box in enumerate(region.boxes):
+        if all(box[d][0] <= v[d] <= box[d][1] for d in region.dims):
+            return i
+    return -1
+
+
+def repair_nearest(region: Region, release: Release, check: RegionCheck) -> tuple[Release, int]:
+    """Move only the violated parameters, a margin inside the nearest box."""
+    dist = region.distance(release.as_tuple(), PARAMETERS)
+    box = region.boxes[dist.box]
+    values = release.as_dict()
+    for v in check.violations:
+        lo, hi = _interval(region, box, v.parameter)
+        margin = min(MARGIN[v.parameter], (hi - lo) / 2)
+        values[v.parameter] = lo + margin if v.shift > 0 else hi - margin
+    return Release.from_mapping(values), dist.box
+
+
+def safest(region: Region, release: Release) -> tuple[Release, int] | None:
+    """The centre of the largest box inside the region; free parameters kept (inside limits)."""
+    big = region.largest_box()
+    if big is None:
+        return None
+    values = release.as_dict()
+    for p, c in big.centre().items():
+        values[p] = c
+    for p in PARAMETERS:
+        if p not in region.dims and p in region.limits:
+            lo, hi = region.limits[p]
+            margin = min(MARGIN[p], (hi - lo) / 2)
+            values[p] = min(max(values[p], lo + margin), hi - margin)
+    moved = Release.from_mapping(values)
+    return moved, containing_box(region, moved)

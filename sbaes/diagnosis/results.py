@@ -1,0 +1,222 @@
+"""What ``predict`` and ``diagnose`` answer: outcomes, estimates, violations, proposals."""
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+from pathlib import Path
+from typing import Any
+
+from sbaes.model.constants import ANGLES
+from sbaes.model.experiment import Release
+
+# A robot places within a few millimetres and hundredths of a radian.
+JITTER_LENGTH = 0.002
+JITTER_ANGLE = 0.02
+
+
+def _release_json(release: Release) -> dict[str, float]:
+    return {k: round(v, 6) for k, v in release.as_dict().items()}
+
+
+def size_label(size: str | float) -> str:
+    return size if isinstance(size, str) else f"{size * 1000:.4g} mm"
+
+
+@dataclass(frozen=True, slots=True)
+class Outcome:
+    """One simulated release: how it ended, its end sentence, the postcondition's verdict."""
+
+    release: Release
+    size: str | float
+    status: str                              # at_rest or timeout
+    settle_time: float
+    final_position: tuple[float, float, float]
+    final_rpy: tuple[float, float, float]
+    end: tuple[str, ...]
+    required: tuple[str, ...]
+    forbidden: tuple[str, ...]
+
+    @property
+    def failed_atoms(self) -> tuple[str, ...]:
+        """Required end atoms that did not hold."""
+        return tuple(a for a in self.required if a not in self.end)
+
+    @property
+    def forbidden_held(self) -> tuple[str, ...]:
+        return tuple(a for a in self.forbidden if a in self.end)
+
+    @property
+    def holds(self) -> bool:
+        return self.status == "at_rest" and not self.failed_atoms and not self.forbidden_held
+
+    def to_json(self) -> dict[str, Any]:
+        return {"release": _release_json(self.release), "size": self.size,
+                "status": self.status, "settle_time": round(self.settle_time, 4),
+                "final_pose": {**dict(zip(("x", "y", "z"), map(float, self.final_position))),
+                               **dict(zip(ANGLES, map(float, self.final_rpy)))},
+                "end": list(self.end), "required": list(self.required),
+                "forbidden": list(self.forbidden), "postcondition_holds": self.holds,
+                "failed_atoms": list(self.failed_atoms),
+                "forbidden_held": list(self.forbidden_held)}
+
+
+@dataclass(frozen=True, slots=True)
+class Estimate:
+    """Success rate of ``n`` releases jittered uniformly within ``jitter`` of one release."""
+
+    n: int
+    successes: int
+    wilson95: tuple[float, float]
+
+    @property
+    def rate(self) -> float:
+        return self.successes / self.n if self.n else math.nan
+
+    def to_json(self) -> dict[str, Any]:
+        return {"n": self.n, "successes": self.successes, "success_rate": self.rate,
+                "wilson95": list(self.wilson95),
+                "jitter": {"length": JITTER_LENGTH, "angle": JITTER_ANGLE}}
+
+
+@dataclass(frozen=True, slots=True)
+class Violation:
+    """A parameter outside the interval the nearest safe box allows."""
+
+    parameter: str
+    value: float
+    interval: tuple[float, float]
+    shift: float           # signed change that reaches the interval (SI)
+    weight: float
+
+    @property
+    def distance(self) -> float:
+        return abs(self.shift)
+
+    def to_json(self) -> dict[str, Any]:
+        return {"parameter": self.parameter, "value": self.value,
+                "interval": list(self.interval), "distance": self.distance,
+                "shift": self.shift, "weight": self.weight}
+
+
+@dataclass(frozen=True, slots=True)
+class Suggestion:
+    """A proposed release inside the region, the box it lies in, its estimated success."""
+
+    kind: str                        # nearest | safest | as_given
+    release: Release
+    box: int                         # 0-based index into the region's boxes (JSON: 1-based)
+    changed: tuple[str, ...]
+    estimate: Estimate
+
+    def to_json(self) -> dict[str, Any]:
+        return {"kind": self.kind, "release": _release_json(self.release),
+                "box": self.box + 1, "changed": list(self.changed),
+                "success_rate": self.estimate.rate, "estimate": self.estimate.to_json()}
+
+
+@dataclass(frozen=True, slots=True)
+class RegionCheck:
+    """Where a release stands against a learned safe region file."""
+
+    path: Path
+    name: str                        # which region: small, middle, large or all
+    inside: bool
+    membership: dict[str, bool]      # inside each of small, middle, large, all
+    distance: float                  # normalised by the limit spans; 0 inside
+    violations: tuple[Violation, ...]
+
+    def to_json(self) -> dict[str, Any]:
+        return {"path": str(self.path), "name": self.name, "inside": self.inside,
+                "membership": self.membership, "distance": self.distance}
+
+
+@dataclass(frozen=True, slots=True)
+class Prediction:
+    experiment: str
+    outcome: Outcome
+    region: RegionCheck | None
+    hint: str | None
+
+    @property
+    def exit_code(self) -> int:
+        return 0 if self.outcome.holds else 1
+
+    def to_json(self) -> dict[str, Any]:
+        return {"experiment": self.experiment, **self.outcome.to_json(),
+                "in_region": None if self.region is None else self.region.inside,
+                "region": None if self.region is None else self.region.to_json(),
+                "hint": self.hint}
+
+
+@dataclass(frozen=True, slots=True)
+class Diagnosis:
+    experiment: str
+    outcome: Outcome
+    observed: tuple[str, ...]
+    region: RegionCheck | None
+    given: Estimate                  # the failed release itself, jittered
+    suggestions: tuple[Suggestion, ...]
+    facts: tuple[str, ...]
+    hint: str | None
+    threshold: float = 0.9           # the region's desired success probability
+
+    @property
+    def reproduced(self) -> bool:
+        """The re-simulated release fails its postcondition too."""
+        return not self.outcome.holds
+
+    @property
+    def contradicting(self) -> tuple[str, ...]:
+        """Observed atoms the expected end excludes: forbidden, or not in the required end."""
+        return tuple(a for a in self.observed
+                     if a in self.outcome.forbidden or a not in self.outcome.required)
+
+    @property
+    def unsimulated(self) -> tuple[str, ...]:
+        """Observed atoms the re-simulation did not end with (the model and the world differ)."""
+        return tuple(a for a in self.observed if a not in self.outcome.end)
+
+    @property
+    def not_observed(self) -> tuple[str, ...]:
+        return tuple(a for a in self.outcome.required if self.observed and a not in self.observed)
+
+    @property
+    def suggestion(self) -> Suggestion | None:
+        """The proposal to act on: the smallest change if it is good enough, else the best."""
+        if not self.suggestions:
+            return None
+        first = self.suggestions[0]
+        if first.estimate.rate >= self.threshold:
+            return first
+        return max(self.suggestions, key=lambda s: s.estimate.rate)
+
+    @property
+    def exit_code(self) -> int:
+        """0: inside the region and it succeeds; 1: a fault explained (or risked)."""
+        if self.region is None:
+            return 1 if self.reproduced else 0
+        return 0 if self.region.inside and self.outcome.holds else 1
+
+    def to_json(self) -> dict[str, Any]:
+        s = self.suggestion
+        return {
+            "experiment": self.experiment,
+            "reproduced": self.reproduced,
+            "failed_atoms": list(self.outcome.failed_atoms),
+            "forbidden_held": list(self.outcome.forbidden_held),
+            "observed": list(self.observed),
+            "contradicting": list(self.contradicting),
+            "not_observed": list(self.not_observed),
+            "observed_not_simulated": list(self.unsimulated),
+            "violations": [] if self.region is None else [v.to_json() for v in self.region.violations],
+            "suggestion": None if s is None else s.to_json(),
+            "suggestions": [x.to_json() for x in self.suggestions],
+            "facts": list(self.facts),
+            "outcome": self.outcome.to_json(),
+            "given": self.given.to_json(),
+            "in_region": None if self.region is None else self.region.inside,
+            "region": None if self.region is None else self.region.to_json(),
+            "threshold": self.threshold,
+            "hint": self.hint,
+            "exit_code": self.exit_code,
+        }

@@ -1,0 +1,90 @@
+"""Writing files so that a reader never sees half of one, and JSON any reader can parse.
+
+Every artifact sbaes writes (run-directory documents, exports, sample-store chunks
+and manifest) goes through :func:`atomic_write`: the bytes go to a temporary file
+beside the target, are flushed to disk, and the file is renamed over the target,
+so a crash leaves either the old file or the new one.
+"""
+from __future__ import annotations
+
+import dataclasses
+import json
+import math
+import os
+import secrets
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+from sbaes.errors import InputError
+
+TEMPORARY_PREFIX = ".tmp-"  # what a crash may leave behind; cleaned by the store
+
+
+def atomic_write(path: str | Path, data: bytes | str) -> Path:
+    """Write ``data`` to ``path`` atomically and durably (fsync of file and directory).
+
+    Raises :class:`InputError` naming the path when the file system refuses
+    (a file where a directory should be, no permission, disk full)."""
+    path = Path(path)
+    raw = data.encode("utf-8") if isinstance(data, str) else data
+    tmp = path.with_name(f"{TEMPORARY_PREFIX}{path.name}.{os.getpid()}.{secrets.token_hex(4)}")
+    try:
+        path.parent.mkdir(parents=True, exist_ok=True)
+        with open(tmp, "wb") as fh:
+            fh.write(raw)
+            fh.flush()
+            os.fsync(fh.fileno())
+        os.replace(tmp, path)
+        dir_fd = os.open(path.parent, os.O_RDONLY)
+        try:
+            os.fsync(dir_fd)
+        finally:
+            os.close(dir_fd)
+    except OSError as exc:
+        try:
+            tmp.unlink(missing_ok=True)
+        except OSError:
+            pass
+        raise InputError(f"cannot write ({exc.strerror or exc})", path=path) from None
+    return path
+
+
+def plain(value: Any) -> Any:
+    """``value`` as plain JSON values, by one rule for every document sbaes writes.
+
+    Dataclasses become objects, tuples and arrays lists, numpy scalars numbers,
+    paths strings; NaN (unknown) becomes ``null``; an infinite float becomes the
+    string ``"inf"`` or ``"-inf"`` (JSON has no infinity, and ``null`` would lose it).
+    """
+    if isinstance(value, dict):
+        return {str(k): plain(v) for k, v in value.items()}
+    if isinstance(value, (list, tuple)):
+        return [plain(v) for v in value]
+    if dataclasses.is_dataclass(value) and not isinstance(value, type):
+        return {f.name: plain(getattr(value, f.name)) for f in dataclasses.fields(value)}
+    if isinstance(value, np.ndarray):
+        return plain(value.tolist())
+    if isinstance(value, np.generic):
+        value = value.item()
+    if isinstance(value, Path):
+        return str(value)
+    if isinstance(value, float) and not math.isfinite(value):
+        return None if math.isnan(value) else ("inf" if value > 0 else "-inf")
+    return value
+
+
+def json_text(data: Any, *, indent: int | None = 2) -> str:
+    """Strict JSON (no NaN or Infinity tokens) of :func:`plain` ``(data)``."""
+    return json.dumps(plain(data), indent=indent, allow_nan=False) + "\n"
+
+
+def write_json(path: str | Path, data: Any) -> Path:
+    """Write strict JSON atomically."""
+    return atomic_write(path, json_text(data))
+
+
+def write_text(path: str | Path, text: str) -> Path:
+    """Write text atomically."""
+    return atomic_write(path, text)

@@ -1,0 +1,60 @@
+"""SBAES step 3: simulate random releases inside the limits and label them, into the store."""
+from __future__ import annotations
+
+from pathlib import Path
+
+from sbaes.io.files import plain
+from sbaes.logic.postconditions import Postcondition, required_end_atoms
+from sbaes.model.constants import SIZES
+from sbaes.model.setup import Setup
+from sbaes.sampling.executors import make_executor
+from sbaes.sampling.labelling import LabelSummary, label_run
+from sbaes.sampling.worker import LabelConfig, label_chunk
+from sbaes.sim.engine import EngineSettings
+from sbaes.stages.describe import Description, ensure_description
+from sbaes.stages.limits import limits_step, postcondition
+
+DEFAULT_CHUNK = 2000
+LABELLER_VERSION = "sbaes.engine/1"
+
+
+def label_config(setup: Setup, description: Description,
+                 engine: EngineSettings = EngineSettings()) -> LabelConfig:
+    """What a worker needs to simulate and label releases of this experiment."""
+    return LabelConfig(simulation=str(Path(setup.experiment.source).resolve()),
+                       end_atoms=required_end_atoms(setup.experiment, description.end),
+                       engine=engine)
+
+
+def label_config_hash(setup: Setup, post: Postcondition, engine: EngineSettings) -> dict:
+    """Everything besides limits and seed that changes a label."""
+    world, exp = setup.world, setup.experiment
+    return plain({
+        "labeller": LABELLER_VERSION,
+        "physics": world.physics,
+        "object": world.objects[exp.object],
+        "sizes": world.sizes(exp.object),
+        "scene": {name: world.body(name) for name in exp.scene},
+        "floor": world.floor,
+        "target": exp.target,
+        "max_time": exp.max_time,
+        "postcondition": {"required": post.required, "forbidden": post.forbidden},
+        "engine": engine,
+    })
+
+
+def label_step(setup: Setup, run_dir: Path, *, samples: int, seed: int = 0, workers: int = 1,
+               executor: str = "local", address: str | None = None,
+               chunk_size: int = DEFAULT_CHUNK, engine: EngineSettings = EngineSettings(),
+               progress: bool | None = None, sizes: tuple[str, ...] = SIZES) -> LabelSummary:
+    """Label ``samples`` releases per size into ``run_dir/samples``, resuming what exists."""
+    description = ensure_description(setup, run_dir)
+    limits = {size: per for size, per in limits_step(setup, run_dir).items() if size in sizes}
+    post = postcondition(setup, description)
+    with make_executor(executor, workers, address) as pool:
+        return label_run(run_dir, run_id=setup.experiment.name, experiment=setup.experiment.name,
+                         limits_by_size=limits, samples_per_size=samples, seed=seed,
+                         chunk_size=min(chunk_size, max(1, samples)), labeller=label_chunk,
+                         labeller_config=label_config(setup, description, engine),
+                         config_for_hash=label_config_hash(setup, post, engine),
+                         executor=pool, progress=progress)

@@ -1,0 +1,136 @@
+"""SBAES step 4: WEIGHT-INDEXES + FIND-HIST per size, the intersection, validation.
+
+Reads the labelled samples of the run directory, runs Algorithm 1
+(:func:`sbaes.learn.safe_space.find_safe_state_space`) over them, validates
+every region on fresh releases, and writes ``safe_region.json`` and ``report.md``.
+"""
+from __future__ import annotations
+
+from dataclasses import dataclass
+from pathlib import Path
+
+import numpy as np
+
+from sbaes.errors import InputError
+from sbaes.io.files import write_text
+from sbaes.io.safe_region import SafeRegionDocument
+from sbaes.learn.findhist import FindHist
+from sbaes.learn.safe_space import find_safe_state_space
+from sbaes.learn.validation import pooled
+from sbaes.model.constants import PARAMETERS, SIZES
+from sbaes.model.setup import Setup
+from sbaes.sampling.executors import make_executor
+from sbaes.sampling.store import SampleStore
+from sbaes.sim.engine import EngineSettings
+from sbaes.stages.describe import ensure_description
+from sbaes.stages.label import label_config
+from sbaes.stages.limits import limits_step, postcondition
+from sbaes.stages.report import report
+from sbaes.stages.scene import scene_block
+from sbaes.stages.validate import held_out_extents, size_key, validate
+
+
+@dataclass(frozen=True, slots=True)
+class LearnOptions:
+    threshold: float = 0.9
+    certified: bool = False
+    grid: str = "relevant"
+    samples_per_bin: int = 50
+    min_count: int = 30
+    validation_samples: int = 2000
+    seed: int = 0
+    workers: int = 1
+    executor: str = "local"
+    address: str | None = None
+
+
+@dataclass(frozen=True, slots=True)
+class LearnResult:
+    path: Path
+    report_path: Path
+    document: SafeRegionDocument
+    passed: bool            # every region passed its validation, not only the intersection
+
+
+def chunk_source(store: SampleStore, size: str):
+    """A re-iterable source of ``(X, y)`` chunks of one size, for streaming learners."""
+    columns = list(PARAMETERS) + ["label"]
+
+    def source():
+        for table in store.iter_chunks(size, columns):
+            X = np.column_stack([table.column(p).to_numpy() for p in PARAMETERS])
+            yield X, table.column("label").to_numpy()
+    return source
+
+
+def _recall(store: SampleStore, region) -> dict[str, float]:
+    """Share of each size's successful training releases the region contains."""
+    recall = {}
+    for size in SIZES:
+        inside = positives = 0
+        for X, y in chunk_source(store, size)():
+            pos = y == 1
+            positives += int(pos.sum())
+            inside += int(region.contains(X[pos], PARAMETERS).sum())
+        recall[size] = inside / positives if positives else float("nan")
+    return recall
+
+
+def learn_step(setup: Setup, run_dir: Path, options: LearnOptions = LearnOptions(),
+               engine: EngineSettings = EngineSettings()) -> LearnResult:
+    """Learn, validate and write the run's safe region."""
+    exp, world = setup.experiment, setup.world
+    store = SampleStore(run_dir)
+    if not store.exists:
+        raise InputError("holds no labelled samples; run 'sbaes label' (or 'sbaes run') first",
+                         path=run_dir)
+    description = ensure_description(setup, run_dir)
+    limits = limits_step(setup, run_dir)
+    post = postcondition(setup, description)
+    counts = store.counts()
+    for size in SIZES:
+        if not counts.get(size):
+            raise InputError(f"holds no samples of the {size} size", path=run_dir / "samples")
+    learner = FindHist(threshold=options.threshold, certified=options.certified,
+                       grid=options.grid, samples_per_bin=options.samples_per_bin,
+                       min_count=options.min_count)
+    space = find_safe_state_space({s: chunk_source(store, s) for s in SIZES}, limits,
+                                  threshold=options.threshold, learner=learner, sizes=SIZES)
+    regions = space.regions
+
+    geometries = world.sizes(exp.object)
+    extents = held_out_extents(*(geometries[s].largest_extent for s in SIZES))
+    config = label_config(setup, description, engine)
+    validation = {}
+    with make_executor(options.executor, options.workers, options.address) as pool:
+        for size in SIZES:
+            validation[size] = pooled(validate(
+                regions[size], [size], config, n=options.validation_samples,
+                threshold=options.threshold, seed=options.seed, executor=pool,
+                desc=f"validating {size}"), options.threshold)
+        validation["all"] = pooled(validate(
+            regions["all"], [*SIZES, *extents], config, n=options.validation_samples,
+            threshold=options.threshold, seed=options.seed + 1, executor=pool,
+            desc="validating the intersection"), options.threshold)
+    recall = _recall(store, regions["all"])
+
+    common = {p: (max(limits[s][p][0] for s in SIZES), min(limits[s][p][1] for s in SIZES))
+              for p in PARAMETERS}
+    extra = {size_key(e): world.geometry(exp.object, e) for e in extents}
+    document = SafeRegionDocument(
+        experiment=exp.name, operator=exp.operator, object=exp.object, target=exp.target,
+        threshold=options.threshold, regions=regions, limits=common, parameters=PARAMETERS,
+        limits_by_size={s: dict(limits[s]) for s in SIZES},
+        weights=space.weights["middle"], weights_by_size=space.weights,
+        learning={"certified": options.certified, "grid": options.grid,
+                  "samples_per_bin": options.samples_per_bin, "min_count": options.min_count},
+        recall=recall, samples=counts, validation=validation,
+        scene=scene_block(setup, {"required": list(post.required),
+                                  "forbidden": list(post.forbidden),
+                                  "vocabulary": "sbaes/logic/programs/vocabulary.lp "
+                                                "(docs/formats.md)"}, engine, extra))
+    path = document.write(run_dir / "safe_region.json")
+    report_path = write_text(run_dir / "report.md", report(document.to_json(), space.history,
+                                                           recall))
+    # Every region, not just the exported intersection: a failing one is reported.
+    return LearnResult(path, report_path, document, all(v["passed"] for v in validation.values()))
