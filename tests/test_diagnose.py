@@ -9,7 +9,7 @@ from pathlib import Path
 import pytest
 
 from sbaes.cli import main
-from support.documents import region_document, write_region_run as write_run
+from support.documents import write_region_run as write_run
 from sbaes.cli.args import parse_atoms, parse_release, parse_size
 from sbaes.errors import InputError
 from sbaes.io.experiments import PROJECT_ROOT
