@@ -21,6 +21,7 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from sbaes.model.world import Geometry, World
+from sbaes.model.world import Physics as WorldPhysics
 from sbaes.sim._bullet import pybullet as bullet
 from sbaes.sim.physics import Physics, quaternion, tilt
 from sbaes.sim.settle import WINDOW_PARTS
@@ -30,6 +31,7 @@ FLOOR_GROUP = 1 << 30
 MAX_CELLS = 30
 FALL_MARGIN = 0.005        # m: simulate the fall from this far above the highest body below
 DIVERGED_SPEED = 50.0      # m/s: a released object this fast has left physics behind
+PARK_HEIGHT = 100.0        # m: an idle cell's object waits this high (plus the cell index)
 
 STATUS = ("ok", "timeout", "diverged", "skipped", "overlap")
 
@@ -46,6 +48,21 @@ class EngineSettings:
     def __post_init__(self) -> None:
         if not 1 <= self.cells <= MAX_CELLS:
             raise ValueError(f"cells must be in [1, {MAX_CELLS}], got {self.cells}")
+
+
+def time_step_for(physics: WorldPhysics, geometry: Geometry, settings: EngineSettings) -> float:
+    """The integration step of a release of an object of this size."""
+    return settings.time_step or physics.time_step(geometry)
+
+
+def check_steps_for(settings: EngineSettings, time_step: float) -> int:
+    """Steps between two rest and failure checks."""
+    return max(1, round(settings.check_interval / time_step))
+
+
+def rest_checks_for(physics: WorldPhysics, check_steps: int, time_step: float) -> int:
+    """Consecutive quiet checks that make the rest window."""
+    return max(WINDOW_PARTS, round(physics.rest_window / (check_steps * time_step)))
 
 
 @dataclass(slots=True)
@@ -80,14 +97,13 @@ class BatchEngine:
         self.geometry: Geometry = world.geometry(object_name, size)
         phys = world.physics
         self.settings = settings
-        self.time_step = settings.time_step or phys.time_step(self.geometry)
+        self.time_step = time_step_for(phys, self.geometry, settings)
         self.max_time = max_time or phys.max_time
         self.physics = Physics(self.time_step, settings.solver_iterations or phys.solver_iterations,
                                phys.gravity)
         self.gravity_z = phys.gravity[2]
-        self.check_steps = max(1, round(settings.check_interval / self.time_step))
-        self.window_checks = max(WINDOW_PARTS,
-                                 round(phys.rest_window / (self.check_steps * self.time_step)))
+        self.check_steps = check_steps_for(settings, self.time_step)
+        self.window_checks = rest_checks_for(phys, self.check_steps, self.time_step)
         self.radius = self.geometry.half_diagonal
         self.target = target
         self._build(scene, clutter)
@@ -136,7 +152,7 @@ class BatchEngine:
                 if c == 0:
                     lo, hi = ph.aabb(body)
                     self.static_boxes.append((item.name, np.asarray(lo), np.asarray(hi)))
-            obj = ph.add_object(self.geometry, (0, 0, 100.0 + c), (0, 0, 0, 1),
+            obj = ph.add_object(self.geometry, (0, 0, PARK_HEIGHT + c), (0, 0, 0, 1),
                                 mass=self.spec.mass(self.geometry), material=self.spec.material,
                                 margin=world.physics.collision_margin)
             ph.filter_collisions(obj, group, group | FLOOR_GROUP)
@@ -263,7 +279,7 @@ class BatchEngine:
                 settle_time[i] = (ph.steps - slot.start_step) * self.time_step
                 if outcome != "diverged":
                     end_states[i] = self._end_state(slot)
-                ph.reset_pose(slot.body, (0, 0, 100.0 + cell), (0, 0, 0, 1))
+                ph.reset_pose(slot.body, (0, 0, PARK_HEIGHT + cell), (0, 0, 0, 1))
                 if spawn(cell):
                     still.append(cell)
             busy = still

@@ -14,6 +14,27 @@ from sbaes.errors import PhysicsError
 from sbaes.model.world import Geometry, Material
 
 
+# Released and clutter objects: no damping at all, so that a free fall is the
+# textbook one (and can be computed ahead); Bullet's angular default is 0 too.
+LINEAR_DAMPING = 0.0
+ANGULAR_DAMPING = 0.0
+
+
+def engine_parameters(time_step: float, solver_iterations: int) -> dict:
+    """What ``setPhysicsEngineParameter`` is told (``sbaes.sim.scene_spec`` writes it out).
+
+    Deterministic pair ordering keeps trajectories identical across runs."""
+    return {"fixedTimeStep": time_step, "numSolverIterations": solver_iterations,
+            "numSubSteps": 0, "deterministicOverlappingPairs": 1}
+
+
+def material_dynamics(material: Material) -> dict:
+    """What ``changeDynamics`` is told for a body of this material."""
+    return {"lateralFriction": material.lateral_friction, "restitution": material.restitution,
+            "rollingFriction": material.rolling_friction,
+            "spinningFriction": material.spinning_friction}
+
+
 class Physics:
     """One pybullet world stepped at a fixed time step."""
 
@@ -26,9 +47,7 @@ class Physics:
         self.time = 0.0
         self.steps = 0  # integer step count: exact elapsed times, whatever the history
         p.setGravity(*gravity, physicsClientId=self.client)
-        # Deterministic pair ordering keeps trajectories identical across runs.
-        p.setPhysicsEngineParameter(fixedTimeStep=time_step, numSolverIterations=solver_iterations,
-                                    numSubSteps=0, deterministicOverlappingPairs=1,
+        p.setPhysicsEngineParameter(**engine_parameters(time_step, solver_iterations),
                                     physicsClientId=self.client)
 
     # -- building -----------------------------------------------------------------
@@ -39,9 +58,7 @@ class Physics:
         body = p.createMultiBody(baseMass=mass, baseCollisionShapeIndex=collision,
                                  basePosition=position, baseOrientation=orientation,
                                  useMaximalCoordinates=True, physicsClientId=self.client)
-        kwargs = dict(lateralFriction=material.lateral_friction, restitution=material.restitution,
-                      rollingFriction=material.rolling_friction,
-                      spinningFriction=material.spinning_friction, physicsClientId=self.client)
+        kwargs = dict(material_dynamics(material), physicsClientId=self.client)
         if margin is not None:
             kwargs["collisionMargin"] = margin
         p.changeDynamics(body, -1, **kwargs)
@@ -59,8 +76,7 @@ class Physics:
 
     def add_object(self, geometry: Geometry, position, orientation, *, mass: float,
                    material: Material, margin: float | None = None) -> int:
-        """The released object: never put to sleep, and without linear damping so
-        that its free fall is the textbook one (and can be computed ahead)."""
+        """A free object (the released one or clutter): never put to sleep, undamped."""
         if geometry.shape == "cylinder":
             shape = p.createCollisionShape(p.GEOM_CYLINDER, radius=geometry.radius,
                                            height=geometry.length, physicsClientId=self.client)
@@ -68,7 +84,7 @@ class Physics:
             shape = p.createCollisionShape(p.GEOM_BOX, halfExtents=list(geometry.half_extents),
                                            physicsClientId=self.client)
         body = self._body(shape, mass, position, orientation, material, margin)
-        p.changeDynamics(body, -1, linearDamping=0.0,
+        p.changeDynamics(body, -1, linearDamping=LINEAR_DAMPING, angularDamping=ANGULAR_DAMPING,
                          activationState=p.ACTIVATION_STATE_DISABLE_SLEEPING,
                          physicsClientId=self.client)
         return body
