@@ -9,10 +9,12 @@ block cannot drift from what is simulated.
 """
 from __future__ import annotations
 
+import dataclasses
 import math
 from importlib import metadata
 from typing import Any
 
+from sbaes.model.uncertainty import PERTURBATION_STREAM, VALIDATION_PERTURBATION_STREAM, Nominal
 from sbaes.model.world import Geometry, Material, World
 from sbaes.sim.engine import (DIVERGED_SPEED, FALL_MARGIN, EngineSettings, check_steps_for,
                               rest_checks_for, time_step_for)
@@ -43,6 +45,12 @@ RELEASE_STEPS = (
     "failure.  A counter of consecutive checks with speed <= rest_speed reaching "
     "rest_checks[size]: at rest, the release ends.  early_failure: the release ends "
     "(a failure).  Elapsed steps * time_step >= max_time: timed out, a failure.",
+    "Under 'uncertainty' a release also carries its drawn perturbation (stored with the "
+    "sample): its pose offset is added to the releasing state before step 2, the target's "
+    "and the object's lateral friction and restitution and the object's mass are set by "
+    "changeDynamics before step 4, and it starts with the drawn linear and angular "
+    "velocity; the free fall then also moves x, y by the horizontal velocity each step, "
+    "the ground is taken under the whole drift, and a spinning release is not shortcut.",
     "6. The end state is read right after the last batch; success is decided by 'success' "
     "with the definitions in 'predicates'.")
 
@@ -217,8 +225,14 @@ def scene_block(setup, success: dict, engine: EngineSettings,
                    "angular_damping": ANGULAR_DAMPING, "sleeping": "disabled",
                    "collision_shape": _shape(spec.geometry),
                    "dynamics": _dynamics(spec.material, margin, True),
-                   "release": "pose of the centre of mass, zero velocity; orientation "
+                   "release": "pose of the centre of mass, zero velocity (unless "
+                              "'uncertainty' perturbs it); orientation "
                               "getQuaternionFromEuler([roll, pitch, yaw])"},
+        "uncertainty": None if exp.uncertainty is None else {
+            **exp.uncertainty.to_dict(),
+            "nominal": dataclasses.asdict(Nominal.of(world, exp.object, exp.target)),
+            "streams": {"training": [PERTURBATION_STREAM, "size index (small 0, middle 1, large 2)"],
+                        "validation": [VALIDATION_PERTURBATION_STREAM, "validated size's position"]}},
         "success": success,
         "predicates": {**PREDICATES,
                        "thresholds": {"contact_tolerance": phys.contact_tolerance,
