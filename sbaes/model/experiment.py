@@ -7,6 +7,7 @@ from typing import Mapping
 
 from sbaes.errors import SbaesValueError
 from sbaes.model.constants import PARAMETERS
+from sbaes.model.uncertainty import Uncertainty
 
 
 @dataclass(frozen=True, slots=True)
@@ -75,3 +76,4 @@ class Experiment:
     keep_others: bool = True         # success also needs every clutter object to stay put
     description: str = ""
     source: str = ""
+    uncertainty: Uncertainty | None = None   # None: nominal physics, labels as without a model

@@ -78,7 +78,7 @@ def household(h: Household, form: str) -> tuple[Domain, Problem]:
     freed = {r.action: (HAND_FREE,) for r in releases}
     name = f"sbaes-household-{form}"
     comments = ["household example: release the held die on the table, then pick the pencil "
-                "and drop it into the box (sbaes/export/household.py)"]
+                "and drop it into the box (sbaes/planning/household.py)"]
     if form == "numeric":
         approach_fns = [(f"approach-{p}", (("?t", "place"),)) for p in params]
         domain = numeric_domain(name, releases, actions=hand, extra_effects=freed,

@@ -23,13 +23,16 @@ def label_config(setup: Setup, description: Description,
     """What a worker needs to simulate and label releases of this experiment."""
     return LabelConfig(simulation=str(Path(setup.experiment.source).resolve()),
                        end_atoms=required_end_atoms(setup.experiment, description.end),
-                       engine=engine)
+                       engine=engine, uncertainty=setup.experiment.uncertainty)
 
 
 def label_config_hash(setup: Setup, post: Postcondition, engine: EngineSettings) -> dict:
-    """Everything besides limits and seed that changes a label."""
+    """Everything besides limits and seed that changes a label (the uncertainty model
+    only when there is one, so nominal stores keep their hash)."""
     world, exp = setup.world, setup.experiment
+    extra = {} if exp.uncertainty is None else {"uncertainty": exp.uncertainty.to_dict()}
     return plain({
+        **extra,
         "labeller": LABELLER_VERSION,
         "physics": world.physics,
         "object": world.objects[exp.object],

@@ -26,7 +26,7 @@ from sbaes.stages.describe import ensure_description
 from sbaes.stages.label import label_config
 from sbaes.stages.limits import limits_step, postcondition
 from sbaes.stages.report import report
-from sbaes.stages.scene import scene_block
+from sbaes.sim.scene_spec import scene_block
 from sbaes.stages.validate import held_out_extents, size_key, validate
 
 

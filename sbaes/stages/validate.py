@@ -2,8 +2,10 @@
 
 Never the training samples: the states are drawn anew, uniformly inside the
 region, at each size category and at held-out sizes between small and large
-(the paper claims the intersection is safe for every graspable size).  The
-verdict statistics are :mod:`sbaes.learn.validation`'s.
+(the paper claims the intersection is safe for every graspable size).  Under an
+uncertainty model every validation release draws a fresh perturbation, from a
+stream no training release uses.  The verdict statistics are
+:mod:`sbaes.learn.validation`'s.
 """
 from __future__ import annotations
 
@@ -14,9 +16,10 @@ import numpy as np
 from sbaes.learn.validation import ValidationResult, from_counts
 from sbaes.model.constants import PARAMETERS
 from sbaes.model.region import Region
+from sbaes.model.uncertainty import VALIDATION_PERTURBATION_STREAM
 from sbaes.sampling.executors import Executor
 from sbaes.sampling.progress import Progress
-from sbaes.sampling.worker import LabelConfig, label_states
+from sbaes.sampling.worker import LabelConfig, label_states, perturbations_for
 
 VALIDATION_STREAM = 7_000_000  # spawn key offset: validation draws never meet training draws
 CHUNK = 1000
@@ -27,10 +30,15 @@ class _Job:
     config: LabelConfig
     size: str | float
     states: np.ndarray
+    seed: int = 0
+    key: tuple[int, ...] = ()
+    ids: np.ndarray | None = None     # the releases' ids in the perturbation stream
 
 
 def _simulate(job: _Job) -> np.ndarray:
-    return label_states(job.config, job.size, job.states).labels
+    perturbation = None if job.ids is None else \
+        perturbations_for(job.config, job.seed, job.key, job.ids)
+    return label_states(job.config, job.size, job.states, perturbation=perturbation).labels
 
 
 def held_out_extents(small: float, middle: float, large: float) -> list[float]:
@@ -53,7 +61,9 @@ def validate(region: Region, sizes: list[str | float], config: LabelConfig, *, n
         rng = np.random.default_rng(np.random.SeedSequence(seed, spawn_key=(VALIDATION_STREAM, k)))
         states = region.sample(n, rng, PARAMETERS)
         for start in range(0, n, CHUNK):
-            jobs.append(_Job(config, size, states[start:start + CHUNK]))
+            ids = np.arange(start, min(n, start + CHUNK)) if config.uncertainty is not None else None
+            jobs.append(_Job(config, size, states[start:start + CHUNK], seed,
+                             (VALIDATION_PERTURBATION_STREAM, k), ids))
     successes = {size_key(s): 0 for s in sizes}
     with Progress(n * len(sizes), desc=desc) as bar:
         for job, labels in executor.map_unordered(_simulate, jobs):
