@@ -41,11 +41,13 @@ from pathlib import Path
 
 import numpy as np
 
-from sbaes.diagnosis import MARGIN, diagnose, estimate, expected_end, label_config, load_region
+from sbaes.diagnosis.core import diagnose, estimate, expected_end, label_config
+from sbaes.diagnosis.repair import MARGIN, ExportedRegions
 from sbaes.errors import InputError
 from sbaes.io.experiments import load_setup
-from sbaes.labeller import label_states
-from sbaes.model.experiment import PARAMETERS, Release
+from sbaes.model.constants import PARAMETERS
+from sbaes.model.experiment import Release
+from sbaes.sampling.worker import label_states
 
 KINDS = {"die_on_table": ("past the edge", ("x", "y")),
          "die_on_inclined_table": ("too high on the incline", ("z",)),
@@ -117,7 +119,7 @@ def _cases(setup, region, rng, count, config, size="middle"):
             cause.append(PARAMETERS[j])
         if not moved:
             continue
-        labels, _, _ = label_states(config, size, np.array(moved))
+        labels = label_states(config, size, np.array(moved)).labels
         out += [(Release(*m), c) for m, c, y in zip(moved, cause, labels) if y == -1]
     return out[:count]
 
@@ -135,20 +137,20 @@ def _repair_alone(d, release: Release, parameter: str) -> Release:
 def run_job(job: Job) -> list[dict]:
     setup = load_setup(job.experiment)
     run_dir = Path(job.run_dir)
-    file = load_region(setup, run_dir)
+    file = ExportedRegions.load(setup, run_dir)
     config = label_config(setup, expected_end(setup, run_dir))
     rng = np.random.default_rng(np.random.SeedSequence(job.seed, spawn_key=(CASE_STREAM, job.index)))
-    threshold = float(file.document.get("threshold", 0.9))
+    threshold = file.threshold
     records = []
-    for k, (release, cause) in enumerate(_cases(setup, file.all, rng, job.count, config)):
+    for k, (release, cause) in enumerate(_cases(setup, file.regions["all"], rng, job.count, config)):
         t0 = time.perf_counter()
         d = diagnose(setup, release, "middle", run_dir, seed=job.seed + k)
         seconds = time.perf_counter() - t0
         named = d.region.violations[0].parameter if d.region and d.region.violations else None
         cause_ok = False
         if named is not None:
-            labels, _, _ = label_states(config, "middle",
-                                        np.array([_repair_alone(d, release, named).as_tuple()]))
+            labels = label_states(config, "middle",
+                                  np.array([_repair_alone(d, release, named).as_tuple()])).labels
             cause_ok = bool(labels[0] == 1)
         s = d.suggestion
         repair_ok = False

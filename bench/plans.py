@@ -42,18 +42,19 @@ import clingo
 import numpy as np
 
 from sbaes.errors import InputError
-from sbaes.export import PDDLWriter, load_release
-from sbaes.export.asp import RULES, get_asp
-from sbaes.export.certified import CertifiedRegion
-from sbaes.export.household import Household, household
-from sbaes.export.pddl import FLUENTS, named_poses
 from sbaes.io.experiments import load_setup
-from sbaes.labeller import LabelConfig, label_states
 from sbaes.learn.validation import wilson
 from sbaes.logic.postconditions import required_end_atoms
-from sbaes.model.experiment import PARAMETERS
+from sbaes.model.constants import PARAMETERS
 from sbaes.model.uncertainty import Nominal, draw
-from sbaes.pipeline import ensure_description
+from sbaes.planning import PDDLWriter
+from sbaes.planning.asp import RULES, get_asp
+from sbaes.planning.certified import CertifiedRegion
+from sbaes.planning.household import Household, household
+from sbaes.planning.pddl import FLUENTS, named_poses
+from sbaes.sampling.worker import LabelConfig, label_states
+from sbaes.stages.describe import ensure_description
+from sbaes.stages.export import load_release
 from sbaes.units import from_fact, to_fact
 
 EXPERIMENTS = {"die": "die_on_table", "pencil": "pencil_into_box"}
@@ -184,8 +185,7 @@ def execute(name: str, states: np.ndarray, key: tuple[int, ...], seed: int) -> n
     config = LabelConfig(simulation=str(Path(exp.source).resolve()), end_atoms=end, uncertainty=model)
     perturbation = draw(model, Nominal.of(setup.world, exp.object, exp.target), seed, key,
                         np.arange(len(states)))
-    labels, _, _ = label_states(config, "middle", states, perturbation=perturbation)
-    return labels
+    return label_states(config, "middle", states, perturbation=perturbation).labels
 
 
 def _job(args):

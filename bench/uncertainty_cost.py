@@ -25,14 +25,16 @@ import numpy as np
 
 from sbaes.io.experiments import load_setup
 from sbaes.io.safe_region import load_safe_region
-from sbaes.labeller import LabelConfig
+from sbaes.learn.validation import pooled
 from sbaes.logic.postconditions import required_end_atoms
-from sbaes.model.experiment import PARAMETERS
-from sbaes.model.world import SIZE_CATEGORIES
-from sbaes.pipeline import LearnOptions, ensure_description, label_step, learn_step
+from sbaes.model.constants import PARAMETERS, SIZES
 from sbaes.sampling.executors import make_executor
 from sbaes.sampling.store import SampleStore
-from sbaes.validate import held_out_extents, pooled, validate
+from sbaes.sampling.worker import LabelConfig
+from sbaes.stages.describe import ensure_description
+from sbaes.stages.label import label_step
+from sbaes.stages.learn import LearnOptions, learn_step
+from sbaes.stages.validate import held_out_extents, validate
 
 EXPERIMENTS = ("die_on_table", "die_on_inclined_table", "pencil_into_box")
 
@@ -40,7 +42,7 @@ EXPERIMENTS = ("die_on_table", "die_on_inclined_table", "pencil_into_box")
 def _recall(region, run_dir: Path) -> float:
     store = SampleStore(run_dir)
     inside = positives = 0
-    for size in SIZE_CATEGORIES:
+    for size in SIZES:
         for table in store.iter_chunks(size, list(PARAMETERS) + ["label"]):
             X = np.column_stack([table.column(p).to_numpy() for p in PARAMETERS])
             pos = table.column("label").to_numpy() == 1
@@ -82,9 +84,8 @@ def measure(name: str, args) -> dict:
             "size": region.fraction(),
             "recall_of_nominal_successes": _recall(region, dirs["nominal"]),
             "recall_of_perturbed_successes": _recall(region, dirs["robust"]),
-            "success_rate_of_store": {
-                s: files[kind].document["samples"][s] and _rate(dirs[kind], s) for s in SIZE_CATEGORIES},
-            "validated_in_own_world": _brief(files[kind].document["validation"]["all"])})
+            "success_rate_of_store": {s: _rate(dirs[kind], s) for s in SIZES},
+            "validated_in_own_world": _brief(files[kind].validation["all"])})
     out["iou"] = _iou(files["nominal"].all, files["robust"].all)
 
     exp, world = nominal.experiment, nominal.world
@@ -92,8 +93,8 @@ def measure(name: str, args) -> dict:
     config = LabelConfig(simulation=str(Path(exp.source).resolve()),
                          end_atoms=required_end_atoms(exp, description.end), uncertainty=model)
     geometries = world.sizes(exp.object)
-    sizes = [*SIZE_CATEGORIES, *held_out_extents(*(geometries[s].largest_extent
-                                                    for s in SIZE_CATEGORIES))]
+    sizes = [*SIZES, *held_out_extents(*(geometries[s].largest_extent
+                                                    for s in SIZES))]
     with make_executor("local", args.workers) as pool:
         perturbed = pooled(validate(files["nominal"].all, sizes, config, n=args.validate,
                                     threshold=options.threshold, seed=args.seed + 11,

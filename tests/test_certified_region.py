@@ -7,22 +7,20 @@ import numpy as np
 import pytest
 
 from sbaes.errors import InputError, SbaesValueError
-from sbaes.export.certified import CertifiedRegion
+from sbaes.planning.certified import CertifiedRegion
 from sbaes.io.experiments import PROJECT_ROOT
-from sbaes.labeller import LabelConfig, label_states
-from sbaes.logic.postconditions import Postcondition
-from sbaes.safe_region import scene_block
+from sbaes.sampling.worker import LabelConfig, label_states
 from sbaes.sim.engine import EngineSettings
-from test_export_support import die_document, write_run
+from sbaes.sim.scene_spec import scene_block
+from support.export import die_document, write_run
 
 CENTRE = {"x": 0.0, "y": 0.0, "z": 0.76, "roll": 0.0, "pitch": 0.0, "yaw": 0.0}
 
 
 def _document(setup):
     doc = die_document()
-    post = Postcondition.compile(setup.operator, "die", "table", ("on(die,table)",),
-                                 setup.world.physics)
-    doc["scene"] = scene_block(setup, post, EngineSettings(), {})
+    doc["scene"] = scene_block(setup, {"required": ["on(die,table)"], "forbidden": []},
+                               EngineSettings(), {})
     by_size = {s: {"n": 500, "success_rate": r, "wilson95": [lo, 1.0], "passed": True}
                for s, r, lo in (("small", 0.97, 0.95), ("middle", 0.99, 0.975),
                                 ("large", 0.96, 0.94), ("0.0075", 0.98, 0.96))}
@@ -64,9 +62,9 @@ def test_draws_are_certified_seeded_and_succeed_when_simulated(region, setups):
     with pytest.raises(SbaesValueError, match="graspable"):
         region.draw(0.05, 1)
     setup = setups["die_on_table"]
-    labels, _, _ = label_states(LabelConfig(simulation=setup.experiment.source,
-                                            end_atoms=("on(die,table)", "at_rest(die)")),
-                                0.01, poses[:20])
+    labels = label_states(LabelConfig(simulation=setup.experiment.source,
+                                      end_atoms=("on(die,table)", "at_rest(die)")),
+                          0.01, poses[:20]).labels
     assert np.mean(labels == 1) >= 0.9
 
 

@@ -10,8 +10,8 @@ import pytest
 from sbaes.errors import InputError, SbaesValueError, StoreError
 from sbaes.io.experiments import load_setup
 from sbaes.model.uncertainty import PERTURBATION, Nominal, Uncertainty, draw, uniforms
-from sbaes.pipeline import label_step
-from sbaes.safe_region import scene_block
+from sbaes.sim.scene_spec import scene_block
+from sbaes.stages import label_step
 from sbaes.sampling.store import SampleStore
 from sbaes.sim.engine import BatchEngine, EngineSettings
 
@@ -236,10 +236,8 @@ def test_a_chunk_with_part_of_the_perturbation_is_refused(setups, tmp_path):
 
 
 def test_safe_region_scene_carries_the_model(setups):
-    from sbaes.logic.postconditions import Postcondition
     setup = setups["die_on_table"]
-    post = Postcondition.compile(setup.operator, "die", "table", ("on(die,table)",),
-                                 setup.world.physics)
+    post = {"required": ["on(die,table)"], "forbidden": []}
     assert scene_block(setup, post, EngineSettings(), {})["uncertainty"] is None
     block = scene_block(_uncertain(setup, NO_SPIN), post, EngineSettings(), {})["uncertainty"]
     assert Uncertainty.from_dict(block) == NO_SPIN

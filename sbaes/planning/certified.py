@@ -1,6 +1,6 @@
 """The learned safe region for planners written in Python (PDDLStream, unified-planning, an executive).
 
-    from sbaes.export.certified import CertifiedRegion
+    from sbaes.planning.certified import CertifiedRegion
     region = CertifiedRegion.load("runs/die_on_table/safe_region.json")
     region.contains(pose, 0.01)          # pose: world x y z roll pitch yaw of the centre; size: m
     region.lower_bound(pose, 0.01)       # certified success probability there (0 outside)
@@ -29,10 +29,10 @@ from typing import Any
 import numpy as np
 
 from sbaes.errors import SbaesValueError
-from sbaes.io.safe_region import SafeRegionFile, load_safe_region
-from sbaes.model.experiment import PARAMETERS
+from sbaes.io.safe_region import SafeRegionDocument, load_safe_region
+from sbaes.model.constants import PARAMETERS, SIZES
 from sbaes.model.uncertainty import Uncertainty
-from sbaes.model.world import SIZE_CATEGORIES, Geometry
+from sbaes.model.world import Geometry
 
 _SIZE_TOLERANCE = 1e-9   # m: a size given as the category's extent rounds to it
 
@@ -57,21 +57,19 @@ def _pose_array(pose: Any) -> np.ndarray:
 class CertifiedRegion:
     """A loaded safe_region.json, asked in world poses and concrete object sizes."""
 
-    def __init__(self, file: SafeRegionFile) -> None:
-        self.file = file
-        doc = file.document
-        self.document = doc
-        self.threshold = float(doc.get("threshold", 0.9))
-        self.experiment, self.operator = doc.get("experiment"), doc.get("operator")
-        self.object, self.target = doc.get("object"), doc.get("target")
-        scene = doc.get("scene") or {}
+    def __init__(self, document: SafeRegionDocument) -> None:
+        self.document = document
+        self.threshold = float(document.threshold)
+        self.experiment, self.operator = document.experiment, document.operator
+        self.object, self.target = document.object, document.target
+        scene = document.scene or {}
         block = scene.get("uncertainty")
         self.uncertainty = Uncertainty.from_dict(block) if block else None
         self._middle = self._geometry(scene.get("object", {}), "middle")
         self.extents = {s: self._geometry(scene.get("object", {}), s).largest_extent
-                        for s in SIZE_CATEGORIES}
-        self._frame = self._frame_of(doc)
-        self._bounds = self._validation_bounds(doc)
+                        for s in SIZES}
+        self._frame = self._frame_of(document)
+        self._bounds = self._validation_bounds(document.validation)
 
     @classmethod
     def load(cls, path: str | Path) -> "CertifiedRegion":
@@ -81,16 +79,15 @@ class CertifiedRegion:
     # -- the questions a planner asks ---------------------------------------------------
     @property
     def passed(self) -> bool:
-        """Whether every validation of the document reached the threshold."""
-        return all(v.get("passed", False) for v in self.document.get("validation", {}).values()) \
-            and bool(self.document.get("validation"))
+        """Whether the document's validation reached the threshold."""
+        return self.document.passed
 
     def size_of(self, size: float | str) -> float:
         """A size as the largest extent in metres (a category name is looked up)."""
         if isinstance(size, str):
             if size not in self.extents:
                 raise SbaesValueError(f"a size is a largest extent in m or one of "
-                                      f"{list(SIZE_CATEGORIES)}; got {size!r}")
+                                      f"{list(SIZES)}; got {size!r}")
             return self.extents[size]
         if isinstance(size, bool) or not isinstance(size, (int, float, np.floating)) \
                 or not np.isfinite(size) or size <= 0:
@@ -111,7 +108,7 @@ class CertifiedRegion:
             inside = np.zeros(len(poses), dtype=bool)
         else:
             params = self.to_parameters(poses, size)
-            inside = self.file.all.contains(params, PARAMETERS) & self._within_limits(params)
+            inside = self.document.all.contains(params, PARAMETERS) & self._within_limits(params)
         return bool(inside[0]) if np.ndim(world_pose) == 1 or isinstance(world_pose, Mapping) \
             else inside
 
@@ -129,10 +126,10 @@ class CertifiedRegion:
             raise SbaesValueError(f"size {self.size_of(size):g} m is outside the graspable range "
                                   f"[{self.extents['small']:g}, {self.extents['large']:g}] m "
                                   f"the region was learned for")
-        if self.file.all.is_empty():
+        if self.document.all.is_empty():
             raise SbaesValueError("the safe region is empty: there is no certified release")
         rng = seed if isinstance(seed, np.random.Generator) else np.random.default_rng(seed)
-        params = self.file.all.sample(int(n), rng, PARAMETERS)
+        params = self.document.all.sample(int(n), rng, PARAMETERS)
         return self.to_world(params, size)
 
     def releases(self, size: float | str, seed: int = 0) -> Iterator[dict[str, float]]:
@@ -173,7 +170,7 @@ class CertifiedRegion:
     def _within_limits(self, params: np.ndarray) -> np.ndarray:
         ok = np.ones(len(params), dtype=bool)
         for j, p in enumerate(PARAMETERS):
-            lo, hi = self.file.limits[p]
+            lo, hi = self.document.limits[p]
             ok &= (params[:, j] >= lo) & (params[:, j] <= hi)
         return ok
 
@@ -205,16 +202,21 @@ class CertifiedRegion:
                                   f"half_extents or radius and length") from None
 
     @staticmethod
-    def _frame_of(doc: Mapping[str, Any]):
-        if "frame" not in doc:
+    def _frame_of(document: SafeRegionDocument):
+        # The seam for the releasing frame: until documents carry one, parameters
+        # are world poses.  A frame block is converted by sbaes.model.frame.
+        block = getattr(document, "frame", None) or (document.scene or {}).get("frame")
+        if hasattr(block, "to_dict"):
+            block = block.to_dict()
+        if block is None:
             return None
-        from sbaes.model.frame import Frame      # the releasing frame (format /2)
-        frame = Frame.from_dict(doc["frame"])
+        from sbaes.model.frame import Frame
+        frame = Frame.from_dict(block)
         return None if frame.is_world else frame
 
     @staticmethod
-    def _validation_bounds(doc: Mapping[str, Any]) -> dict[str, Any]:
-        entry = (doc.get("validation") or {}).get("all") or {}
+    def _validation_bounds(validation: Mapping[str, Any]) -> dict[str, Any]:
+        entry = (validation or {}).get("all") or {}
         by_size = {}
         for name, v in (entry.get("by_size") or {}).items():
             if isinstance(v, Mapping) and v.get("wilson95") and v.get("n"):
@@ -222,7 +224,7 @@ class CertifiedRegion:
         pooled = entry.get("wilson95")
         floor = min(by_size.values()) if by_size else (float(pooled[0]) if pooled and
                                                        entry.get("n") else 0.0)
-        return {"by_size": {k: v for k, v in by_size.items() if k in SIZE_CATEGORIES},
+        return {"by_size": {k: v for k, v in by_size.items() if k in SIZES},
                 "min": floor}
 
 

@@ -1,0 +1,151 @@
+"""Where a release stands against the exported safe region, and how to move it inside.
+
+The regions are exactly those ``sbaes export`` hands to planners: rounded inward
+to millimetres and milliradians, empty boxes dropped, boxes numbered as in
+``safe_region.lp``; so every proposal and every fact ``diagnose`` prints is one a
+planner would accept.
+"""
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass, field
+from pathlib import Path
+
+import numpy as np
+
+from sbaes.diagnosis.results import JITTER_ANGLE, JITTER_LENGTH, RegionCheck, Violation
+from sbaes.model.constants import ANGLES, PARAMETERS, REGION_NAMES
+from sbaes.model.experiment import Release
+from sbaes.model.region import Box, Region
+from sbaes.model.setup import Setup
+from sbaes.planning.asp import region_box_facts
+from sbaes.planning.model import SafeRelease
+from sbaes.stages.export import load_run_region
+
+JITTER = {p: (JITTER_ANGLE if p in ANGLES else JITTER_LENGTH) for p in PARAMETERS}
+# How far a repaired parameter goes inside its interval: several jitters, so
+# the jittered copies stay inside too.
+MARGIN = {p: (0.05 if p in ANGLES else 0.01) for p in PARAMETERS}
+_TOL = 1e-9
+
+
+@dataclass(frozen=True, slots=True)
+class ExportedRegions:
+    """A run's safe regions as exported for planners, with what a diagnosis needs."""
+
+    path: Path
+    release: SafeRelease
+    regions: dict[str, Region]         # small, middle, large, all: the exported sets in SI
+    weights: dict[str, float]
+    threshold: float
+    scene: dict = field(default_factory=dict)   # the world the region was learned in
+
+    @classmethod
+    def load(cls, setup: Setup, run_dir: Path) -> "ExportedRegions | None":
+        """The run's regions, or None if none was learned; refuses another experiment's."""
+        path = run_dir / "safe_region.json"
+        if not path.exists():
+            return None
+        document = load_run_region(setup, run_dir)
+        release = SafeRelease.from_document(document, setup.operator,
+                                            setup.experiment.release.as_dict())
+        regions = {name: release.regions[name].to_region() for name in REGION_NAMES}
+        return cls(path, release, regions, dict(document.weights), document.threshold,
+                   dict(document.scene or {}))
+
+    def facts(self, region_name: str, box: int) -> tuple[str, ...]:
+        """The ASP facts (mm, mrad) of 0-based ``box`` of ``region_name``, as in
+        ``safe_region.lp``: with ``safe_release.lp`` they make a planner's
+        ``safe_release/8`` accept exactly that box."""
+        return tuple(f"{f}." for f in region_box_facts(self.release, region_name, box + 1))
+
+
+def _interval(region: Region, box: Box, p: str) -> tuple[float, float]:
+    return box[p] if p in region.dims else region.limits[p]
+
+
+def check_region(file: ExportedRegions, name: str, release: Release) -> RegionCheck:
+    """Membership in every region, and the violations against region ``name``."""
+    point = release.as_tuple()
+    membership = {n: point_in(file.regions[n], release) for n in REGION_NAMES}
+    region = file.regions[name]
+    weights = file.weights
+    if region.is_empty():
+        return RegionCheck(file.path, name, False, membership, math.inf, ())
+    index, shift, distance = fewest_changes(region, point)
+    box = region.boxes[index]
+    violations = []
+    for j, p in enumerate(PARAMETERS):
+        if abs(shift[j]) > _TOL:
+            violations.append(Violation(p, getattr(release, p), _interval(region, box, p),
+                                        float(shift[j]), float(weights.get(p, 0.0))))
+    # Most important first (WEIGHT-INDEXES), then the larger miss.
+    violations.sort(key=lambda v: (-v.weight, -v.distance))
+    inside = membership[name]
+    return RegionCheck(file.path, name, inside, membership, 0.0 if inside else distance,
+                       tuple(violations), index)
+
+
+def fewest_changes(region: Region, point) -> tuple[int, np.ndarray, float]:
+    """The box reached by changing the fewest parameters (then the nearest of those):
+    its index, the signed shift per parameter, and the distance normalised by the limits.
+
+    A failure usually has one cause; the geometrically nearest box of a region with
+    several boxes may need two or three parameters changed where one suffices."""
+    x = np.asarray(point, dtype=np.float64)
+    k, m = len(region.boxes), len(PARAMETERS)
+    lo, hi = np.full((k, m), -np.inf), np.full((k, m), np.inf)
+    scale = np.ones(m)
+    for j, p in enumerate(PARAMETERS):
+        if p in region.limits:
+            lo[:, j], hi[:, j] = region.limits[p]
+            scale[j] = max(region.limits[p][1] - region.limits[p][0], _TOL)
+        if p in region.dims:
+            lo[:, j] = [b[p][0] for b in region.boxes]
+            hi[:, j] = [b[p][1] for b in region.boxes]
+    shift = np.clip(x[None, :], lo, hi) - x[None, :]
+    changed = (np.abs(shift) > _TOL).sum(axis=1)
+    distance = np.sqrt(((shift / scale) ** 2).sum(axis=1))
+    best = int(np.lexsort((distance, changed))[0])
+    return best, shift[best], float(distance[best])
+
+
+def point_in(region: Region, release: Release) -> bool:
+    return bool(region.contains(np.asarray([release.as_tuple()]), PARAMETERS)[0])
+
+
+def containing_box(region: Region, release: Release) -> int:
+    v = release.as_dict()
+    for i, box in enumerate(region.boxes):
+        if all(box[d][0] <= v[d] <= box[d][1] for d in region.dims):
+            return i
+    return -1
+
+
+def repair_nearest(region: Region, release: Release, check: RegionCheck) -> tuple[Release, int]:
+    """Move only the violated parameters, a margin inside the box they were measured against."""
+    index = check.box if check.box >= 0 else fewest_changes(region, release.as_tuple())[0]
+    box = region.boxes[index]
+    values = release.as_dict()
+    for v in check.violations:
+        lo, hi = _interval(region, box, v.parameter)
+        margin = min(MARGIN[v.parameter], (hi - lo) / 2)
+        values[v.parameter] = lo + margin if v.shift > 0 else hi - margin
+    return Release.from_mapping(values), index
+
+
+def safest(region: Region, release: Release) -> tuple[Release, int] | None:
+    """The centre of the largest box inside the region; free parameters kept (inside limits)."""
+    big = region.largest_box()
+    if big is None:
+        return None
+    values = release.as_dict()
+    for p, c in big.centre().items():
+        values[p] = c
+    for p in PARAMETERS:
+        if p not in region.dims and p in region.limits:
+            lo, hi = region.limits[p]
+            margin = min(MARGIN[p], (hi - lo) / 2)
+            values[p] = min(max(values[p], lo + margin), hi - margin)
+    moved = Release.from_mapping(values)
+    return moved, containing_box(region, moved)
