@@ -108,7 +108,12 @@ def _seed(text: str) -> int:
 
 def _label_options(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("--samples", type=_positive_int, required=True, metavar="N",
-                        help="releases per size category")
+                        help="releases per size category (with --strategy adaptive: the whole "
+                             "simulation budget per size, every round included)")
+    parser.add_argument("--strategy", choices=("uniform", "adaptive"), default="uniform",
+                        help="'uniform': the paper's uniform releases, learnt by FIND-HIST (default); "
+                             "'adaptive': rounds concentrated where the answer is undecided, "
+                             "certified cell by cell (docs/learning.md)")
     parser.add_argument("--seed", type=_seed, default=0, help="the run's seed (default 0)")
     parser.add_argument("--workers", type=_positive_int, default=os.cpu_count() or 1,
                         help="worker processes (default: one per core)")
@@ -120,14 +125,20 @@ def _label_options(parser: argparse.ArgumentParser) -> None:
 def _label_args(parser: argparse.ArgumentParser) -> None:
     _simulation(parser)
     _label_options(parser)
+    parser.add_argument("--threshold", type=_threshold, default=0.9,
+                        help="with --strategy adaptive: the success probability the rounds "
+                             "certify (default 0.9); learn with the same")
 
 
 def _label_into(setup, run_dir: Path, args: argparse.Namespace) -> None:
     """Label with the command line's options and print the summary line."""
     from sbaes.pipeline import label_step
 
+    from sbaes.learn.adaptive import AdaptiveOptions
+
     summary = label_step(setup, run_dir, samples=args.samples, seed=args.seed,
-                         workers=args.workers, executor=args.executor, address=args.address)
+                         workers=args.workers, executor=args.executor, address=args.address,
+                         strategy=args.strategy, adaptive=AdaptiveOptions(threshold=args.threshold))
     print(summary.line())
 
 

@@ -20,6 +20,7 @@ from sbaes.describe import Description, describe, read_description, write_descri
 from sbaes.errors import InputError
 from sbaes.io.experiments import Setup
 from sbaes.labeller import LabelConfig, label_chunk
+from sbaes.learn.adaptive import AdaptiveOptions
 from sbaes.learn.findhist import FindHist
 from sbaes.learn.region import intersect_all, regions_to_dict
 from sbaes.logic.limits import Limits, derive_limits
@@ -29,6 +30,7 @@ from sbaes.model.experiment import PARAMETERS
 from sbaes.model.world import SIZE_CATEGORIES
 from sbaes.safe_region import FORMAT, report, scene_block
 from sbaes.sampling.labelling import LabelSummary, label_run
+from sbaes.sampling.rounds import adaptive_learners, label_adaptive, strategy_of
 from sbaes.sampling.store import SampleStore
 from sbaes.sim.engine import EngineSettings
 from sbaes.validate import held_out_extents, pooled, size_key, validate
@@ -120,7 +122,8 @@ def label_step(setup: Setup, run_dir: Path, *, samples: int, seed: int = 0, work
                executor: str = "local", address: str | None = None,
                chunk_size: int = DEFAULT_CHUNK, engine: EngineSettings = EngineSettings(),
                progress: bool | None = None,
-               sizes: tuple[str, ...] = SIZE_CATEGORIES) -> LabelSummary:
+               sizes: tuple[str, ...] = SIZE_CATEGORIES, strategy: str = "uniform",
+               adaptive: AdaptiveOptions = AdaptiveOptions()) -> LabelSummary:
     description = ensure_description(setup, run_dir)
     limits = {size: per for size, per in limits_step(setup, run_dir).items() if size in sizes}
     post = postcondition(setup, description)
@@ -128,6 +131,13 @@ def label_step(setup: Setup, run_dir: Path, *, samples: int, seed: int = 0, work
                          end_atoms=required_end_atoms(setup.experiment, description.end),
                          engine=engine)
     with make_executor(executor, workers, address) as pool:
+        if strategy == "adaptive":   # --samples is the whole budget per size
+            return label_adaptive(run_dir, run_id=setup.experiment.name,
+                                  experiment=setup.experiment.name, limits_by_size=limits,
+                                  budget=samples, seed=seed, chunk_size=min(chunk_size, samples),
+                                  labeller=label_chunk, labeller_config=config,
+                                  config_for_hash=label_config_hash(setup, post, engine),
+                                  executor=pool, options=adaptive, progress=progress)[0]
         return label_run(run_dir, run_id=setup.experiment.name, experiment=setup.experiment.name,
                          limits_by_size=limits, samples_per_size=samples, seed=seed,
                          chunk_size=min(chunk_size, max(1, samples)), labeller=label_chunk,
@@ -183,9 +193,15 @@ def learn_step(setup: Setup, run_dir: Path, options: LearnOptions = LearnOptions
     post = postcondition(setup, description)
     counts = store.counts()
     learners, regions, history = {}, {}, {}
+    strategy = strategy_of(store)
+    if strategy == "adaptive":
+        learners = adaptive_learners(store, options.threshold)
+        regions = {size: learner.region_ for size, learner in learners.items()}
     for size in SIZE_CATEGORIES:
         if not counts.get(size):
             raise InputError(f"holds no samples of the {size} size", path=run_dir / "samples")
+        if strategy == "adaptive":
+            continue
         learner = FindHist(threshold=options.threshold, certified=options.certified,
                            grid=options.grid, samples_per_bin=options.samples_per_bin,
                            min_count=options.min_count)
@@ -213,7 +229,8 @@ def learn_step(setup: Setup, run_dir: Path, options: LearnOptions = LearnOptions
     recall = {}
     for size in SIZE_CATEGORIES:
         inside = positives = 0
-        for X, y in _chunks(store, size)():
+        for X, y in (learners[size].uniform_chunks() if strategy == "adaptive"
+                     else _chunks(store, size)()):
             pos = y == 1
             positives += int(pos.sum())
             inside += int(regions["all"].contains(X[pos], PARAMETERS).sum())
@@ -226,7 +243,7 @@ def learn_step(setup: Setup, run_dir: Path, options: LearnOptions = LearnOptions
     doc = {
         "format": FORMAT,
         "experiment": exp.name, "operator": exp.operator, "object": exp.object,
-        "target": exp.target, "threshold": options.threshold,
+        "target": exp.target, "threshold": options.threshold, "strategy": strategy,
         "certified": options.certified, "grid": options.grid,
         "samples_per_bin": options.samples_per_bin, "min_count": options.min_count,
         "parameters": list(PARAMETERS),
@@ -239,6 +256,8 @@ def learn_step(setup: Setup, run_dir: Path, options: LearnOptions = LearnOptions
         "largest_box": None if box is None else {d: list(v) for d, v in box.bounds.items()},
         "recall": recall,
         "samples": counts,
+        **({"adaptive": {s: learners[s].summary() for s in SIZE_CATEGORIES}}
+           if strategy == "adaptive" else {}),
         "validation": validation,
         "scene": scene_block(setup, post, engine, extra),
     }

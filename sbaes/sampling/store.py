@@ -473,6 +473,22 @@ class SampleStore:
                                  f"label again to recompute it")
             yield pq.read_table(pa.BufferReader(data), columns=columns)
 
+    def read_chunk(self, size: str, index: int, columns: Sequence[str] | None = None) -> pa.Table:
+        """One listed chunk as a table, checked against its sha256."""
+        record = self._chunks.get((size, index))
+        path = self.chunk_path(size, index)
+        if record is None:
+            raise StoreError(f"chunk file {path} is not listed in the manifest; label again to compute it")
+        try:
+            data = path.read_bytes()
+        except OSError as exc:
+            raise StoreError(f"chunk file {path} is listed in the manifest but cannot be read "
+                             f"({exc.strerror or exc}); label again to recompute it") from exc
+        if _sha256(data) != record.sha256:
+            raise StoreError(f"chunk file {path} does not match its checksum in the manifest; "
+                             f"label again to recompute it")
+        return pq.read_table(pa.BufferReader(data), columns=None if columns is None else list(columns))
+
     def read(self, size: str, columns: Sequence[str] | None = None) -> pa.Table:
         """All chunks of one size as one table (sample ids ascending)."""
         tables = list(self.iter_chunks(size, columns))

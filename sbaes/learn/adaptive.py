@@ -1,0 +1,514 @@
+"""Adaptive, boundary-focused refinement of the safe region: the statistics, no simulator.
+
+A :class:`Refinement` plans rounds of releases for one size category and learns from
+their labels. It sees parameter vectors and labels only (frame-agnostic); drawing the
+states, labelling them and keeping them in the store is ``sbaes/sampling/rounds.py``.
+
+1. An initial uniform round over the limits; WEIGHT-INDEXES on it decides which
+   parameters the partition splits (those with a non-zero weight).
+2. The cells: a binary partition of those parameters, rebuilt from all labels so far.
+   A cell with enough releases is *safe* when the Wilson lower bound of its success rate
+   reaches the threshold and none of its slices (``bins`` per parameter) is shown to fall
+   below it, *unsafe* when its upper bound is below ``unsafe_share`` times the threshold
+   (then not even that share of it can be safe; a cell too narrow to split: below the
+   threshold), *open* otherwise. An
+   open cell is split along its most informative parameter (the largest reduction of
+   the binomial entropy, over cuts at ``k / splits`` of its width) when both parts keep
+   ``min_samples``; otherwise it is resampled. Cells narrower than ``min_width`` are not split; one that stays open after
+   ``max_cell_samples`` is *exhausted* and left out.
+3. Refinement rounds give ``cell_samples`` fresh releases to each open cell, largest
+   first, until the refinement budget is spent or no open cell remains.
+4. The safe cells merge into boxes; a confirmation round of fresh releases tests each
+   box (one-sided Clopper-Pearson at ``1 - confidence`` shared by Bonferroni over the
+   boxes tested). Only boxes that pass form the region.
+
+What this guarantees (docs/learning.md): with probability at least ``confidence`` every
+box of the region has a success probability, averaged uniformly over the box (and over
+the parameters it leaves free), of at least the threshold. The in-round decisions only
+steer sampling and carry no guarantee; no point-wise guarantee is made.
+"""
+from __future__ import annotations
+
+import hashlib
+import math
+from collections.abc import Mapping, Sequence
+from dataclasses import asdict, dataclass, field
+
+import numpy as np
+from scipy import stats
+
+from sbaes.errors import SbaesValueError
+from sbaes.learn.region import Box, Region
+from sbaes.learn.validation import wilson
+from sbaes.learn.weights import WeightIndexes, weight_indexes
+
+SAFE, UNSAFE, OPEN, EXHAUSTED = "safe", "unsafe", "open", "exhausted"
+
+
+@dataclass(frozen=True, slots=True)
+class AdaptiveOptions:
+    """How the rounds are sized and the cells decided (all part of the store's identity)."""
+
+    threshold: float = 0.9
+    confidence: float = 0.95          # family-wise, of the confirmation round
+    initial_fraction: float = 0.25    # of the budget: the uniform round
+    round_fraction: float = 0.1       # of the budget: each refinement round at most
+    confirm_fraction: float = 0.2     # of the budget: kept for the confirmation round
+    min_samples: int = 30             # a cell is judged (and each half of a split kept) with this many
+    cell_samples: int = 60            # fresh releases per open cell per round
+    max_cell_samples: int = 400       # an unsplittable cell open after this many is exhausted
+    min_width: float = 1 / 64         # share of a parameter's range below which no split
+    splits: int = 8                   # candidate cuts at k / splits of a cell's width
+    bins: int = 8                     # slices per parameter of the homogeneity check
+    slice_z: float = 1.0              # Wilson bound of a slice: a weak hint of failure suffices to split
+    unsafe_share: float = 0.25        # a splittable cell is unsafe if even this share of it cannot be safe
+    z: float = 1.96                   # Wilson bound of the in-round decisions
+
+    def __post_init__(self) -> None:
+        def check(name: str, ok: bool, what: str) -> None:
+            if not ok:
+                raise SbaesValueError(f"The adaptive option '{name}' must be {what}. "
+                                      f"Got {getattr(self, name)!r} instead.")
+        for name in ("threshold", "confidence", "initial_fraction", "round_fraction",
+                     "confirm_fraction", "min_width", "unsafe_share"):
+            v = getattr(self, name)
+            check(name, isinstance(v, (int, float)) and 0 < v < 1, "a number in (0, 1)")
+        check("initial_fraction", self.initial_fraction + self.confirm_fraction < 1,
+              "such that initial_fraction + confirm_fraction < 1")
+        for name in ("min_samples", "cell_samples", "max_cell_samples", "bins", "splits"):
+            v = getattr(self, name)
+            check(name, isinstance(v, int) and not isinstance(v, bool) and v >= 1, "an int >= 1")
+        for name in ("z", "slice_z"):
+            check(name, isinstance(getattr(self, name), (int, float)) and getattr(self, name) > 0,
+                  "a positive number")
+
+    def to_config(self) -> dict:
+        return asdict(self)
+
+
+@dataclass(frozen=True, slots=True)
+class Block:
+    """Releases to draw uniformly inside a box: ``count`` states of stream ``(round, key)``."""
+
+    round: int
+    key: int                                   # 64-bit, stable: hash of the cell or box
+    count: int
+    box: tuple[tuple[str, float, float], ...]  # every parameter, in the refinement's order
+
+    def limits(self) -> dict[str, tuple[float, float]]:
+        return {name: (lo, hi) for name, lo, hi in self.box}
+
+
+def stable_key(text: str) -> int:
+    """A 64-bit key of a text that is the same in every process and Python version."""
+    return int.from_bytes(hashlib.sha256(text.encode("utf-8")).digest()[:8], "big")
+
+
+@dataclass(frozen=True, slots=True)
+class Cell:
+    """A cell of the partition: unit coordinates ``lo``/``hi`` over the split parameters."""
+
+    path: tuple[tuple[int, int, int], ...]   # (parameter, cut k, side) of each split from the root
+    lo: tuple[float, ...]
+    hi: tuple[float, ...]
+    n: int
+    successes: int
+    status: str
+
+    @property
+    def key(self) -> int:
+        return stable_key("cell:" + ",".join(f"{d}.{k}{'lr'[s]}" for d, k, s in self.path))
+
+    @property
+    def volume(self) -> float:
+        return float(np.prod(np.subtract(self.hi, self.lo))) if self.lo else 1.0
+
+    @property
+    def rate(self) -> float:
+        return self.successes / self.n if self.n else float("nan")
+
+
+def _entropy(s: np.ndarray, n: np.ndarray) -> np.ndarray:
+    """n times the binomial entropy of s successes in n (0 for n == 0)."""
+    with np.errstate(divide="ignore", invalid="ignore"):
+        p = np.where(n > 0, s / np.maximum(n, 1), 0.0)
+        h = -(np.where(p > 0, p * np.log(np.where(p > 0, p, 1)), 0.0)
+              + np.where(p < 1, (1 - p) * np.log(np.where(p < 1, 1 - p, 1)), 0.0))
+    return n * h
+
+
+def partition(U: np.ndarray, positive: np.ndarray, options: AdaptiveOptions,
+              splits: dict[tuple, tuple[int, int]] | None = None) -> list[Cell]:
+    """The leaves of the partition of the unit cube over ``U``'s columns, in depth-first order.
+
+    ``U`` holds the releases in unit coordinates of the split parameters (columns in the
+    order of preference for ties), ``positive`` their success. ``splits`` (path -> split
+    parameter) is the partition of the earlier rounds and is extended in place: a cell once
+    split stays split, so no cell is ever judged on releases that are not uniform in it
+    (an ancestor's later rounds sample only some of its descendants). Deterministic.
+    """
+    U = np.asarray(U, dtype=np.float64)
+    positive = np.asarray(positive, dtype=bool)
+    splits = {} if splits is None else splits
+    k = U.shape[1]
+    t = options.threshold
+    leaves: list[Cell] = []
+    stack = [((), np.zeros(k), np.ones(k), np.arange(len(U)))]
+    while stack:
+        path, lo, hi, idx = stack.pop()
+        if path in splits:
+            d, k = splits[path]
+            left = U[idx, d] < lo[d] + (hi[d] - lo[d]) * k / options.splits
+        else:
+            n = len(idx)
+            s = int(positive[idx].sum())
+            status = OPEN
+            if n >= options.min_samples:
+                wlo, whi = wilson(s, n, options.z)
+                slices = _slice_upper(U[idx], positive[idx], lo, hi, options)
+                narrow = not _splittable(lo, hi, options)
+                if whi < (t if narrow else options.unsafe_share * t):
+                    status = UNSAFE
+                elif wlo >= t and not np.any(slices < t):
+                    status = SAFE
+            split = _best_split(U[idx], positive[idx], lo, hi, options) if status == OPEN else None
+            if split is None:
+                if status == OPEN and not _splittable(lo, hi, options) and n >= options.max_cell_samples:
+                    status = EXHAUSTED
+                leaves.append(Cell(path, tuple(lo.tolist()), tuple(hi.tolist()), n, s, status))
+                continue
+            (d, k), left = split
+            splits[path] = (d, k)
+        cut = lo[d] + (hi[d] - lo[d]) * k / options.splits
+        hi_l, lo_r = hi.copy(), lo.copy()
+        hi_l[d], lo_r[d] = cut, cut
+        # Right first on the stack, so the left child is visited (and listed) first.
+        stack.append((path + ((d, k, 1),), lo_r, hi, idx[~left]))
+        stack.append((path + ((d, k, 0),), lo, hi_l, idx[left]))
+    return leaves
+
+
+def _best_split(U: np.ndarray, positive: np.ndarray, lo: np.ndarray, hi: np.ndarray,
+                options: AdaptiveOptions) -> tuple[tuple[int, int], np.ndarray] | None:
+    """The most informative split of an open cell, or None (too narrow or too few releases).
+
+    Candidates: every parameter at ``k / splits`` of the cell's width (``k = 1 ..
+    splits - 1``), both parts at least ``min_width`` wide and holding ``min_samples``.
+    Informative: the largest drop of the binomial entropy, so a cell is cut where its
+    success rate changes (at the table's edge) rather than only in halves; ties go to
+    the most central cut, then to the wider parameter, then to the earlier column.
+    """
+    n = len(U)
+    if n < 2 * options.min_samples:
+        return None
+    m = options.splits
+    s = int(positive.sum())
+    whole = float(_entropy(np.array(s), np.array(n)))
+    best, best_score = None, None
+    for d in range(U.shape[1]):
+        width = hi[d] - lo[d]
+        ks = np.arange(1, m)
+        ok = np.minimum(ks, m - ks) * width / m >= options.min_width * (1 - 1e-9)
+        if not ok.any():
+            continue
+        j = np.clip(((U[:, d] - lo[d]) / width * m).astype(np.int64), 0, m - 1)
+        nl = np.cumsum(np.bincount(j, minlength=m))[:-1]
+        sl = np.cumsum(np.bincount(j, weights=positive.astype(np.float64), minlength=m))[:-1]
+        ok &= (nl >= options.min_samples) & (n - nl >= options.min_samples)
+        gain = whole - _entropy(sl, nl) - _entropy(s - sl, n - nl)
+        for k in ks[ok]:
+            score = (round(float(gain[k - 1]), 9), -abs(2 * k - m), width, -d)
+            if best_score is None or score > best_score:
+                best, best_score = (d, int(k)), score
+    if best is None:
+        return None
+    d, k = best
+    left = U[:, d] < lo[d] + (hi[d] - lo[d]) * k / m
+    return best, left
+
+
+def _splittable(lo: np.ndarray, hi: np.ndarray, options: AdaptiveOptions) -> bool:
+    """Whether some cut at ``k / splits`` leaves both parts at least ``min_width`` wide."""
+    m = options.splits
+    return bool(np.any((hi - lo) * (m // 2) / m >= options.min_width * (1 - 1e-9)))
+
+
+def _slice_upper(U: np.ndarray, positive: np.ndarray, lo: np.ndarray, hi: np.ndarray,
+                 options: AdaptiveOptions) -> np.ndarray:
+    """Wilson upper bounds of the slices of a cell (empty ones: 1).
+
+    The slices: ``bins`` per parameter, and per parameter the two strips ``min_width``
+    wide along the cell's faces. A cell is safe only if no slice is shown below the
+    threshold, so a failing strip averaged with a safe bulk (the table's edge inside a
+    cell, or just beyond a cut that overshoots it) is split, not certified.
+    """
+    b = options.bins
+    out = []
+    for d in range(U.shape[1]):
+        width = hi[d] - lo[d]
+        j = np.clip(((U[:, d] - lo[d]) / width * b).astype(np.int64), 0, b - 1)
+        n = np.bincount(j, minlength=b)
+        s = np.bincount(j, weights=positive.astype(np.float64), minlength=b)
+        out.append(wilson(s, n, options.slice_z)[1])
+        if width > 2 * options.min_width:
+            for strip in (U[:, d] < lo[d] + options.min_width, U[:, d] > hi[d] - options.min_width):
+                out.append(np.atleast_1d(wilson(int(positive[strip].sum()), int(strip.sum()),
+                                                options.slice_z)[1]))
+    return np.concatenate(out) if out else np.ones(0)
+
+
+def plan_cells(leaves: Sequence[Cell], budget: int, options: AdaptiveOptions) -> list[tuple[Cell, int]]:
+    """Fresh releases for the open cells: ``cell_samples`` each, most promising first.
+
+    Promising: the successes a cell may add to the region, its volume times its
+    (Laplace-smoothed) success rate; a cell mostly off the table waits.
+    """
+    def promise(c: Cell) -> float:
+        return c.volume * (c.successes + 1) / (c.n + 2)
+    open_cells = sorted((c for c in leaves if c.status == OPEN), key=lambda c: (-promise(c), c.key))
+    plan = []
+    for cell in open_cells:
+        if budget <= 0:
+            break
+        count = min(options.cell_samples, budget)
+        plan.append((cell, count))
+        budget -= count
+    return plan
+
+
+def merge_boxes(boxes: Sequence[Box], dims: Sequence[str]) -> list[Box]:
+    """Boxes that share a whole face merged, repeatedly; the union is unchanged."""
+    current = {tuple((b[d][0], b[d][1]) for d in dims) for b in boxes}
+    merged = True
+    while merged and len(current) > 1:
+        merged = False
+        for axis in range(len(dims)):
+            by_face: dict[tuple, list[tuple]] = {}
+            for box in current:
+                face = box[:axis] + box[axis + 1:]
+                by_face.setdefault(face, []).append(box)
+            out = set()
+            for face, group in by_face.items():
+                group.sort(key=lambda b: b[axis])
+                run = group[0]
+                for box in group[1:]:
+                    if box[axis][0] == run[axis][1]:
+                        run = run[:axis] + ((run[axis][0], box[axis][1]),) + run[axis + 1:]
+                        merged = True
+                    else:
+                        out.add(run)
+                        run = box
+                out.add(run)
+            current = out
+    return [Box(dict(zip(dims, b))) for b in sorted(current)]
+
+
+def clopper_pearson_lower(successes: int, n: int, alpha: float) -> float:
+    """One-sided lower confidence bound of a binomial rate at level ``1 - alpha``."""
+    if n == 0 or successes == 0:
+        return 0.0
+    return float(stats.beta.ppf(alpha, successes, n - successes + 1))
+
+
+def confirmation_plan(volumes: Sequence[float], budget: int, options: AdaptiveOptions) -> list[int]:
+    """Releases per box (0: not tested, dropped), by volume share above a floor.
+
+    The floor is three times the releases at which a box with no failure at all would
+    just pass at the Bonferroni level, so a box that is truly safe with some margin can
+    pass; when the budget cannot give every box its floor the smallest boxes are left out
+    (and no longer count in the correction).
+    """
+    order = sorted(range(len(volumes)), key=lambda i: (-volumes[i], i))
+    tested = len(order)
+    alpha = 1 - options.confidence
+    while tested:
+        floor = math.ceil(3 * math.log(alpha / tested) / math.log(options.threshold))
+        if floor * tested <= budget:
+            break
+        tested -= 1
+    counts = [0] * len(volumes)
+    if not tested:
+        return counts
+    chosen = order[:tested]
+    total = sum(volumes[i] for i in chosen)
+    spare = budget - floor * tested
+    for i in chosen:
+        counts[i] = floor + int(spare * volumes[i] / total)
+    return counts
+
+
+@dataclass(slots=True)
+class Refinement:
+    """The rounds of one size category: ``plan()`` the next blocks, ``add()`` their labels.
+
+    ``limits`` covers every parameter (SI units), in the order of the state vectors.
+    The whole procedure is a pure function of the labels it is given: replaying a
+    finished run's labels gives the same plans and the same region.
+    """
+
+    limits: Mapping[str, tuple[float, float]]
+    budget: int
+    options: AdaptiveOptions = field(default_factory=AdaptiveOptions)
+    parameters: tuple[str, ...] = ()
+    phase: str = "initial"
+    round: int = 0
+    used: int = 0
+    X: np.ndarray | None = None
+    y: np.ndarray | None = None
+    weights: WeightIndexes | None = None
+    dims: tuple[str, ...] = ()
+    leaves: list[Cell] = field(default_factory=list)
+    splits: dict = field(default_factory=dict)
+    boxes: list[Box] = field(default_factory=list)
+    confirmation: list[dict] = field(default_factory=list)
+    history: list[dict] = field(default_factory=list)
+    uniform_rows: int = 0
+    _pending: list = field(default_factory=list)
+    _tested: list = field(default_factory=list)
+
+    def __post_init__(self) -> None:
+        self.parameters = tuple(self.limits)
+        self.limits = {p: (float(lo), float(hi)) for p, (lo, hi) in self.limits.items()}
+        if not isinstance(self.budget, int) or self.budget < 1:
+            raise SbaesValueError(f"The adaptive budget must be an int >= 1. Got {self.budget!r} instead.")
+
+    # -- the sizes of the phases ----------------------------------------------------------
+    @property
+    def initial_budget(self) -> int:
+        return max(1, min(self.budget, round(self.options.initial_fraction * self.budget)))
+
+    @property
+    def confirm_budget(self) -> int:
+        return round(self.options.confirm_fraction * self.budget)
+
+    @property
+    def done(self) -> bool:
+        return self.phase == "done"
+
+    def _box(self, cell_lo: Sequence[float], cell_hi: Sequence[float]) -> tuple:
+        out = []
+        for p in self.parameters:
+            lo, hi = self.limits[p]
+            if p in self.dims:
+                j = self.dims.index(p)
+                lo, hi = lo + (hi - lo) * cell_lo[j], lo + (hi - lo) * cell_hi[j]
+            out.append((p, float(lo), float(hi)))
+        return tuple(out)
+
+    def _cell_box(self, cell: Cell) -> Box:
+        """A cell in SI units over the split parameters."""
+        return Box({p: (lo, hi) for p, lo, hi in self._box(cell.lo, cell.hi) if p in self.dims})
+
+    def _unit(self, X: np.ndarray) -> np.ndarray:
+        cols = [self.parameters.index(d) for d in self.dims]
+        lo = np.array([self.limits[d][0] for d in self.dims])
+        span = np.array([self.limits[d][1] - self.limits[d][0] for d in self.dims])
+        with np.errstate(invalid="ignore", divide="ignore"):
+            return np.where(span > 0, (X[:, cols] - lo) / np.where(span > 0, span, 1), 0.5)
+
+    # -- the rounds -----------------------------------------------------------------------
+    def plan(self) -> list[Block]:
+        """The blocks of the next round (empty once done). Asking twice gives the same plan."""
+        if self._pending or self.done:
+            return list(self._pending)
+        if self.phase == "initial":
+            box = tuple((p, *self.limits[p]) for p in self.parameters)
+            self._pending = [Block(0, stable_key("uniform"), self.initial_budget, box)]
+        elif self.phase == "refine":
+            left = self.budget - self.confirm_budget - self.used
+            step = max(1, round(self.options.round_fraction * self.budget))
+            plan = plan_cells(self.leaves, min(left, step), self.options)
+            if plan:
+                self._pending = [Block(self.round, c.key, n, self._box(c.lo, c.hi)) for c, n in plan]
+            else:
+                self._start_confirmation()
+        if self.phase == "confirm" and not self._pending:
+            self._plan_confirmation()
+        return list(self._pending)
+
+    def add(self, X: np.ndarray, y: np.ndarray) -> None:
+        """The labels of the planned round, rows in the order of the plan's blocks."""
+        X = np.asarray(X, dtype=np.float64)
+        y = np.asarray(y)
+        expected = sum(b.count for b in self._pending)
+        if not self._pending or len(X) != expected or len(y) != expected:
+            raise SbaesValueError(f"add() expects the {expected} releases of the planned round; "
+                                  f"got {len(X)}.")
+        self.used += expected
+        positive = y == 1
+        if self.phase == "confirm":
+            self._finish_confirmation(X, positive)
+        else:
+            self.X = X if self.X is None else np.concatenate([self.X, X])
+            self.y = positive if self.y is None else np.concatenate([self.y, positive])
+            if self.phase == "initial":
+                self.uniform_rows = len(X)
+                self.weights = weight_indexes(X, positive, self.limits, self.parameters)
+                self.dims = tuple(p for p in self.weights.order() if self.weights.weights[p] > 0)
+                self.phase = "refine"
+            self.leaves = partition(self._unit(self.X), self.y, self.options, self.splits)
+            self.history.append(self._tally())
+        self._pending = []
+        self.round += 1
+
+    def _tally(self) -> dict:
+        count = {s: 0 for s in (SAFE, UNSAFE, OPEN, EXHAUSTED)}
+        for c in self.leaves:
+            count[c.status] += 1
+        return {"round": self.round, "releases": int(self.used), "cells": count}
+
+    def _start_confirmation(self) -> None:
+        safe = [c for c in self.leaves if c.status == SAFE]
+        self.phase = "confirm"
+        if not self.dims:
+            self.boxes = [Box({})] if safe else []
+            return
+        self.boxes = merge_boxes([self._cell_box(c) for c in safe], self.dims)
+
+    def _plan_confirmation(self) -> None:
+        budget = min(self.budget - self.used, max(self.confirm_budget, 0))
+        volumes = [b.volume() for b in self.boxes]
+        counts = confirmation_plan(volumes, budget, self.options)
+        self._tested = [i for i, n in enumerate(counts) if n > 0]
+        self._pending = [Block(self.round, stable_key("confirm:" + repr(sorted(self.boxes[i].bounds.items()))),
+                               counts[i], self._full_box(self.boxes[i])) for i in self._tested]
+        if not self._pending:
+            self.confirmation = [{"box": b.to_dict(), "n": 0, "successes": 0, "lower": 0.0,
+                                  "passed": False} for b in self.boxes]
+            self.phase = "done"
+
+    def _full_box(self, box: Box) -> tuple:
+        return tuple((p, *(box[p] if p in box.bounds else self.limits[p])) for p in self.parameters)
+
+    def _finish_confirmation(self, X: np.ndarray, positive: np.ndarray) -> None:
+        alpha = (1 - self.options.confidence) / len(self._tested)
+        start = 0
+        results = {}
+        for i, block in zip(self._tested, self._pending):
+            s = int(positive[start:start + block.count].sum())
+            lower = clopper_pearson_lower(s, block.count, alpha)
+            results[i] = {"n": block.count, "successes": s, "lower": lower,
+                          "passed": bool(lower >= self.options.threshold)}
+            start += block.count
+        self.confirmation = [{"box": b.to_dict(), **results.get(i, {"n": 0, "successes": 0, "lower": 0.0,
+                                                                    "passed": False})}
+                             for i, b in enumerate(self.boxes)]
+        self.phase = "done"
+
+    # -- the result -----------------------------------------------------------------------
+    def region(self) -> Region:
+        """The union of the confirmed boxes (over the split parameters)."""
+        if not self.done:
+            raise SbaesValueError("the refinement has not finished its rounds")
+        kept = [b for b, c in zip(self.boxes, self.confirmation) if c["passed"]]
+        if not self.dims:
+            return Region.whole(self.limits) if kept else Region.empty(self.limits)
+        return Region(self.dims, tuple(kept), self.limits)
+
+    def summary(self) -> dict:
+        """What safe_region.json records of the rounds."""
+        return {"budget": self.budget, "used": int(self.used), "rounds": self.round,
+                "uniform": int(self.uniform_rows), "dims": list(self.dims),
+                "history": self.history, "confirmation": self.confirmation,
+                "alpha_per_box": ((1 - self.options.confidence) / max(1, sum(c["n"] > 0 for c in self.confirmation))),
+                "options": self.options.to_config()}

@@ -1,0 +1,143 @@
+"""Adaptive rounds over the store: the same result for any executor, resume after SIGKILL, replay."""
+from __future__ import annotations
+
+import os
+import signal
+import subprocess
+import sys
+import time
+
+import numpy as np
+import pytest
+
+from sbaes.errors import SbaesValueError, StoreError
+from sbaes.learn.adaptive import AdaptiveOptions
+from sbaes.sampling import SIZES, LocalExecutor, RayExecutor, SampleStore
+from sbaes.sampling.analytic import AnalyticConfig, analytic_labeller
+from sbaes.sampling.rounds import adaptive_learners, label_adaptive, replay, strategy_of
+from test_sampling_support import LIMITS_BY_SIZE, all_rows, run
+
+BUDGET, CHUNK = 1500, 100
+
+
+def adaptive(run_dir, executor=None, *, budget=BUDGET, labeller_config=None):
+    executor = executor or LocalExecutor(1)
+    with executor:
+        return label_adaptive(run_dir, run_id="run-1", experiment="die_on_table",
+                              limits_by_size=LIMITS_BY_SIZE, budget=budget, seed=7, chunk_size=CHUNK,
+                              labeller=analytic_labeller,
+                              labeller_config=labeller_config or AnalyticConfig(),
+                              config_for_hash={"labeller": "analytic"}, executor=executor,
+                              progress=False)
+
+
+@pytest.fixture(scope="module")
+def reference(tmp_path_factory):
+    run_dir = tmp_path_factory.mktemp("adaptive")
+    summary, refinements = adaptive(run_dir)
+    return run_dir, summary, refinements
+
+
+def test_budget_rounds_and_region(reference):
+    run_dir, summary, refinements = reference
+    store = SampleStore(run_dir)
+    assert strategy_of(store) == "adaptive" and store.config["adaptive"]["budget"] == BUDGET
+    for size in SIZES:
+        r = refinements[size]
+        assert r.done and r.round >= 3 and r.used == store.counts()[size] <= BUDGET
+        ids = store.read(size, columns=["sample_id"]).column("sample_id").to_numpy()
+        assert np.array_equal(ids, np.arange(len(ids)))
+        region = r.region()
+        assert not region.is_empty() and set(region.dims) == {"x", "y"}
+        # The analytic rule: success iff |x|, |y| < 0.3; the region stays inside it.
+        assert all(abs(v) <= 0.3 + 1e-9 for b in region.boxes for d in "xy" for v in b[d])
+    # Later rounds sample where the answer is open: their releases are near the edge.
+    X = store.read("small")
+    x = np.abs(X.column("x").to_numpy()[refinements["small"].uniform_rows:])
+    y = np.abs(X.column("y").to_numpy()[refinements["small"].uniform_rows:])
+    assert np.mean(np.abs(np.maximum(x, y) - 0.3) < 0.1) > 0.6
+    assert summary.new_releases == sum(r.used for r in refinements.values())
+
+
+def test_two_workers_give_the_same_store_and_region(tmp_path, reference):
+    run_dir, _, refinements = reference
+    _, again = adaptive(tmp_path, LocalExecutor(2))
+    assert all_rows(SampleStore(tmp_path)).equals(all_rows(SampleStore(run_dir)))
+    assert all(again[s].region() == refinements[s].region() for s in SIZES)
+
+
+@pytest.mark.ray
+def test_ray_gives_the_same_store(tmp_path, reference):
+    run_dir, _, _ = reference
+    adaptive(tmp_path, RayExecutor(num_cpus=2))
+    assert all_rows(SampleStore(tmp_path)).equals(all_rows(SampleStore(run_dir)))
+
+
+def test_replay_and_rerun_label_nothing(reference):
+    run_dir, _, refinements = reference
+    replayed = replay(run_dir)
+    assert all(replayed[s].summary() == refinements[s].summary() for s in SIZES)
+    summary, _ = adaptive(run_dir)
+    assert summary.nothing_to_do and summary.chunks_labelled == 0
+    learners = adaptive_learners(SampleStore(run_dir), 0.9)
+    assert learners["middle"].region_ == refinements["middle"].region()
+    with pytest.raises(SbaesValueError, match="threshold 0.9"):
+        adaptive_learners(SampleStore(run_dir), 0.8)
+
+
+def test_a_uniform_store_is_not_relabelled_adaptively(tmp_path):
+    run(tmp_path)
+    with pytest.raises(StoreError, match="adaptive"):
+        adaptive(tmp_path)
+    with pytest.raises(StoreError, match="not labelled with --strategy adaptive"):
+        replay(tmp_path)
+
+
+def test_another_budget_is_refused(tmp_path):
+    adaptive(tmp_path, budget=600)
+    with pytest.raises(StoreError, match="adaptive.budget"):
+        adaptive(tmp_path, budget=900)
+
+
+CHILD = """
+import sys
+from sbaes.sampling import LocalExecutor
+from sbaes.sampling.analytic import AnalyticConfig, analytic_labeller
+from sbaes.sampling.rounds import label_adaptive
+label_adaptive(sys.argv[1], run_id="run-1", experiment="die_on_table", limits_by_size={limits!r},
+               budget={budget}, seed=7, chunk_size={chunk}, labeller=analytic_labeller,
+               labeller_config=AnalyticConfig(delay=0.02),
+               config_for_hash={{"labeller": "analytic"}}, executor=LocalExecutor(1), progress=False)
+"""
+
+
+def count_chunks(run_dir) -> int:
+    return len(list((run_dir / "samples").glob("*/chunk-*.parquet")))
+
+
+@pytest.mark.parametrize("kill_after", [4, 20])
+def test_sigkill_mid_round_then_resume(tmp_path, reference, kill_after):
+    run_dir = tmp_path / "killed"
+    code = CHILD.format(limits=LIMITS_BY_SIZE, budget=BUDGET, chunk=CHUNK)
+    child = subprocess.Popen([sys.executable, "-c", code, str(run_dir)],
+                             stdout=subprocess.PIPE, stderr=subprocess.PIPE)
+    deadline = time.monotonic() + 60
+    try:
+        while count_chunks(run_dir) < kill_after:
+            assert child.poll() is None, child.communicate()
+            assert time.monotonic() < deadline, "the child wrote no chunks"
+            time.sleep(0.002)
+        os.kill(child.pid, signal.SIGKILL)
+    finally:
+        child.wait()
+    assert child.returncode == -signal.SIGKILL
+    written = count_chunks(run_dir)
+    summary, refinements = adaptive(run_dir)
+    total = count_chunks(reference[0])
+    assert written < total and summary.chunks_labelled == total - written
+    store = SampleStore(run_dir)
+    for size in SIZES:
+        ids = store.read(size, columns=["sample_id"]).column("sample_id").to_numpy()
+        assert np.array_equal(ids, np.arange(len(ids)))
+    assert all_rows(store).equals(all_rows(SampleStore(reference[0])))
+    assert all(refinements[s].region() == reference[2][s].region() for s in SIZES)
