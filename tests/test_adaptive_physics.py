@@ -8,7 +8,7 @@ import pytest
 
 from sbaes.io.safe_region import load_safe_region
 from sbaes.learn.adaptive import AdaptiveOptions
-from sbaes.pipeline import LearnOptions, label_step, learn_step
+from sbaes.stages import LearnOptions, label_step, learn_step
 
 
 @pytest.mark.slow

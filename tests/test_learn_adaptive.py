@@ -9,7 +9,7 @@ import pytest
 from sbaes.errors import SbaesValueError
 from sbaes.learn.adaptive import (OPEN, SAFE, UNSAFE, AdaptiveOptions, Refinement, clopper_pearson_lower,
                                   confirmation_plan, merge_boxes, partition)
-from sbaes.learn.region import Box
+from sbaes.model.region import Box
 from sbaes.learn.synthetic import SyntheticTask
 from sbaes.sampling.rounds import part_states
 

@@ -12,10 +12,11 @@ import pytest
 
 from sbaes.errors import SbaesValueError, StoreError
 from sbaes.learn.adaptive import AdaptiveOptions
-from sbaes.sampling import SIZES, LocalExecutor, RayExecutor, SampleStore
+from sbaes.model.constants import SIZES
+from sbaes.sampling import LocalExecutor, RayExecutor, SampleStore
 from sbaes.sampling.analytic import AnalyticConfig, analytic_labeller
 from sbaes.sampling.rounds import adaptive_learners, label_adaptive, replay, strategy_of
-from test_sampling_support import LIMITS_BY_SIZE, all_rows, run
+from support.sampling import LIMITS_BY_SIZE, all_rows, run
 
 BUDGET, CHUNK = 1500, 100
 

@@ -38,7 +38,7 @@ import numpy as np
 from scipy import stats
 
 from sbaes.errors import SbaesValueError
-from sbaes.learn.region import Box, Region
+from sbaes.model.region import Box, Region
 from sbaes.learn.validation import wilson
 from sbaes.learn.weights import WeightIndexes, weight_indexes
 

@@ -6,8 +6,8 @@ from dataclasses import dataclass
 from typing import Mapping
 
 from sbaes.errors import SbaesValueError
-
-PARAMETERS = ("x", "y", "z", "roll", "pitch", "yaw")
+from sbaes.model.constants import PARAMETERS
+from sbaes.model.uncertainty import Uncertainty
 
 
 @dataclass(frozen=True, slots=True)
@@ -76,3 +76,4 @@ class Experiment:
     keep_others: bool = True         # success also needs every clutter object to stay put
     description: str = ""
     source: str = ""
+    uncertainty: Uncertainty | None = None   # None: nominal physics, labels as without a model

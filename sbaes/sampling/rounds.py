@@ -30,7 +30,8 @@ from sbaes.learn.adaptive import AdaptiveOptions, Block, Refinement
 from sbaes.sampling.executors import Executor
 from sbaes.sampling.labelling import Labeller, LabelSummary, run_config
 from sbaes.sampling.progress import Progress
-from sbaes.sampling.sampler import PARAMETERS, SIZES, ChunkTask, normalize_limits, sample_uniform, size_index
+from sbaes.model.constants import PARAMETERS, SIZES
+from sbaes.sampling.sampler import ChunkTask, normalize_limits, sample_uniform, size_index
 from sbaes.sampling.store import SampleStore, SizeTally
 
 ROUNDS_VERSION = "sbaes.rounds/1"
