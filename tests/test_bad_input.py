@@ -117,4 +117,4 @@ def test_command_line_prints_no_traceback(project_copy):
     assert proc.returncode == 2
     assert "Traceback" not in proc.stderr
     assert proc.stderr.strip().splitlines() == [
-        f"sbaes: error: {sim}:5: object: expected a string, got 12"]
+        f"sbaes: error: {sim}:5: object: expected a name, got 12"]

@@ -1,21 +1,19 @@
 """Load an example simulation (``simulations/<name>.yaml``) with its world and operator."""
 from __future__ import annotations
 
-import re
 from dataclasses import dataclass
 from pathlib import Path
 
 from sbaes.errors import InputError
 from sbaes.io.fields import Fields
 from sbaes.io.operators import load_operators
-from sbaes.io.world import load_world
+from sbaes.io.world import MAX_ANGLE, MAX_COORDINATE, MAX_STEPS, MAX_TIME, load_world
 from sbaes.io.yamlfile import load_yaml
 from sbaes.model.experiment import PARAMETERS, Clutter, Experiment, Release
 from sbaes.model.operator import Operator
 from sbaes.model.world import SIZE_CATEGORIES, World
 
 PROJECT_ROOT = Path(__file__).resolve().parents[2]
-_NAME = re.compile(r"^[a-z][a-z0-9_]*$")
 
 
 @dataclass(frozen=True, slots=True)
@@ -52,15 +50,18 @@ def load_setup(name_or_path: str | Path) -> Setup:
     world = load_world((base / f.text("domain", "../domain")).resolve())
     operators = load_operators((base / f.text("operators", "../operators")).resolve())
     experiment = _experiment(f, path, world, operators)
+    f.check_unknown()
     return Setup(experiment=experiment, world=world, operator=operators[experiment.operator])
 
 
 def _experiment(f: Fields, path: Path, world: World, operators: dict[str, Operator]) -> Experiment:
-    name = f.text("experiment")
-    op_name = f.text("operator")
+    # The name becomes the run directory (runs/<name>) and a constant in the exported
+    # logic and PDDL files: one grammar keeps it a single safe path component too.
+    name = f.identifier("experiment")
+    op_name = f.identifier("operator")
     if op_name not in operators:
         raise f.error("operator", f"unknown operator {op_name!r}; known: {', '.join(operators)}")
-    obj = f.text("object")
+    obj = f.identifier("object")
     if obj not in world.objects:
         raise f.error("object", f"unknown object {obj!r}; known: {', '.join(world.objects)}")
     scene_raw = f.raw("scene")
@@ -68,14 +69,14 @@ def _experiment(f: Fields, path: Path, world: World, operators: dict[str, Operat
         raise f.error("scene", "expected a non-empty list of surfaces and containers")
     scene = []
     for i, item in enumerate(scene_raw):
-        body = f.text(f"scene.{i}")
+        body = f.identifier(f"scene.{i}")
         if body not in world.surfaces and body not in world.containers:
             raise f.error(f"scene.{i}", f"unknown surface or container {body!r}")
         if body in world.containers and world.containers[body].stands_on not in scene_raw:
             raise f.error(f"scene.{i}", f"container {body!r} stands on "
                                         f"{world.containers[body].stands_on!r}, which is not in the scene")
         scene.append(body)
-    target = f.text("target")
+    target = f.identifier("target")
     if target not in scene:
         raise f.error("target", f"target {target!r} is not in the scene {scene}")
     operator = operators[op_name]
@@ -88,7 +89,9 @@ def _experiment(f: Fields, path: Path, world: World, operators: dict[str, Operat
     unknown = [k for k in release if k not in PARAMETERS]
     if unknown:
         raise f.error(f"release.{unknown[0]}", f"unknown parameter; expected {', '.join(PARAMETERS)}")
-    values = {k: f.number(f"release.{k}") for k in PARAMETERS if k in release}
+    values = {k: f.number(f"release.{k}", minimum=-limit, maximum=limit)
+              for k, limit in zip(PARAMETERS, (MAX_COORDINATE,) * 3 + (MAX_ANGLE,) * 3)
+              if k in release}
     for k in ("x", "y", "z"):
         if k not in values:
             raise f.error(f"release.{k}", "missing required key")
@@ -96,14 +99,27 @@ def _experiment(f: Fields, path: Path, world: World, operators: dict[str, Operat
     return Experiment(name=name, operator=op_name, object=obj, target=target, scene=tuple(scene),
                       size=f.text("size", "middle", choices=SIZE_CATEGORIES),
                       release=Release.from_mapping(values),
-                      max_time=f.number("max_time", world.physics.max_time, positive=True),
+                      max_time=_max_time(f, world),
                       reduce_symmetry=_flag(f, "reduce_symmetry"),
                       orientation_tolerance=(f.number("orientation_tolerance", positive=True,
                                                       maximum=3.1416)
                                              if f.raw("orientation_tolerance", None) is not None
                                              else None),
                       clutter=clutter, keep_others=_flag(f, "keep_others", True),
-                      description=f.text("description", ""), source=str(path))
+                      description=f.text("description", "", max_length=2000), source=str(path))
+
+
+def _max_time(f: Fields, world: World) -> float:
+    physics = world.physics
+    max_time = f.number("max_time", physics.max_time, positive=True, maximum=MAX_TIME)
+    if max_time <= physics.rest_window:
+        raise f.error("max_time", f"expected more than the rest window "
+                                  f"({physics.rest_window:g} s), got {max_time:g} s")
+    smallest = min(step for _, step in physics.time_steps)
+    if max_time / smallest > MAX_STEPS:
+        raise f.error("max_time", f"{max_time:g} s at a {smallest:g} s step is "
+                                  f"{max_time / smallest:.3g} steps per release; at most {MAX_STEPS:g}")
+    return max_time
 
 
 def _clutter(f: Fields, world: World, scene: list[str], released: str) -> tuple[Clutter, ...]:
@@ -114,20 +130,22 @@ def _clutter(f: Fields, world: World, scene: list[str], released: str) -> tuple[
     for i in range(len(raw)):
         key = f"clutter.{i}"
         f.mapping(key)
-        obj = f.text(f"{key}.object")
+        obj = f.identifier(f"{key}.object")
         if obj not in world.objects:
             raise f.error(f"{key}.object", f"unknown object {obj!r}; known: {', '.join(world.objects)}")
-        on = f.text(f"{key}.surface")
+        on = f.identifier(f"{key}.surface")
         if on not in world.surfaces or on not in scene:
             raise f.error(f"{key}.surface", f"expected a surface of the scene {scene}, got {on!r}")
         if world.surfaces[on].tilted:
             raise f.error(f"{key}.surface", f"clutter must stand on a level surface; {on!r} is tilted")
-        name = f.text(f"{key}.name", obj)
-        if not _NAME.match(name) or name in names:
-            raise f.error(f"{key}.name", f"expected a new lower-case name, got {name!r}")
+        name = f.identifier(f"{key}.name", obj)
+        if name in names:
+            raise f.error(f"{key}.name", f"expected a new name, got {name!r} (already used)")
         names.add(name)
-        out.append(Clutter(name=name, object=obj, on=on, position=f.vector(f"{key}.position", 2),
-                           yaw=f.number(f"{key}.yaw", 0.0)))
+        out.append(Clutter(name=name, object=obj, on=on,
+                           position=f.vector(f"{key}.position", 2, minimum=-MAX_COORDINATE,
+                                             maximum=MAX_COORDINATE),
+                           yaw=f.number(f"{key}.yaw", 0.0, minimum=-MAX_ANGLE, maximum=MAX_ANGLE)))
     return tuple(out)
 
 

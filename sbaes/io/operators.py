@@ -6,20 +6,29 @@
       :precondition (and (held ?o) (above ?o ?s))
       :effect (and (on ?o ?s) (at_rest ?o) (not (held ?o))))
 
-Every syntax error names the file, line and column.
+Every syntax error names the file, line and column.  An operator file is
+untrusted: its size and nesting are bounded, and every predicate of its
+precondition and effect must be one the vocabulary (``vocabulary.lp``) derives,
+with its arity, so no effect can silently never hold.
 """
 from __future__ import annotations
 
+import difflib
 import re
 from dataclasses import dataclass
 from pathlib import Path
 
 from sbaes.errors import InputError
+from sbaes.io.yamlfile import read_text
+from sbaes.logic.vocabulary import predicates
 from sbaes.model.experiment import PARAMETERS
 from sbaes.model.operator import Literal, Operator
 
 _TOKEN = re.compile(r"\s+|;[^\n]*|\(|\)|[^\s()]+")
 _NAME = re.compile(r"^[a-z][a-z0-9_]*$")
+MAX_BYTES = 64 * 1024   # an operator is a few lines
+MAX_DEPTH = 16          # (define (and (not (p ...)))) needs 4
+MAX_NAME = 64
 
 
 @dataclass(slots=True)
@@ -58,6 +67,9 @@ def parse_sexp(text: str, path: str | Path) -> Sexp:
             raise InputError(f"unexpected {token!r} after the end of the definition",
                              path=path, line=start_line, column=start_col)
         if token == "(":
+            if len(stack) >= MAX_DEPTH:
+                raise InputError(f"nested deeper than {MAX_DEPTH} levels", path=path,
+                                 line=start_line, column=start_col)
             stack.append(Sexp([], start_line, start_col))
         elif token == ")":
             if not stack:
@@ -84,10 +96,7 @@ def parse_sexp(text: str, path: str | Path) -> Sexp:
 
 def load_operator(path: str | Path) -> Operator:
     path = Path(path)
-    try:
-        text = path.read_text(encoding="utf-8")
-    except OSError as exc:
-        raise InputError(f"cannot read operator file ({exc.strerror})", path=path) from None
+    text = read_text(path, "operator file", max_bytes=MAX_BYTES)
     return _operator(parse_sexp(text, path), path)
 
 
@@ -108,7 +117,7 @@ def _fail(node: Sexp, path: Path, message: str) -> InputError:
 
 
 def _name(node: Sexp, path: Path, what: str) -> str:
-    if node.is_list or not _NAME.match(node.value):
+    if node.is_list or not _NAME.match(node.value) or len(node.value) > MAX_NAME:
         shown = "a list" if node.is_list else repr(node.value)
         raise _fail(node, path, f"expected {what} (lower-case letters, digits, '_'), got {shown}")
     return node.value
@@ -150,9 +159,22 @@ def _operator(root: Sexp, path: Path) -> Operator:
         if unknown:
             raise _fail(node, path, f"unknown releasing-state parameter {unknown[0]!r}; "
                                     f"expected some of {' '.join(PARAMETERS)}")
+    effect = _conjunction(sections[":effect"], path, variables)
+    _refuse_contradictions(sections[":effect"], effect, path)
     return Operator(name=name, parameters=parameters, release=release,
                     precondition=_conjunction(sections[":precondition"], path, variables),
-                    effect=_conjunction(sections[":effect"], path, variables), source=str(path))
+                    effect=effect, source=str(path))
+
+
+def _refuse_contradictions(node: Sexp, effect: tuple[Literal, ...], path: Path) -> None:
+    signs: dict[tuple[str, tuple[str, ...]], bool] = {}
+    for literal in effect:
+        atom = (literal.predicate, literal.args)
+        if signs.get(atom, literal.positive) != literal.positive:
+            shown = f"({' '.join(atom[:1] + atom[1])})"
+            raise _fail(node, path, f"contradictory effects: {shown} and (not {shown}); "
+                                    "no release can bring both about")
+        signs[atom] = literal.positive
 
 
 def _parameters(node: Sexp, path: Path) -> tuple[tuple[str, str], ...]:
@@ -200,6 +222,15 @@ def _literal(node: Sexp, path: Path, variables: set[str]) -> Literal:
         inner = _literal(node.value[1], path, variables)
         return Literal(inner.predicate, inner.args, not inner.positive)
     predicate = _name(head, path, "a predicate name")
+    vocabulary = predicates()
+    if predicate not in vocabulary:
+        close = difflib.get_close_matches(predicate, list(vocabulary), n=1, cutoff=0.6)
+        hint = f"did you mean {close[0]!r}? " if close else ""
+        raise _fail(head, path, f"unknown predicate {predicate!r}: the vocabulary cannot tell "
+                                f"whether it holds; {hint}known: {', '.join(sorted(vocabulary))}")
+    if len(node.value) - 1 != vocabulary[predicate]:
+        raise _fail(node, path, f"{predicate} takes {vocabulary[predicate]} argument(s), "
+                                f"got {len(node.value) - 1}")
     args = []
     for arg in node.value[1:]:
         if arg.is_list:

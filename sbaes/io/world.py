@@ -1,16 +1,23 @@
 """Load ``domain/*.yaml`` into one validated, immutable ``World``."""
 from __future__ import annotations
 
-import re
 from pathlib import Path
 
 from sbaes.errors import InputError
-from sbaes.io.fields import Fields
+from sbaes.io.fields import Fields, identifier_problem
 from sbaes.io.yamlfile import load_yaml
 from sbaes.model.world import (SHAPES, SYMMETRIES, Container, Geometry, Material, ObjectSpec,
                                LimitSettings, Physics, Robot, Surface, World)
 
-_NAME = re.compile(r"^[a-z][a-z0-9_]*$")
+# Plausible ranges (SI): far outside them a value is a typo, and some would make a
+# simulation run for hours (a 1e-9 s step) or never settle (a 1e9 s rest window).
+MIN_STEP, MAX_STEP = 1e-5, 1e-2          # s, integration step
+MAX_TIME = 120.0                          # s, simulated time of one release
+MAX_STEPS = 100_000                       # integration steps of one release
+MAX_LENGTH = 20.0                         # m, any extent of a body
+MAX_COORDINATE = 100.0                    # m, any position
+MAX_ANGLE = 4 * 3.141592653589793         # rad
+MAX_FRICTION = 10.0
 _SECTIONS = ("physics", "floor", "surfaces", "containers", "objects", "robot", "limits")
 
 
@@ -53,10 +60,13 @@ def load_world(domain_dir: str | Path) -> World:
     if "limits" in sections:
         f = sections["limits"][0]
         f.mapping("limits")
-        limits = LimitSettings(edge_margin=f.number("limits.edge_margin", minimum=0.0),
-                               container_margin=f.number("limits.container_margin", minimum=0.0),
-                               container_clearance=f.number("limits.container_clearance",
-                                                            minimum=0.0))
+        limits = LimitSettings(
+            edge_margin=f.number("limits.edge_margin", minimum=0.0, maximum=MAX_LENGTH),
+            container_margin=f.number("limits.container_margin", minimum=0.0, maximum=MAX_LENGTH),
+            container_clearance=f.number("limits.container_clearance", minimum=0.0,
+                                         maximum=MAX_LENGTH))
+    for fields in {id(g): g for g, _ in sections.values()}.values():
+        fields.check_unknown()
     return World(surfaces=surfaces, containers=containers, objects=objects, robot=robot,
                  physics=physics, floor=floor, limits=limits, source=str(domain_dir))
 
@@ -67,39 +77,45 @@ def _named(fields: Fields, section: str, build):
         raise fields.error(section, "expected at least one entry")
     for name in entries:
         # Names become constants of the logic programs.
-        if not isinstance(name, str) or not _NAME.match(name) or name == "floor":
-            raise fields.error(f"{section}.{name}", "a name must be lower-case letters, digits "
-                                                    "and '_', start with a letter, and not be 'floor'")
+        problem = identifier_problem(name) or ("'floor' is reserved" if name == "floor" else None)
+        if problem:
+            raise fields.error(f"{section}.{name}", problem)
     return {name: build(fields, f"{section}.{name}", name) for name in entries}
 
 
 def _material(f: Fields, key: str) -> Material:
-    return Material(lateral_friction=f.number(f"{key}.lateral_friction", minimum=0.0),
+    return Material(lateral_friction=f.number(f"{key}.lateral_friction", minimum=0.0,
+                                              maximum=MAX_FRICTION),
                     restitution=f.number(f"{key}.restitution", minimum=0.0, maximum=1.0),
-                    rolling_friction=f.number(f"{key}.rolling_friction", 0.0, minimum=0.0),
-                    spinning_friction=f.number(f"{key}.spinning_friction", 0.0, minimum=0.0))
+                    rolling_friction=f.number(f"{key}.rolling_friction", 0.0, minimum=0.0,
+                                              maximum=1.0),
+                    spinning_friction=f.number(f"{key}.spinning_friction", 0.0, minimum=0.0,
+                                               maximum=1.0))
 
 
 def _surface(f: Fields, key: str, name: str) -> Surface:
     f.mapping(key)
-    return Surface(name=name, top_centre=f.vector(f"{key}.top_centre", 3),
-                   size=f.vector(f"{key}.size", 2, positive=True),
-                   thickness=f.number(f"{key}.thickness", positive=True),
-                   tilt_rpy=f.vector(f"{key}.tilt_rpy", 3, [0.0, 0.0, 0.0]),
+    return Surface(name=name, top_centre=_position(f, f"{key}.top_centre", 3),
+                   size=f.vector(f"{key}.size", 2, positive=True, maximum=MAX_LENGTH),
+                   thickness=f.number(f"{key}.thickness", positive=True, maximum=MAX_LENGTH),
+                   tilt_rpy=f.vector(f"{key}.tilt_rpy", 3, [0.0, 0.0, 0.0], minimum=-MAX_ANGLE,
+                                     maximum=MAX_ANGLE),
                    material=_material(f, key))
 
 
 def _container(f: Fields, key: str, name: str, surfaces: dict[str, Surface]) -> Container:
     f.mapping(key)
-    stands_on = f.text(f"{key}.stands_on")
+    stands_on = f.identifier(f"{key}.stands_on")
     if stands_on not in surfaces:
         raise f.error(f"{key}.stands_on", f"unknown surface {stands_on!r}; known: {', '.join(surfaces)}")
     surface = surfaces[stands_on]
     if surface.tilted:
         raise f.error(f"{key}.stands_on", f"a container must stand on a level surface; {stands_on!r} is tilted")
-    position = f.vector(f"{key}.position", 2)
-    return Container(name=name, inner=f.vector(f"{key}.inner", 3, positive=True),
-                     wall=f.number(f"{key}.wall", positive=True), stands_on=stands_on,
+    position = _position(f, f"{key}.position", 2)
+    return Container(name=name, inner=f.vector(f"{key}.inner", 3, positive=True,
+                                               maximum=MAX_LENGTH),
+                     wall=f.number(f"{key}.wall", positive=True, maximum=MAX_LENGTH),
+                     stands_on=stands_on,
                      position=position, material=_material(f, key),
                      base_z=surface.height_at(*position))
 
@@ -108,18 +124,20 @@ def _object(f: Fields, key: str, name: str) -> ObjectSpec:
     f.mapping(key)
     shape = f.text(f"{key}.shape", choices=SHAPES)
     if shape == "box":
-        size = f.vector(f"{key}.size", 3, positive=True)
+        size = f.vector(f"{key}.size", 3, positive=True, maximum=MAX_LENGTH)
         geometry = Geometry("box", tuple(s / 2 for s in size))
     else:
-        radius = f.number(f"{key}.radius", positive=True)
-        geometry = Geometry("cylinder", (radius, radius, f.number(f"{key}.length", positive=True) / 2))
+        radius = f.number(f"{key}.radius", positive=True, maximum=MAX_LENGTH)
+        length = f.number(f"{key}.length", positive=True, maximum=MAX_LENGTH)
+        geometry = Geometry("cylinder", (radius, radius, length / 2))
     symmetry = f.text(f"{key}.symmetry", "none", choices=SYMMETRIES)
     if symmetry == "cube" and (shape != "box" or len(set(geometry.half_extents)) != 1):
         raise f.error(f"{key}.symmetry", "symmetry 'cube' needs a box with three equal sides")
     if symmetry == "cylinder" and shape != "cylinder":
         raise f.error(f"{key}.symmetry", "symmetry 'cylinder' needs shape 'cylinder'")
     return ObjectSpec(name=name, geometry=geometry, symmetry=symmetry,
-                      density=f.number(f"{key}.density", positive=True), material=_material(f, key))
+                      density=f.number(f"{key}.density", minimum=1.0, maximum=30000.0),
+                      material=_material(f, key))
 
 
 def _robot(f: Fields, objects: dict[str, ObjectSpec]) -> Robot:
@@ -128,7 +146,7 @@ def _robot(f: Fields, objects: dict[str, ObjectSpec]) -> Robot:
     for shape in f.mapping("robot.graspable"):
         if shape not in SHAPES:
             raise f.error(f"robot.graspable.{shape}", f"unknown shape; expected one of {', '.join(SHAPES)}")
-        lo, hi = f.interval(f"robot.graspable.{shape}")
+        lo, hi = f.interval(f"robot.graspable.{shape}", maximum=MAX_LENGTH)
         if lo <= 0:
             raise f.error(f"robot.graspable.{shape}", f"graspable extents must be positive, got {lo:g}")
         graspable[shape] = (lo, hi)
@@ -142,9 +160,16 @@ def _robot(f: Fields, objects: dict[str, ObjectSpec]) -> Robot:
             raise f.error(f"robot.graspable.{shape}",
                           f"inconsistent sizes: object {name!r} has largest extent {extent:g} m, "
                           f"outside the graspable range [{lo:g}, {hi:g}]")
-    workspace = {axis: f.interval(f"robot.workspace.{axis}") for axis in ("x", "y", "z")}
-    return Robot(name=f.text("robot.name", "robot"), graspable=graspable,
-                 release_clearance=f.interval("robot.release_clearance"), workspace=workspace)
+    workspace = {axis: f.interval(f"robot.workspace.{axis}", minimum=-MAX_COORDINATE,
+                                  maximum=MAX_COORDINATE) for axis in ("x", "y", "z")}
+    return Robot(name=f.identifier("robot.name", "robot"), graspable=graspable,
+                 release_clearance=f.interval("robot.release_clearance", minimum=0.0,
+                                              maximum=MAX_LENGTH), workspace=workspace)
+
+
+def _position(f: Fields, key: str, length: int, default=None) -> tuple[float, ...]:
+    args = () if default is None else (default,)
+    return f.vector(key, length, *args, minimum=-MAX_COORDINATE, maximum=MAX_COORDINATE)
 
 
 def _physics(f: Fields) -> Physics:
@@ -154,18 +179,40 @@ def _physics(f: Fields) -> Physics:
         raise f.error("physics.time_steps", "expected a non-empty list of {up_to_extent, step}")
     rules = []
     for i in range(len(steps)):
-        rules.append((f.number(f"physics.time_steps.{i}.up_to_extent", positive=True),
-                      f.number(f"physics.time_steps.{i}.step", positive=True, maximum=0.02)))
+        f.mapping(f"physics.time_steps.{i}")
+        rules.append((f.number(f"physics.time_steps.{i}.up_to_extent", positive=True,
+                               infinite=True),
+                      f.number(f"physics.time_steps.{i}.step", minimum=MIN_STEP,
+                               maximum=MAX_STEP)))
     if [r[0] for r in rules] != sorted(r[0] for r in rules):
         raise f.error("physics.time_steps", "entries must be in ascending up_to_extent")
-    return Physics(gravity=f.vector("physics.gravity", 3),
-                   solver_iterations=int(f.number("physics.solver_iterations", positive=True)),
+    f.mapping("physics.rest")
+    max_time = f.number("physics.max_time", positive=True, maximum=MAX_TIME)
+    window = f.number("physics.rest.window", positive=True, maximum=MAX_TIME)
+    if window >= max_time:
+        raise f.error("physics.rest.window", f"the rest window ({window:g} s) must be shorter "
+                                             f"than physics.max_time ({max_time:g} s)")
+    smallest = min(step for _, step in rules)
+    if window < smallest:
+        raise f.error("physics.rest.window", f"the rest window ({window:g} s) is shorter than "
+                                             f"one time step ({smallest:g} s)")
+    if max_time / smallest > MAX_STEPS:
+        raise f.error("physics.max_time", f"{max_time:g} s at a {smallest:g} s step is "
+                                          f"{max_time / smallest:.3g} steps per release; "
+                                          f"at most {MAX_STEPS:g}")
+    return Physics(gravity=f.vector("physics.gravity", 3, minimum=-100.0, maximum=100.0),
+                   solver_iterations=f.integer("physics.solver_iterations", minimum=1,
+                                               maximum=10_000),
                    time_steps=tuple(rules),
-                   collision_margin=f.number("physics.collision_margin", minimum=0.0),
-                   contact_tolerance=f.number("physics.contact_tolerance", minimum=0.0),
-                   rest_speed=f.number("physics.rest.speed", positive=True),
-                   rest_window=f.number("physics.rest.window", positive=True),
-                   max_time=f.number("physics.max_time", positive=True),
-                   upright_tolerance=f.number("physics.upright_tolerance", positive=True),
+                   collision_margin=f.number("physics.collision_margin", minimum=0.0,
+                                             maximum=0.1),
+                   contact_tolerance=f.number("physics.contact_tolerance", minimum=0.0,
+                                              maximum=0.1),
+                   rest_speed=f.number("physics.rest.speed", minimum=1e-4, maximum=10.0),
+                   rest_window=window,
+                   max_time=max_time,
+                   upright_tolerance=f.number("physics.upright_tolerance", positive=True,
+                                              maximum=1.5708),
                    support_normal=f.number("physics.support_normal", minimum=0.0, maximum=1.0),
-                   stay_tolerance=f.number("physics.stay_tolerance", 0.005, positive=True))
+                   stay_tolerance=f.number("physics.stay_tolerance", 0.005, positive=True,
+                                           maximum=1.0))

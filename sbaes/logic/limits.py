@@ -77,7 +77,11 @@ def surface_corners(surface) -> list[tuple[float, float, float]]:
 
 def derive_limits(setup: Setup, end_atoms: tuple[str, ...] = (),
                   program: Path = LIMITS_PROGRAM) -> Limits:
-    """Per size category, the interval of each releasing-state parameter (SI)."""
+    """Per size category, the interval of each releasing-state parameter (SI).
+
+    Refuses first (``InputError``) a postcondition no end state can meet."""
+    from sbaes.logic.postconditions import refuse_unsatisfiable
+    refuse_unsatisfiable(setup, end_atoms)
     found: dict[str, dict[str, list[tuple[float, float]]]] = {}
     for sym in solve([program], domain_facts(setup, end_atoms)):
         if sym.name != "limit" or len(sym.arguments) != 4:

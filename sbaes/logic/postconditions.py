@@ -90,3 +90,46 @@ class Postcondition:
             elif sym.name == "failed":
                 failures.setdefault(sym.arguments[0].number, []).append(str(sym.arguments[1]))
         return labels, failures
+
+
+SATISFIABLE = PROGRAMS / "satisfiable.lp"
+
+
+def refuse_unsatisfiable(setup, end_atoms: Sequence[str]) -> None:
+    """Refuse (``InputError`` naming the operator file and the conflicting literals) a
+    postcondition no end state can meet: labelling would report 0 successes and
+    learn nothing."""
+    from sbaes.errors import InputError
+    from sbaes.logic.facts import to_symbol
+    from sbaes.logic.solver import satisfiable
+    from sbaes.units import to_fact
+
+    exp, world = setup.experiment, setup.world
+    binding = setup.operator.bind(exp.object, exp.target)
+    goals = [(Function("effect" if g.positive else "effect_not",
+                       [_literal_term(g.predicate, g.args)]), str(g))
+             for g in (literal.ground(binding) for literal in setup.operator.effect)]
+    goals += [(Function("end", [parse_term(a)]), a)
+              for a in required_end_atoms(exp, end_atoms)]
+    base = [("released_object", exp.object), ("kind", exp.object, "object"),
+            ("kind", "floor", "floor")]
+    for name in exp.scene:
+        base.append(("kind", name, "container" if name in world.containers else "surface"))
+        if name in world.containers:
+            cavity = world.containers[name].cavity
+            base.append(("cavity", name, *(to_fact(b[i]) for i in (0, 1) for b in cavity)))
+    for item in exp.clutter:
+        base += [("kind", item.name, "object"), ("clutter", item.name)]
+    base = [to_symbol(f) for f in base + parameter_facts(world.physics)]
+    programs = [SATISFIABLE, POSTCONDITIONS, VOCABULARY]
+    if satisfiable(programs, base + [g for g, _ in goals]):
+        return
+    core = list(goals)   # drop what is not needed for the conflict: name only the culprits
+    for goal in list(core):
+        rest = [g for g in core if g is not goal]
+        if not satisfiable(programs, base + [g for g, _ in rest]):
+            core = rest
+    shown = ", ".join(text for _, text in core)
+    raise InputError(f"the postcondition of {setup.operator.name}({exp.object}, {exp.target}) "
+                     f"can never hold: no end state has {shown}",
+                     path=setup.operator.source or None, key=":effect")

@@ -88,3 +88,14 @@ def solve(programs: Iterable[str | Path], facts: Iterable = (),
         names = ", ".join(p.name for p in files)
         raise LogicError(f"the programs {names} have no answer set for these facts")
     return shown
+
+
+def satisfiable(programs: Iterable[str | Path], facts: Iterable = ()) -> bool:
+    """Whether ``programs`` plus ``facts`` have an answer set (stops at the first one)."""
+    try:
+        solve(programs, facts, arguments=("--models=1",))
+    except LogicError as exc:
+        if "no answer set" in str(exc):
+            return False
+        raise
+    return True
