@@ -7,6 +7,7 @@ from pathlib import Path
 from sbaes.errors import InputError
 from sbaes.io.fields import Fields
 from sbaes.io.operators import load_operators
+from sbaes.io.uncertainty import experiment_uncertainty
 from sbaes.io.world import MAX_ANGLE, MAX_COORDINATE, MAX_STEPS, MAX_TIME, load_world
 from sbaes.io.yamlfile import load_yaml
 from sbaes.model.experiment import PARAMETERS, Clutter, Experiment, Release
@@ -106,7 +107,8 @@ def _experiment(f: Fields, path: Path, world: World, operators: dict[str, Operat
                                              if f.raw("orientation_tolerance", None) is not None
                                              else None),
                       clutter=clutter, keep_others=_flag(f, "keep_others", True),
-                      description=f.text("description", "", max_length=2000), source=str(path))
+                      description=f.text("description", "", max_length=2000), source=str(path),
+                      uncertainty=experiment_uncertainty(f, world.uncertainty))
 
 
 def _max_time(f: Fields, world: World) -> float:

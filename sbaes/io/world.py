@@ -5,6 +5,7 @@ from pathlib import Path
 
 from sbaes.errors import InputError
 from sbaes.io.fields import Fields, identifier_problem
+from sbaes.io.uncertainty import read_uncertainty
 from sbaes.io.yamlfile import load_yaml
 from sbaes.model.world import (SHAPES, SYMMETRIES, Container, Geometry, Material, ObjectSpec,
                                LimitSettings, Physics, Robot, Surface, World)
@@ -18,7 +19,8 @@ MAX_LENGTH = 20.0                         # m, any extent of a body
 MAX_COORDINATE = 100.0                    # m, any position
 MAX_ANGLE = 4 * 3.141592653589793         # rad
 MAX_FRICTION = 10.0
-_SECTIONS = ("physics", "floor", "surfaces", "containers", "objects", "robot", "limits")
+_SECTIONS = ("physics", "floor", "surfaces", "containers", "objects", "robot", "limits",
+             "uncertainty")
 
 
 def load_world(domain_dir: str | Path) -> World:
@@ -65,10 +67,13 @@ def load_world(domain_dir: str | Path) -> World:
             container_margin=f.number("limits.container_margin", minimum=0.0, maximum=MAX_LENGTH),
             container_clearance=f.number("limits.container_clearance", minimum=0.0,
                                          maximum=MAX_LENGTH))
+    uncertainty = read_uncertainty(sections["uncertainty"][0], "uncertainty") \
+        if "uncertainty" in sections else None
     for fields in {id(g): g for g, _ in sections.values()}.values():
         fields.check_unknown()
     return World(surfaces=surfaces, containers=containers, objects=objects, robot=robot,
-                 physics=physics, floor=floor, limits=limits, source=str(domain_dir))
+                 physics=physics, floor=floor, limits=limits, source=str(domain_dir),
+                 uncertainty=uncertainty)
 
 
 def _named(fields: Fields, section: str, build):
