@@ -21,8 +21,8 @@ from tests.hostile._edit import edit, refused
     ("domain/physics.yaml", "  rest:", "  reset: 1\n  rest:", r"physics.reset: unknown key 'reset'"),
     ("domain/robot.yaml", "    z: [0.6, 1.3]", "    z: [0.6, 1.3]\n    w: [0, 1]",
      r"robot.workspace.w: unknown key 'w'; expected one of x, y, z"),
-    ("domain/physics.yaml", "{up_to_extent: 0.0075, step: 0.0005}",
-     "{up_to_extent: 0.0075, step: 0.0005, stpe: 1}", r"physics.time_steps.0.stpe: unknown key"),
+    ("domain/physics.yaml", "{up_to_extent: .inf, step: 0.001}", "{up_to_extent: .inf, step: 0.001, stpe: 1}",
+     r"physics.time_steps.\d.stpe: unknown key 'stpe'; did you mean 'step'\?"),
 ])
 def test_unknown_keys_are_refused_with_a_suggestion(project_copy, rel, old, new, message):
     edit(project_copy / rel, old, new)

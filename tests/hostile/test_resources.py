@@ -52,13 +52,13 @@ def test_non_utf8_yaml_names_the_line(project_copy):
 
 
 @pytest.mark.parametrize("old, new, message", [
-    ("step: 0.0005}", "step: 1.0e-9}", r"physics.time_steps.0.step: expected a number >= 1e-05"),
-    ("step: 0.001}", "step: 0.5}", r"physics.time_steps.1.step: expected a number <= 0.01"),
+    ("{up_to_extent: .inf, step: 0.001}", "{up_to_extent: .inf, step: 1.0e-9}", r"physics.time_steps.\d.step: expected a number >= 1e-05"),
+    ("{up_to_extent: .inf, step: 0.001}", "{up_to_extent: .inf, step: 0.5}", r"physics.time_steps.\d.step: expected a number <= 0.01"),
     ("window: 0.05", "window: 5.0", r"physics.rest.window: the rest window .* must be shorter"),
     ("window: 0.05", "window: 1.0e+9", r"physics.rest.window: expected a number <= 120"),
     ("window: 0.05", "window: 0.0001", r"physics.rest.window: .* shorter than one time step"),
     ("max_time: 3.0", "max_time: 1.0e+9", r"physics.max_time: expected a number <= 120"),
-    ("step: 0.0005}", "step: 0.00001}", r"physics.max_time: 3 s at a 1e-05 s step .* steps per"),
+    ("{up_to_extent: .inf, step: 0.001}", "{up_to_extent: .inf, step: 0.00001}", r"physics.max_time: 3 s at a 1e-05 s step .* steps per"),
     ("solver_iterations: 10 ", "solver_iterations: 1000000000 ", r"whole number <= 10000"),
     ("speed: 0.005", "speed: 1.0e-30", r"physics.rest.speed: expected a number >= 0.0001"),
     ("gravity: [0.0, 0.0, -9.81]", "gravity: [0.0, 0.0, -1.0e+30]", r"physics.gravity.2"),
