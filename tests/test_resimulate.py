@@ -21,9 +21,9 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from sbaes.describe import describe
+from sbaes.stages.describe import describe
 from sbaes.io.experiments import PROJECT_ROOT, load_setup
-from sbaes.labeller import LabelConfig, label_states
+from sbaes.sampling.worker import LabelConfig, label_states
 from sbaes.logic.limits import derive_limits
 from sbaes.logic.postconditions import Postcondition, required_end_atoms
 from sbaes.sampling.sampler import chunk_rng, sample_uniform
@@ -66,8 +66,8 @@ class Case:
                                     chunk_rng(7, k, 0))
             engine_size = extent if size == HELD_OUT else size
             self.states[size] = states
-            self.labels[size] = label_states(config, engine_size, states)[0]
-            self.single[size] = label_states(single, engine_size, states)[0]
+            self.labels[size] = label_states(config, engine_size, states).labels
+            self.single[size] = label_states(single, engine_size, states).labels
 
     def block(self) -> dict:
         return json.loads(self.text)

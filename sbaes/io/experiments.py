@@ -1,7 +1,6 @@
 """Load an example simulation (``simulations/<name>.yaml``) with its world and operator."""
 from __future__ import annotations
 
-from dataclasses import dataclass
 from pathlib import Path
 
 from sbaes.errors import InputError
@@ -10,20 +9,13 @@ from sbaes.io.operators import load_operators
 from sbaes.io.uncertainty import experiment_uncertainty
 from sbaes.io.world import MAX_ANGLE, MAX_COORDINATE, MAX_STEPS, MAX_TIME, load_world
 from sbaes.io.yamlfile import load_yaml
-from sbaes.model.experiment import PARAMETERS, Clutter, Experiment, Release
+from sbaes.model.constants import PARAMETERS, SIZES
+from sbaes.model.experiment import Clutter, Experiment, Release
 from sbaes.model.operator import Operator
-from sbaes.model.world import SIZE_CATEGORIES, World
+from sbaes.model.setup import Setup
+from sbaes.model.world import World
 
 PROJECT_ROOT = Path(__file__).resolve().parents[2]
-
-
-@dataclass(frozen=True, slots=True)
-class Setup:
-    """Everything one experiment needs: itself, its world and its operator."""
-
-    experiment: Experiment
-    world: World
-    operator: Operator
 
 
 def resolve_simulation(name_or_path: str | Path) -> Path:
@@ -98,7 +90,7 @@ def _experiment(f: Fields, path: Path, world: World, operators: dict[str, Operat
             raise f.error(f"release.{k}", "missing required key")
     clutter = _clutter(f, world, scene, obj)
     return Experiment(name=name, operator=op_name, object=obj, target=target, scene=tuple(scene),
-                      size=f.text("size", "middle", choices=SIZE_CATEGORIES),
+                      size=f.text("size", "middle", choices=SIZES),
                       release=Release.from_mapping(values),
                       max_time=_max_time(f, world),
                       reduce_symmetry=_flag(f, "reduce_symmetry"),

@@ -21,7 +21,7 @@ from pathlib import Path
 from sbaes.errors import InputError
 from sbaes.io.yamlfile import read_text
 from sbaes.logic.vocabulary import predicates
-from sbaes.model.experiment import PARAMETERS
+from sbaes.model.constants import PARAMETERS
 from sbaes.model.operator import Literal, Operator
 
 _TOKEN = re.compile(r"\s+|;[^\n]*|\(|\)|[^\s()]+")

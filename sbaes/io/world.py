@@ -7,8 +7,19 @@ from sbaes.errors import InputError
 from sbaes.io.fields import Fields, identifier_problem
 from sbaes.io.uncertainty import read_uncertainty
 from sbaes.io.yamlfile import load_yaml
-from sbaes.model.world import (SHAPES, SYMMETRIES, Container, Geometry, Material, ObjectSpec,
-                               LimitSettings, Physics, Robot, Surface, World)
+from sbaes.model.world import (
+    SHAPES,
+    SYMMETRIES,
+    Container,
+    Geometry,
+    LimitSettings,
+    Material,
+    ObjectSpec,
+    Physics,
+    Robot,
+    Surface,
+    World,
+)
 
 # Plausible ranges (SI): far outside them a value is a typo, and some would make a
 # simulation run for hours (a 1e-9 s step) or never settle (a 1e9 s rest window).

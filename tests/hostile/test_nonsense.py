@@ -4,7 +4,6 @@ from __future__ import annotations
 
 import pytest
 
-from sbaes.describe import Description
 from sbaes.io.experiments import load_setup
 from sbaes.logic.limits import derive_limits
 from sbaes.errors import InputError
