@@ -17,8 +17,8 @@ objects:
     density: 650                   # cedar wood with graphite core
     lateral_friction: 1.0
     restitution: 0.3
-    rolling_friction: 0.0001
-    spinning_friction: 0.0001
+    rolling_friction: 0.001        # m; below this a pencil standing on its end rocks for seconds in Bullet
+    spinning_friction: 0.001
   crisp_can:
     shape: cylinder
     radius: 0.0375

@@ -457,7 +457,7 @@ def estimate(config: LabelConfig, size: str | float, release: Release, n: int,
     """Simulate ``n`` copies of ``release`` jittered uniformly within ``JITTER``."""
     jitter = np.array([JITTER[p] for p in PARAMETERS])
     states = np.asarray(release.as_tuple())[None, :] + rng.uniform(-1, 1, (n, len(PARAMETERS))) * jitter
-    labels, _, _ = label_states(config, size, states)
+    labels, _, _ = label_states(config, size, states, world=True)
     k = int(np.sum(labels == 1))
     return Estimate(n, k, wilson(k, n))
 

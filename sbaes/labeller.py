@@ -16,6 +16,7 @@ import pyarrow as pa
 
 from sbaes.io.experiments import Setup, load_setup
 from sbaes.logic.postconditions import Postcondition
+from sbaes.model.frame import Frame, frame_of
 from sbaes.sampling.sampler import ChunkTask
 from sbaes.sampling.schema import result_table
 from sbaes.sim.engine import BatchEngine, EngineSettings
@@ -31,12 +32,12 @@ class LabelConfig:
 
 
 @lru_cache(maxsize=8)
-def _context(simulation: str, end_atoms: tuple[str, ...]) -> tuple[Setup, Postcondition]:
+def _context(simulation: str, end_atoms: tuple[str, ...]) -> tuple[Setup, Postcondition, Frame]:
     setup = load_setup(simulation)
     exp = setup.experiment
     post = Postcondition.compile(setup.operator, exp.object, exp.target, end_atoms,
                                  setup.world.physics)
-    return setup, post
+    return setup, post, frame_of(setup.world, exp.target, exp.frame)
 
 
 @dataclass(slots=True)
@@ -49,9 +50,11 @@ LAST_TIMING = ChunkTiming()  # of the last chunk in this process, for the benchm
 
 
 def label_states(config: LabelConfig, size: str | float, states: np.ndarray,
-                 ids: np.ndarray | None = None):
-    """Simulate and label releasing states; returns (labels, BatchResult, failures)."""
-    setup, post = _context(config.simulation, config.end_atoms)
+                 ids: np.ndarray | None = None, *, world: bool = False):
+    """Simulate and label releasing states; returns (labels, BatchResult, failures).
+
+    ``states`` are in the experiment's frame; ``world=True`` says they are world poses."""
+    setup, post, frame = _context(config.simulation, config.end_atoms)
     exp = setup.experiment
     settings = config.engine
     if settings.skip_misses and not (post.mentions("on", exp.object, exp.target)
@@ -61,7 +64,7 @@ def label_states(config: LabelConfig, size: str | float, states: np.ndarray,
     t0 = time.perf_counter()
     with BatchEngine(setup.world, exp.scene, exp.object, size, settings,
                      max_time=exp.max_time, target=exp.target, clutter=exp.clutter) as engine:
-        result = engine.run(states)
+        result = engine.run(states if world else frame.to_world(states, engine.geometry))
         scene = engine.scene_state()
     t1 = time.perf_counter()
     labels, failures = post.check(result.end_states, scene,

@@ -26,6 +26,7 @@ from sbaes.logic.limits import Limits, derive_limits
 from sbaes.logic.postconditions import Postcondition, required_end_atoms
 from sbaes.sampling.executors import make_executor
 from sbaes.model.experiment import PARAMETERS
+from sbaes.model.frame import frame_of
 from sbaes.model.world import SIZE_CATEGORIES
 from sbaes.safe_region import FORMAT, report, scene_block
 from sbaes.sampling.labelling import LabelSummary, label_run
@@ -110,6 +111,7 @@ def label_config_hash(setup: Setup, post: Postcondition, engine: EngineSettings)
         "scene": {name: world.body(name) for name in exp.scene},
         "floor": world.floor,
         "target": exp.target,
+        "frame": frame_of(world, exp.target, exp.frame).to_dict(),
         "max_time": exp.max_time,
         "postcondition": {"required": post.required, "forbidden": post.forbidden},
         "engine": engine,

@@ -5,6 +5,7 @@ description: A 10 mm die released 1 cm above the table, beside a standing crisp 
 operator: release_on
 object: die
 target: table
+frame: world          # the paper's parameterisation (docs/experiments.md)
 scene: [table]
 clutter:
   - {object: crisp_can, surface: table, position: [0.12, 0.05]}

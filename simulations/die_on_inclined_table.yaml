@@ -7,6 +7,7 @@ description: >-
 operator: release_on
 object: die
 target: inclined_table
+frame: world          # the paper's parameterisation (docs/experiments.md)
 scene: [inclined_table]
 size: middle
 # orientation = tilt (pitch 45 deg) composed with a 45 deg turn about the slope normal

@@ -4,6 +4,7 @@ description: A pencil lowered upright into a pencil holder and released 1 cm abo
 operator: drop_into
 object: pencil
 target: box
+frame: target         # x, y from the holder floor's centre, z the clearance above it
 scene: [table, box]
 size: middle
 release: {x: 0.0, y: 0.0, z: 0.8415, roll: 0.0, pitch: 0.0, yaw: 0.0}

@@ -11,6 +11,7 @@ from sbaes.io.operators import load_operators
 from sbaes.io.world import load_world
 from sbaes.io.yamlfile import load_yaml
 from sbaes.model.experiment import PARAMETERS, Clutter, Experiment, Release
+from sbaes.model.frame import FRAMES
 from sbaes.model.operator import Operator
 from sbaes.model.world import SIZE_CATEGORIES, World
 
@@ -103,6 +104,7 @@ def _experiment(f: Fields, path: Path, world: World, operators: dict[str, Operat
                                              if f.raw("orientation_tolerance", None) is not None
                                              else None),
                       clutter=clutter, keep_others=_flag(f, "keep_others", True),
+                      frame=f.text("frame", "target", choices=FRAMES),
                       description=f.text("description", ""), source=str(path))
 
 

@@ -15,6 +15,7 @@ from sbaes.io.experiments import Setup
 from sbaes.logic import PROGRAMS
 from sbaes.logic.solver import solve
 from sbaes.model.experiment import PARAMETERS
+from sbaes.model.frame import frame_of
 from sbaes.model.world import SIZE_CATEGORIES
 from sbaes.units import from_fact, to_fact
 
@@ -48,7 +49,11 @@ def domain_facts(setup: Setup, end_atoms: tuple[str, ...] = ()) -> list[Symbol]:
     for axis, (lo, hi) in world.robot.workspace.items():
         facts.append(_f("workspace", axis, to_fact(lo), to_fact(hi)))
     for size, geometry in world.sizes(exp.object).items():
-        facts += [_f("size", size), _f("bounding_radius", size, to_fact(geometry.half_diagonal))]
+        facts += [_f("size", size), _f("bounding_radius", size, to_fact(geometry.half_diagonal)),
+                  _f("inner_radius", size, to_fact(min(geometry.half_extents))),
+                  _f("length", size, to_fact(geometry.length if geometry.shape == "cylinder"
+                                             else geometry.largest_extent))]
+    facts += _frame_facts(setup)
     if exp.target in world.surfaces:
         surface = world.surfaces[exp.target]
         corners = surface_corners(surface)
@@ -64,6 +69,19 @@ def domain_facts(setup: Setup, end_atoms: tuple[str, ...] = ()) -> list[Symbol]:
             facts.append(_f("cavity", exp.target, axis, to_fact(lo), to_fact(hi)))
     for atom in end_atoms:
         facts.append(Function("end", [parse_term(atom)]))
+    return facts
+
+
+def _frame_facts(setup: Setup) -> list[Symbol]:
+    """Which frame the limits are derived in, its origin, and tangents for the fit of a tilt."""
+    exp = setup.experiment
+    frame = frame_of(setup.world, exp.target, exp.frame)
+    facts = [_f("frame", frame.name)]
+    facts += [_f("origin", axis, to_fact(v)) for axis, v in zip("xyz", frame.origin)]
+    if exp.target in setup.world.containers:
+        # ASP has no trigonometry: the tangent of every tilt up to the upright tolerance.
+        top = to_fact(setup.world.physics.upright_tolerance)
+        facts += [_f("tan", a, to_fact(math.tan(from_fact(a)))) for a in range(top + 1)]
     return facts
 
 

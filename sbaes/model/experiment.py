@@ -74,5 +74,6 @@ class Experiment:
     orientation_tolerance: float | None = None  # grasp holds the example's orientation within this
     clutter: tuple[Clutter, ...] = ()
     keep_others: bool = True         # success also needs every clutter object to stay put
+    frame: str = "target"            # what the releasing-state parameters mean (sbaes.model.frame)
     description: str = ""
     source: str = ""
