@@ -6,6 +6,7 @@ from dataclasses import dataclass
 from typing import Mapping
 
 from sbaes.errors import SbaesValueError
+from sbaes.model.uncertainty import Uncertainty
 
 PARAMETERS = ("x", "y", "z", "roll", "pitch", "yaw")
 
@@ -77,3 +78,4 @@ class Experiment:
     frame: str = "target"            # what the releasing-state parameters mean (sbaes.model.frame)
     description: str = ""
     source: str = ""
+    uncertainty: Uncertainty | None = None   # None: nominal physics, labels as without a model
