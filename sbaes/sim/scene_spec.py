@@ -14,6 +14,7 @@ import math
 from importlib import metadata
 from typing import Any
 
+from sbaes.model.frame import frame_of
 from sbaes.model.uncertainty import PERTURBATION_STREAM, VALIDATION_PERTURBATION_STREAM, Nominal
 from sbaes.model.world import Geometry, Material, World
 from sbaes.sim.engine import (DIVERGED_SPEED, FALL_MARGIN, EngineSettings, check_steps_for,
@@ -29,6 +30,10 @@ RECIPE = (
     "(body, -1, **dynamics); the released object last. Per release: the steps in 'release'.")
 
 RELEASE_STEPS = (
+    "0. The releasing state (x, y, z, roll, pitch, yaw) is in 'frame' (release.frame): in the "
+    "world frame it is the world pose of the centre of mass; in the target frame the centre is "
+    "at (O_x + x, O_y + y, O_z + z + h), O the frame's origin and h the centre's height above "
+    "the object's lowest point (release.frame.h), orientation unchanged.",
     "1. Put every free body (kind obstacle) back at its position and orientation with zero "
     "velocity.",
     "2. overlap: if the object at the releasing pose interpenetrates any body but the floor "
@@ -78,6 +83,12 @@ PREDICATES = {
     "lying(O)": "tilt >= pi/2 - upright_tolerance",
     "held(O)": "never, after a release",
 }
+
+
+FRAME_HEIGHT = ("R = the rotation matrix of getQuaternionFromEuler([roll, pitch, yaw]), "
+                "R_2i its world-z row; a box of half extents a: h = sum_i |R_2i| a_i; a "
+                "cylinder of radius r and length 2 l along its local z: "
+                "h = l |R_22| + r sqrt(1 - R_22^2)")
 
 
 def _geometry(g: Geometry) -> dict:
@@ -191,6 +202,7 @@ def scene_block(setup, success: dict, engine: EngineSettings,
                    "half_diagonal": {k: g.half_diagonal for k, g in sizes.items()},
                    "diverged_speed": DIVERGED_SPEED},
         "release": {
+            "frame": {**frame_of(world, exp.target, exp.frame).to_dict(), "h": FRAME_HEIGHT},
             "steps": list(RELEASE_STEPS),
             "overlap": "a failure, not simulated",
             "skip_misses": engine.skip_misses,

@@ -118,10 +118,28 @@ class World:
             return pos[2] < rim and not (x1 - r <= pos[0] <= x2 + r and y1 - r <= pos[1] <= y2 + r)
         return False
 
-    def release(self, state) -> tuple[str, dict | None]:
-        """Simulate one release (x y z roll pitch yaw): status and end state."""
-        c, body, scene = self.client, self.body, self.scene
+    def world_pose(self, state) -> tuple[float, float, float]:
+        """The centre's world position of a releasing state in the block's frame."""
+        frame = self.scene["release"]["frame"]
         x, y, z = (float(v) for v in state[:3])
+        if frame["name"] == "world":
+            return x, y, z
+        orn = p.getQuaternionFromEuler([float(v) for v in state[3:6]])
+        row = p.getMatrixFromQuaternion(orn)[6:9]
+        obj = self.scene["object"]
+        size = obj["sizes"][self.size]
+        if obj["shape"] == "cylinder":
+            c = abs(row[2])
+            h = size["length"] / 2 * c + size["radius"] * math.sqrt(max(0.0, 1 - c * c))
+        else:
+            h = sum(abs(r) * a for r, a in zip(row, size["half_extents"]))
+        ox, oy, oz = frame["origin"]
+        return ox + x, oy + y, oz + z + h
+
+    def release(self, state) -> tuple[str, dict | None]:
+        """Simulate one release (x y z roll pitch yaw, in the block's frame): status and end state."""
+        c, body, scene = self.client, self.body, self.scene
+        x, y, z = self.world_pose(state)
         orn = p.getQuaternionFromEuler([float(v) for v in state[3:6]])
         for bid, position, rest in self.free:
             p.resetBasePositionAndOrientation(bid, position, rest, physicsClientId=c)
