@@ -7,7 +7,7 @@ import numpy as np
 import pytest
 
 from sbaes.io.experiments import load_setup
-from sbaes.labeller import LabelConfig, label_states
+from sbaes.sampling.worker import LabelConfig, label_states
 from sbaes.learn.findhist import FindHist
 from sbaes.logic.limits import derive_limits
 from sbaes.model.experiment import PARAMETERS
@@ -32,7 +32,7 @@ def _move_table(project) -> None:
 
 
 def _labels(sim, size, states, end):
-    labels, _, _ = label_states(LabelConfig(simulation=str(sim), end_atoms=end), size, states)
+    labels = label_states(LabelConfig(simulation=str(sim), end_atoms=end), size, states).labels
     return labels
 
 

@@ -15,8 +15,9 @@ import pyarrow as pa
 import pyarrow.compute as pc
 
 from sbaes.errors import StoreError
+from sbaes.model.constants import PARAMETERS
 from sbaes.model.uncertainty import PERTURBATION
-from sbaes.sampling.sampler import PARAMETERS, ChunkTask
+from sbaes.sampling.sampler import ChunkTask
 
 STATUSES = ("ok", "timeout", "diverged", "skipped", "overlap")
 FINAL_POSE = ("final_x", "final_y", "final_z", "final_qx", "final_qy", "final_qz", "final_qw")

@@ -1,4 +1,4 @@
-"""SBAES step 3, inside a worker: simulate one chunk of releases and label it.
+"""SBAES step 3, inside a worker: simulate releases and label them by the postcondition.
 
 ``label_chunk`` is the labeller the sample store's orchestration calls for each
 chunk (in-process, in a process pool or on Ray).  It reloads the experiment
@@ -15,13 +15,14 @@ from functools import lru_cache
 import numpy as np
 import pyarrow as pa
 
-from sbaes.io.experiments import Setup, load_setup
+from sbaes.io.experiments import load_setup
 from sbaes.logic.postconditions import Postcondition
 from sbaes.model.frame import Frame, frame_of
+from sbaes.model.setup import Setup
 from sbaes.model.uncertainty import PERTURBATION_STREAM, Nominal, Uncertainty, draw
 from sbaes.sampling.sampler import ChunkTask
 from sbaes.sampling.schema import result_table
-from sbaes.sim.engine import BatchEngine, EngineSettings
+from sbaes.sim.engine import BatchEngine, BatchResult, EngineSettings
 
 
 @dataclass(frozen=True, slots=True)
@@ -43,13 +44,15 @@ def _context(simulation: str, end_atoms: tuple[str, ...]) -> tuple[Setup, Postco
     return setup, post, frame_of(setup.world, exp.target, exp.frame)
 
 
-@dataclass(slots=True)
-class ChunkTiming:
-    simulate: float = 0.0
-    check: float = 0.0
+@dataclass(frozen=True, slots=True)
+class Labelled:
+    """Labelled releases: +1/-1 per state, the engine's result, the failed atoms, timings."""
 
-
-LAST_TIMING = ChunkTiming()  # of the last chunk in this process, for the benchmark
+    labels: np.ndarray
+    result: BatchResult
+    failures: list
+    simulate_seconds: float
+    check_seconds: float
 
 
 def perturbations_for(config: LabelConfig, seed: int, key: tuple[int, ...],
@@ -64,11 +67,12 @@ def perturbations_for(config: LabelConfig, seed: int, key: tuple[int, ...],
 
 def label_states(config: LabelConfig, size: str | float, states: np.ndarray,
                  ids: np.ndarray | None = None, perturbation: np.ndarray | None = None,
-                 *, world: bool = False):
-    """Simulate and label releasing states (each with its perturbation, if given);
-    returns (labels, BatchResult, failures).
+                 *, world: bool = False) -> Labelled:
+    """Simulate releasing states in the batched engine (each with its perturbation, if
+    given) and label their end states.
 
-    ``states`` are in the experiment's frame; ``world=True`` says they are world poses."""
+    ``states`` are in the experiment's frame (``sbaes.model.frame``), converted to world
+    poses just before the engine; ``world=True`` says they are world poses already."""
     setup, post, frame = _context(config.simulation, config.end_atoms)
     exp = setup.experiment
     settings = config.engine
@@ -85,10 +89,9 @@ def label_states(config: LabelConfig, size: str | float, states: np.ndarray,
     t1 = time.perf_counter()
     labels, failures = post.check(result.end_states, scene,
                                   ids=None if ids is None else [int(i) for i in ids])
-    LAST_TIMING.simulate, LAST_TIMING.check = t1 - t0, time.perf_counter() - t1
     ok = np.array([s == "ok" for s in result.status])
     labels = np.where(ok, labels, -1).astype(np.int8)   # a timeout is a failure
-    return labels, result, failures
+    return Labelled(labels, result, failures, t1 - t0, time.perf_counter() - t1)
 
 
 def _asdict(settings: EngineSettings) -> dict:
@@ -101,6 +104,7 @@ def label_chunk(task: ChunkTask) -> pa.Table:
     states = task.states()
     ids = task.sample_ids()
     perturbation = perturbations_for(config, task.seed, (PERTURBATION_STREAM, task.size_index), ids)
-    labels, result, _ = label_states(config, task.size, states, ids, perturbation)
-    return result_table(task, states, labels, result.final, result.settle_time, result.status,
+    out = label_states(config, task.size, states, ids, perturbation)
+    r = out.result
+    return result_table(task, states, out.labels, r.final, r.settle_time, r.status,
                         perturbation)

@@ -13,10 +13,23 @@ from collections.abc import Mapping, Sequence
 from dataclasses import dataclass
 
 from sbaes.errors import SbaesValueError
-from sbaes.export.model import SafeRelease
-from sbaes.export.pddl import (FLUENTS, Action, Domain, Problem, Sexp, Steps, classical_domain,
-                               init_number, kind_predicate, named_poses, numeric_domain,
-                               numeric_facts, numeric_settings, object_types)
+from sbaes.planning.model import SafeRelease
+from sbaes.planning.pddl import (
+    FLUENTS,
+    Action,
+    Domain,
+    Problem,
+    Sexp,
+    Steps,
+    classical_domain,
+    init_number,
+    kind_predicate,
+    named_poses,
+    numeric_domain,
+    numeric_facts,
+    numeric_settings,
+    object_types,
+)
 from sbaes.units import to_fact
 
 HAND_FREE: Sexp = ("handempty",)
@@ -65,7 +78,7 @@ def household(h: Household, form: str) -> tuple[Domain, Problem]:
     freed = {r.action: (HAND_FREE,) for r in releases}
     name = f"sbaes-household-{form}"
     comments = ["household example: release the held die on the table, then pick the pencil "
-                "and drop it into the box (sbaes/export/household.py)"]
+                "and drop it into the box (sbaes/planning/household.py)"]
     if form == "numeric":
         approach_fns = [(f"approach-{p}", (("?t", "place"),)) for p in params]
         domain = numeric_domain(name, releases, actions=hand, extra_effects=freed,
