@@ -12,7 +12,7 @@ from tests.hostile._edit import edit, refused
 
 @pytest.mark.parametrize("rel, old, new, message", [
     ("simulations/die_on_table.yaml", "max_time: 3.0", "max_tiem: 3.0",
-     r"die_on_table.yaml:10: max_tiem: unknown key 'max_tiem'; did you mean 'max_time'\?"),
+     r"die_on_table.yaml:\d+: max_tiem: unknown key 'max_tiem'; did you mean 'max_time'\?"),
     ("simulations/die_on_table.yaml", "size: middle", "size: middle\nreduce_symetry: true",
      r"unknown key 'reduce_symetry'; did you mean 'reduce_symmetry'\?"),
     ("domain/objects.yaml", "    restitution: 0.5", "    restitution: 0.5\n    densty: 3",

@@ -15,11 +15,12 @@ def _sim(p):
 def test_alias_bomb_is_refused_before_it_expands(project_copy):
     lines = ['a0: &a0 ["x","x","x","x","x","x","x","x","x"]']
     lines += [f"a{k}: &a{k} [" + ",".join([f"*a{k - 1}"] * 9) + "]" for k in range(1, 12)]
+    first_alias = len(_sim(project_copy).read_text().splitlines()) + 2
     append(_sim(project_copy), "\n".join(lines) + "\n")
     start = time.perf_counter()
     err = refused(project_copy, match=r"aliases \(\*a0\) are not supported")
     assert time.perf_counter() - start < 1.0
-    assert err.line == 12
+    assert err.line == first_alias
 
 
 @pytest.mark.parametrize("text", ["r: &r [*r]\n", "m: &m {k: *m}\n"])
@@ -48,7 +49,7 @@ def test_non_utf8_yaml_names_the_line(project_copy):
     append(_sim(project_copy), "note: caf\xe9\n".encode("latin-1").decode("latin-1"))
     _sim(project_copy).write_bytes(_sim(project_copy).read_bytes().replace(b"caf\xc3\xa9", b"caf\xe9"))
     err = refused(project_copy, match="not UTF-8")
-    assert err.line == 11
+    assert err.line == len(_sim(project_copy).read_bytes().splitlines())
 
 
 @pytest.mark.parametrize("old, new, message", [
