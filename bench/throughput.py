@@ -8,6 +8,9 @@ engine's fidelity against a reference at a 4x finer step with 200 solver
 iterations, beside the agreement of two references (4x and 8x) with each other.
 
     python bench/throughput.py [--releases N] [--fidelity N] [--workers W] [--json]
+
+With --json the JSON document is the only thing on stdout; the summary line goes
+to stderr.
 """
 from __future__ import annotations
 
@@ -142,9 +145,11 @@ def main() -> int:
             print(f"{size:<8}{r['engine_rate']:>10.0f}{r['naive_rate']:>10.0f}"
                   f"{r['success_rate']:>9.3f}{r['reference_success_rate']:>7.3f}"
                   f"{r['agreement']:>7.3f}{r['reference_floor']:>7.3f}")
+    # With --json, stdout holds the JSON document alone.
     print(f"engine {engine_rate:,.0f} releases/s vs naive {naive_all:,.0f}/s on {args.workers} "
           f"workers (x{engine_rate / naive_all:.1f}); check {np.mean(shares):.1%} of labelling; "
-          f"peak RSS {max(rss_parent, rss_children):.0f} MB")
+          f"peak RSS {max(rss_parent, rss_children):.0f} MB",
+          file=sys.stderr if args.json else sys.stdout)
     return 0
 
 

@@ -143,6 +143,9 @@ class Physics:
     def velocity(self, body: int) -> tuple[tuple[float, ...], tuple[float, ...]]:
         return p.getBaseVelocity(body, physicsClientId=self.client)
 
+    def collision_margin(self, body: int) -> float:
+        return p.getDynamicsInfo(body, -1, physicsClientId=self.client)[11]
+
     def aabb(self, body: int):
         return p.getAABB(body, physicsClientId=self.client)
 
