@@ -6,9 +6,8 @@ from dataclasses import dataclass
 from typing import Mapping
 
 from sbaes.errors import SbaesValueError
+from sbaes.model.constants import PARAMETERS
 from sbaes.model.uncertainty import Uncertainty
-
-PARAMETERS = ("x", "y", "z", "roll", "pitch", "yaw")
 
 
 @dataclass(frozen=True, slots=True)
