@@ -146,7 +146,7 @@ class Task:
 @lru_cache(maxsize=4)
 def _context(experiment: str):
     """Setup, postcondition and target surface of an experiment (once per process)."""
-    from sbaes.describe import describe
+    from sbaes.stages.describe import describe
     from sbaes.io.experiments import load_setup
     from sbaes.logic.postconditions import Postcondition, required_end_atoms
     setup = load_setup(experiment)

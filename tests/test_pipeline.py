@@ -9,6 +9,7 @@ import pytest
 
 from sbaes.cli import main
 from sbaes.io.safe_region import load_safe_region
+from sbaes.model.constants import PARAMETERS
 from sbaes.sampling.store import SampleStore
 from sbaes.stages import LearnOptions, label_step, learn_step
 
@@ -92,6 +93,20 @@ def test_learned_document_follows_the_contract(learned):
     assert set(scene["object"]["sizes"]) >= {"small", "middle", "large"}
     assert "on(die,table)" in scene["success"]["required"]
     assert "Validation" in (run_dir / "report.md").read_text()
+
+
+def test_the_written_scene_block_reproduces_the_stored_labels(learned):
+    """The run's own safe_region.json and sample store: plain pybullet from the JSON alone
+    gives the stored label of each of the first 100 samples of every size."""
+    from support import resimulate
+    run_dir, _ = learned
+    scene = json.loads((run_dir / "safe_region.json").read_text())["scene"]
+    store = SampleStore(run_dir)
+    for size in ("small", "middle", "large"):
+        table = next(store.iter_chunks(size, [*PARAMETERS, "label"])).slice(0, 100)
+        states = np.column_stack([table.column(p).to_numpy() for p in PARAMETERS])
+        again = resimulate.labels(scene, size, states)
+        assert again == table.column("label").to_pylist(), size
 
 
 def test_learn_without_samples_is_a_clear_error(tmp_path, capsys):

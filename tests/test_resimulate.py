@@ -15,8 +15,6 @@ from __future__ import annotations
 import functools
 import json
 import math
-import sys
-from pathlib import Path
 
 import numpy as np
 import pytest
@@ -30,7 +28,6 @@ from sbaes.sampling.sampler import chunk_rng, sample_uniform
 from sbaes.sim.engine import BatchEngine, EngineSettings
 from sbaes.sim.scene_spec import scene_block
 
-sys.path.insert(0, str(Path(__file__).parent))
 from support import resimulate  # noqa: E402
 
 EXPERIMENTS = sorted(p.stem for p in (PROJECT_ROOT / "simulations").glob("*.yaml"))

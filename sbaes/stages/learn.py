@@ -128,7 +128,11 @@ def learn_step(setup: Setup, run_dir: Path, options: LearnOptions = LearnOptions
         scene=scene_block(setup, {"required": list(post.required),
                                   "forbidden": list(post.forbidden),
                                   "vocabulary": "sbaes/logic/programs/vocabulary.lp "
-                                                "(docs/formats.md)"}, engine, extra))
+                                                "(docs/formats.md)",
+                                  "contact_tolerance": world.physics.contact_tolerance,
+                                  "upright_tolerance": world.physics.upright_tolerance,
+                                  "support_normal": world.physics.support_normal},
+                          engine, extra))
     path = document.write(run_dir / "safe_region.json")
     report_path = write_text(run_dir / "report.md", report(document.to_json(), space.history,
                                                            recall))
