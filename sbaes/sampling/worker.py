@@ -17,6 +17,7 @@ import pyarrow as pa
 
 from sbaes.io.experiments import load_setup
 from sbaes.logic.postconditions import Postcondition
+from sbaes.model.frame import Frame, frame_of
 from sbaes.model.setup import Setup
 from sbaes.model.uncertainty import PERTURBATION_STREAM, Nominal, Uncertainty, draw
 from sbaes.sampling.sampler import ChunkTask
@@ -35,12 +36,12 @@ class LabelConfig:
 
 
 @lru_cache(maxsize=8)
-def _context(simulation: str, end_atoms: tuple[str, ...]) -> tuple[Setup, Postcondition]:
+def _context(simulation: str, end_atoms: tuple[str, ...]) -> tuple[Setup, Postcondition, Frame]:
     setup = load_setup(simulation)
     exp = setup.experiment
     post = Postcondition.compile(setup.operator, exp.object, exp.target, end_atoms,
                                  setup.world.physics)
-    return setup, post
+    return setup, post, frame_of(setup.world, exp.target, exp.frame)
 
 
 @dataclass(frozen=True, slots=True)
@@ -59,17 +60,20 @@ def perturbations_for(config: LabelConfig, seed: int, key: tuple[int, ...],
     """The applied perturbations of releases ``ids`` of stream ``(seed, key)`` (None: nominal)."""
     if config.uncertainty is None:
         return None
-    setup, _ = _context(config.simulation, config.end_atoms)
+    setup, _, _ = _context(config.simulation, config.end_atoms)
     exp = setup.experiment
     return draw(config.uncertainty, Nominal.of(setup.world, exp.object, exp.target), seed, key, ids)
 
 
 def label_states(config: LabelConfig, size: str | float, states: np.ndarray,
-                 ids: np.ndarray | None = None, perturbation: np.ndarray | None = None
-                 ) -> Labelled:
+                 ids: np.ndarray | None = None, perturbation: np.ndarray | None = None,
+                 *, world: bool = False) -> Labelled:
     """Simulate releasing states in the batched engine (each with its perturbation, if
-    given) and label their end states."""
-    setup, post = _context(config.simulation, config.end_atoms)
+    given) and label their end states.
+
+    ``states`` are in the experiment's frame (``sbaes.model.frame``), converted to world
+    poses just before the engine; ``world=True`` says they are world poses already."""
+    setup, post, frame = _context(config.simulation, config.end_atoms)
     exp = setup.experiment
     settings = config.engine
     if settings.skip_misses and not (post.mentions("on", exp.object, exp.target)
@@ -79,7 +83,8 @@ def label_states(config: LabelConfig, size: str | float, states: np.ndarray,
     t0 = time.perf_counter()
     with BatchEngine(setup.world, exp.scene, exp.object, size, settings,
                      max_time=exp.max_time, target=exp.target, clutter=exp.clutter) as engine:
-        result = engine.run(states, perturbation)
+        result = engine.run(states if world else frame.to_world(states, engine.geometry),
+                            perturbation)
         scene = engine.scene_state()
     t1 = time.perf_counter()
     labels, failures = post.check(result.end_states, scene,

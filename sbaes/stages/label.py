@@ -6,6 +6,7 @@ from pathlib import Path
 from sbaes.io.files import plain
 from sbaes.logic.postconditions import Postcondition, required_end_atoms
 from sbaes.model.constants import SIZES
+from sbaes.model.frame import frame_of
 from sbaes.model.setup import Setup
 from sbaes.sampling.executors import make_executor
 from sbaes.sampling.labelling import LabelSummary, label_run
@@ -40,6 +41,7 @@ def label_config_hash(setup: Setup, post: Postcondition, engine: EngineSettings)
         "scene": {name: world.body(name) for name in exp.scene},
         "floor": world.floor,
         "target": exp.target,
+        "frame": frame_of(world, exp.target, exp.frame).to_dict(),
         "max_time": exp.max_time,
         "postcondition": {"required": post.required, "forbidden": post.forbidden},
         "engine": engine,
