@@ -14,6 +14,7 @@ from sbaes.errors import InputError, LogicError
 from sbaes.logic import PROGRAMS
 from sbaes.logic.solver import solve
 from sbaes.model.constants import PARAMETERS, SIZES
+from sbaes.model.frame import frame_of
 from sbaes.model.setup import Setup
 from sbaes.units import from_fact, to_fact
 
@@ -47,7 +48,11 @@ def domain_facts(setup: Setup, end_atoms: tuple[str, ...] = ()) -> list[Symbol]:
     for axis, (lo, hi) in world.robot.workspace.items():
         facts.append(_f("workspace", axis, to_fact(lo), to_fact(hi)))
     for size, geometry in world.sizes(exp.object).items():
-        facts += [_f("size", size), _f("bounding_radius", size, to_fact(geometry.half_diagonal))]
+        facts += [_f("size", size), _f("bounding_radius", size, to_fact(geometry.half_diagonal)),
+                  _f("inner_radius", size, to_fact(min(geometry.half_extents))),
+                  _f("length", size, to_fact(geometry.length if geometry.shape == "cylinder"
+                                             else geometry.largest_extent))]
+    facts += _frame_facts(setup)
     if exp.target in world.surfaces:
         surface = world.surfaces[exp.target]
         corners = surface_corners(surface)
@@ -66,6 +71,19 @@ def domain_facts(setup: Setup, end_atoms: tuple[str, ...] = ()) -> list[Symbol]:
     return facts
 
 
+def _frame_facts(setup: Setup) -> list[Symbol]:
+    """Which frame the limits are derived in, its origin, and tangents for the fit of a tilt."""
+    exp = setup.experiment
+    frame = frame_of(setup.world, exp.target, exp.frame)
+    facts = [_f("frame", frame.name)]
+    facts += [_f("origin", axis, to_fact(v)) for axis, v in zip("xyz", frame.origin)]
+    if exp.target in setup.world.containers:
+        # ASP has no trigonometry: the tangent of every tilt up to the upright tolerance.
+        top = to_fact(setup.world.physics.upright_tolerance)
+        facts += [_f("tan", a, to_fact(math.tan(from_fact(a)))) for a in range(top + 1)]
+    return facts
+
+
 def surface_corners(surface) -> list[tuple[float, float, float]]:
     """World coordinates of the four corners of a surface's top face."""
     r = surface.rotation
@@ -76,7 +94,11 @@ def surface_corners(surface) -> list[tuple[float, float, float]]:
 
 def derive_limits(setup: Setup, end_atoms: tuple[str, ...] = (),
                   program: Path = LIMITS_PROGRAM) -> Limits:
-    """Per size category, the interval of each releasing-state parameter (SI)."""
+    """Per size category, the interval of each releasing-state parameter (SI).
+
+    Refuses first (``InputError``) a postcondition no end state can meet."""
+    from sbaes.logic.postconditions import refuse_unsatisfiable
+    refuse_unsatisfiable(setup, end_atoms)
     found: dict[str, dict[str, list[tuple[float, float]]]] = {}
     for sym in solve([program], domain_facts(setup, end_atoms)):
         if sym.name != "limit" or len(sym.arguments) != 4:
