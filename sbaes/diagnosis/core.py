@@ -90,7 +90,7 @@ def estimate(config: LabelConfig, size: str | float, release: Release, n: int,
     if config.uncertainty is not None:
         key = (DIAGNOSIS_STREAM, int(rng.integers(2**31)))
         perturbation = perturbations_for(config, 0, key, np.arange(n))
-    labels = label_states(config, size, states, perturbation=perturbation).labels
+    labels = label_states(config, size, states, perturbation=perturbation, world=True).labels
     k = int(np.sum(labels == 1))
     return Estimate(n, k, wilson(k, n))
 

@@ -16,9 +16,9 @@ document's uncertainty model, if it has one).  At a category size it is that
 category's own validation of the intersection; between categories, the
 smallest over the categories and held-out sizes validated.
 
-Poses are in the world frame.  A document with a ``frame`` block (releasing
-states in the target's frame) is converted with ``sbaes.model.frame``; without
-one, parameters and world poses coincide.
+Poses are in the world frame.  A document whose releasing states are in the
+target's frame (``scene.release.frame``) is converted with ``sbaes.model.frame``
+at the object's size; in the world frame parameters and world poses coincide.
 """
 from __future__ import annotations
 
@@ -31,6 +31,7 @@ import numpy as np
 from sbaes.errors import SbaesValueError
 from sbaes.io.safe_region import SafeRegionDocument, load_safe_region
 from sbaes.model.constants import PARAMETERS, SIZES
+from sbaes.model.frame import Frame
 from sbaes.model.uncertainty import Uncertainty
 from sbaes.model.world import Geometry
 
@@ -203,15 +204,11 @@ class CertifiedRegion:
 
     @staticmethod
     def _frame_of(document: SafeRegionDocument):
-        # The seam for the releasing frame: until documents carry one, parameters
-        # are world poses.  A frame block is converted by sbaes.model.frame.
-        block = getattr(document, "frame", None) or (document.scene or {}).get("frame")
-        if hasattr(block, "to_dict"):
-            block = block.to_dict()
+        # A document without a frame (older ones) speaks world poses.
+        block = ((document.scene or {}).get("release") or {}).get("frame")
         if block is None:
             return None
-        from sbaes.model.frame import Frame
-        frame = Frame.from_dict(block)
+        frame = Frame.from_dict({k: block[k] for k in ("name", "origin", "height") if k in block})
         return None if frame.is_world else frame
 
     @staticmethod
