@@ -47,6 +47,7 @@ from sbaes.errors import InputError
 from sbaes.io.experiments import load_setup
 from sbaes.model.constants import PARAMETERS
 from sbaes.model.experiment import Release
+from sbaes.model.frame import frame_of
 from sbaes.sampling.worker import label_states
 
 KINDS = {"die_on_table": ("past the edge", ("x", "y")),
@@ -125,7 +126,8 @@ def _cases(setup, region, rng, count, config, size="middle"):
 
 
 def _repair_alone(d, release: Release, parameter: str) -> Release:
-    """The release with only ``parameter`` moved into its violated interval (nearest repair)."""
+    """The release (the frame's parameters) with only ``parameter`` moved into its
+    violated interval, as the nearest repair moves it."""
     v = next(v for v in d.region.violations if v.parameter == parameter)
     lo, hi = v.interval
     margin = min(MARGIN[parameter], (hi - lo) / 2)
@@ -141,8 +143,13 @@ def run_job(job: Job) -> list[dict]:
     config = label_config(setup, expected_end(setup, run_dir))
     rng = np.random.default_rng(np.random.SeedSequence(job.seed, spawn_key=(CASE_STREAM, job.index)))
     threshold = file.threshold
+    exp = setup.experiment
+    frame = frame_of(setup.world, exp.target, exp.frame)
+    geometry = setup.world.geometry(exp.object, "middle")
     records = []
-    for k, (release, cause) in enumerate(_cases(setup, file.regions["all"], rng, job.count, config)):
+    for k, (params, cause) in enumerate(_cases(setup, file.regions["all"], rng, job.count, config)):
+        # diagnose takes what a robot reports: the world pose (the region speaks the frame's)
+        release = Release(*frame.to_world(np.array([params.as_tuple()]), geometry)[0])
         t0 = time.perf_counter()
         d = diagnose(setup, release, "middle", run_dir, seed=job.seed + k)
         seconds = time.perf_counter() - t0
@@ -150,7 +157,7 @@ def run_job(job: Job) -> list[dict]:
         cause_ok = False
         if named is not None:
             labels = label_states(config, "middle",
-                                  np.array([_repair_alone(d, release, named).as_tuple()])).labels
+                                  np.array([_repair_alone(d, params, named).as_tuple()])).labels
             cause_ok = bool(labels[0] == 1)
         s = d.suggestion
         repair_ok = False
@@ -174,14 +181,16 @@ def main() -> int:
     parser.add_argument("--seed", type=int, default=0)
     parser.add_argument("--check-trials", type=int, default=200)
     parser.add_argument("--json", action="store_true")
+    parser.add_argument("--experiments", nargs="+", choices=list(KINDS), default=list(KINDS),
+                        help="only these kinds of case (default: all four)")
     parser.add_argument("--dump", help="write every case's record (JSON) to this file")
     args = parser.parse_args()
-    if args.n < len(KINDS):
-        parser.error(f"--n must be >= {len(KINDS)}")
-    dirs = {name: Path(args.runs) / name for name in KINDS}
+    if args.n < len(args.experiments):
+        parser.error(f"--n must be >= {len(args.experiments)}")
+    dirs = {name: Path(args.runs) / name for name in args.experiments}
     for item in args.run:
         name, sep, path = item.partition("=")
-        if not sep or name not in KINDS:
+        if not sep or name not in dirs:
             parser.error(f"--run expects NAME=DIR with NAME one of {', '.join(KINDS)}")
         dirs[name] = Path(path)
     for name, d in dirs.items():
@@ -189,7 +198,7 @@ def main() -> int:
             print(f"error: {d}: no safe_region.json; make it with 'sbaes run {name} --samples "
                   f"10000 --out {d}'", file=sys.stderr)
             return 2
-    per = [args.n // len(KINDS) + (i < args.n % len(KINDS)) for i in range(len(KINDS))]
+    per = [args.n // len(dirs) + (i < args.n % len(dirs)) for i in range(len(dirs))]
     jobs, index = [], 0
     for (name, d), count in zip(dirs.items(), per):
         for start in range(0, count, 25):

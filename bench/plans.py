@@ -231,8 +231,10 @@ def main() -> int:
     streams = {k: regions[k].stream_generator("middle", seed=args.seed)(regions[k].object,
                                                                          regions[k].target)
                for k in runs}
-    chosen["stream_certified"] = {k: np.array([next(streams[k])[0][0] for _ in range(10)])
-                                  for k in runs}
+    # The stream speaks world poses; every other form the region's parameters (its frame).
+    chosen["stream_certified"] = {
+        k: regions[k].to_parameters(np.array([next(streams[k])[0][0] for _ in range(10)]), "middle")
+        for k in runs}
 
     jobs, where = [], {}
     for f, (form, per) in enumerate(chosen.items()):

@@ -215,7 +215,17 @@ def scene_block(setup, success: dict, engine: EngineSettings,
                         "v' = v + g_z * dt, z' = z + v' * dt while z' > stop, accepting each "
                         "such step (count n); the object starts at (x, y, z) with linear "
                         "velocity (0, 0, v), orientation unchanged, n steps elapsed, and the "
-                        "free bodies start moving only then"},
+                        "free bodies start moving only then",
+                "with_uncertainty": "under 'uncertainty' the release starts at the state plus "
+                                    "u_dx..u_dyaw; the disk above widens by |(u_vx, u_vy)| times "
+                                    "the continuous fall time to the floor; the loop starts from "
+                                    "v = u_vz and also repeats x' = x + u_vx * dt, y' = y + u_vy "
+                                    "* dt; the object starts with linear velocity (u_vx, u_vy, v) "
+                                    "and angular velocity (u_wx, u_wy, u_wz); a release with any "
+                                    "angular velocity is not computed ahead (n = 0); before it "
+                                    "starts, the target's and the object's lateral friction and "
+                                    "restitution and the object's mass (density ratio) are set "
+                                    "with changeDynamics"},
             "early_failure": {
                 "target": exp.target,
                 "rule": "at a check, the centre is below the target's lowest AABB z minus "
