@@ -17,8 +17,15 @@ from sbaes.errors import SbaesError
 ORDER = ("run", "describe", "limits", "label", "learn", "export", "predict", "diagnose", "plot")
 
 
+class Parser(argparse.ArgumentParser):
+    """Mistakes in the arguments: one line and exit status 2; the usage only on --help."""
+
+    def error(self, message: str):
+        self.exit(2, f"{self.prog}: error: {' '.join(message.split())} (see {self.prog} --help)\n")
+
+
 def build_parser() -> argparse.ArgumentParser:
-    parser = argparse.ArgumentParser(
+    parser = Parser(
         prog="sbaes", description="Learn safe releasing regions from an example simulation.")
     sub = parser.add_subparsers(dest="verb", metavar="VERB", required=True)
     for name in sorted(VERBS, key=lambda n: ORDER.index(n) if n in ORDER else len(ORDER)):
@@ -35,6 +42,14 @@ def main(argv: Sequence[str] | None = None) -> int:
         return args.handler(args)
     except SbaesError as exc:
         print(f"sbaes: error: {exc}", file=sys.stderr)
+        return 2
+    except OSError as exc:  # the file system refused: a full disk, a read-only or missing folder
+        where = f"{exc.filename}: " if exc.filename else ""
+        print(f"sbaes: error: {where}{exc.strerror or exc}; completed work is kept",
+              file=sys.stderr)
+        return 2
+    except MemoryError:
+        print("sbaes: error: out of memory; completed work is kept", file=sys.stderr)
         return 2
     except KeyboardInterrupt:
         print("sbaes: interrupted; completed work is kept", file=sys.stderr)

@@ -8,13 +8,13 @@ from __future__ import annotations
 import argparse
 import math
 import os
-import re
 from typing import Callable
 
-from clingo import parse_term
+from clingo import SymbolType, parse_term
 
 from sbaes.errors import InputError
-from sbaes.logic import PROGRAMS
+from sbaes.io.fields import identifier_problem
+from sbaes.logic.vocabulary import predicates
 from sbaes.model.constants import PARAMETERS, REGION_NAMES, SIZES
 from sbaes.model.experiment import Release
 
@@ -33,20 +33,26 @@ def verb(name: str, help_: str, arguments: Arguments):
 
 # -- argument types ---------------------------------------------------------------------
 
-def _whole_number(minimum: int, what: str) -> Callable[[str], int]:
+def _whole_number(minimum: int, what: str, maximum: int) -> Callable[[str], int]:
     def parse(text: str) -> int:
+        shown = text if len(text) <= 30 else f"{text[:20]}... ({len(text)} characters)"
+        if len(text.strip()) > 30:
+            raise argparse.ArgumentTypeError(f"expected {what} <= {maximum}, got {shown!r}")
         try:
             value = int(text)
         except ValueError:
-            raise argparse.ArgumentTypeError(f"expected a whole number, got {text!r}") from None
+            raise argparse.ArgumentTypeError(f"expected a whole number, got {shown!r}") from None
         if value < minimum:
             raise argparse.ArgumentTypeError(f"expected {what} >= {minimum}, got {value}")
+        if value > maximum:
+            raise argparse.ArgumentTypeError(f"expected {what} <= {maximum}, got {value}")
         return value
     return parse
 
 
-positive_int = _whole_number(1, "a number")
-seed = _whole_number(0, "a seed")
+# Bounded so that a typo cannot ask for a run of centuries or an allocation of petabytes.
+positive_int = _whole_number(1, "a number", 10**8)
+seed = _whole_number(0, "a seed", 2**63 - 1)
 
 
 def probability(text: str) -> float:
@@ -134,9 +140,6 @@ def parse_size(text: str, option: str = "--size") -> str | float:
     return value
 
 
-def _vocabulary() -> frozenset[str]:
-    text = (PROGRAMS / "vocabulary.lp").read_text(encoding="utf-8")
-    return frozenset(re.findall(r"holds\(S,\s*(\w+)\(", text))
 
 
 def parse_atoms(text: str, option: str = "--observed") -> tuple[str, ...]:
@@ -153,15 +156,22 @@ def parse_atoms(text: str, option: str = "--observed") -> tuple[str, ...]:
             start = i + 1
     if depth != 0:
         raise InputError(f"unbalanced parentheses in {text!r}", key=option)
-    known = _vocabulary()
+    known = predicates()
     out = []
     for atom in atoms:
         try:
             term = parse_term(atom)
         except RuntimeError:
             raise InputError(f"not a ground atom: {atom!r}", key=option) from None
-        if term.name not in known:
-            raise InputError(f"unknown predicate {term.name!r}; the vocabulary has "
+        if term.type != SymbolType.Function or term.name not in known:
+            raise InputError(f"unknown predicate in {atom!r}; the vocabulary has "
                              f"{', '.join(sorted(known))}", key=option)
+        if len(term.arguments) != known[term.name]:
+            raise InputError(f"{term.name} takes {known[term.name]} argument(s), got "
+                             f"{len(term.arguments)} in {atom!r}", key=option)
+        for arg in term.arguments:
+            if arg.type != SymbolType.Function or arg.arguments or identifier_problem(arg.name):
+                raise InputError(f"expected names of bodies as arguments, got {str(arg)!r} "
+                                 f"in {atom!r}", key=option)
         out.append(str(term))
     return tuple(out)

@@ -34,9 +34,13 @@ def _describe(args: argparse.Namespace) -> int:
     from sbaes.stages import describe, run_dir_for
     from sbaes.stages.describe import write_description
 
+    from sbaes.stages.identity import claim_run
+
     setup = load_setup(args.simulation)
+    run_dir = run_dir_for(setup, args.run)
+    claim_run(setup, run_dir)
     description = describe(setup)
-    path = write_description(description, run_dir_for(setup, args.run))
+    path = write_description(description, run_dir)
     if args.json:
         print(json.dumps(description.to_json()))
     else:

@@ -7,13 +7,25 @@ has. Results never depend on the executor: each task carries its own seed.
 
 If the consumer stops early (an error, Ctrl-C, ``break``), outstanding work is
 cancelled and running workers are stopped, so nothing keeps computing unseen.
+If the main process is killed outright (SIGKILL, out of memory), each local
+worker notices within moments and exits: its parent is the forkserver, so it
+watches the main process itself (a pidfd), and dies with the forkserver
+(``PR_SET_PDEATHSIG``); the forkserver and the resource tracker then exit once
+no process holds their pipes.
 """
 from __future__ import annotations
 
 import abc
+import ctypes
 import logging
 import multiprocessing
+import os
+import select
 import signal
+import socket
+import sys
+import threading
+import time
 from collections.abc import Callable, Iterable, Iterator
 from concurrent.futures import FIRST_COMPLETED, Future, ProcessPoolExecutor, wait
 from concurrent.futures.process import BrokenProcessPool
@@ -60,9 +72,62 @@ class Executor(abc.ABC):
             self.close()
 
 
-def _ignore_sigint() -> None:
+PARENT_POLL_SECONDS = 0.5
+_PR_SET_PDEATHSIG = 1
+
+
+def _die_with_parent() -> None:
+    """Ask Linux to SIGKILL this process when its parent (the forkserver) exits."""
+    if not sys.platform.startswith("linux"):
+        return
+    try:
+        libc = ctypes.CDLL(None, use_errno=True)
+        libc.prctl(_PR_SET_PDEATHSIG, signal.SIGKILL, 0, 0, 0)
+    except (OSError, AttributeError):  # pragma: no cover - no usable libc
+        pass
+
+
+def _watch(pid: int) -> None:
+    """Exit this process as soon as the process ``pid`` is gone.
+
+    A pool worker's parent is the forkserver, which outlives a SIGKILLed main
+    process; without this a worker would compute on for as long as it has work."""
+    try:
+        fd = os.pidfd_open(pid)
+    except (AttributeError, OSError):
+        fd = None
+    if fd is not None:
+        # A pidfd becomes readable when the process exits, and survives pid reuse.
+        select.select([fd], [], [])
+        os._exit(1)
+    while True:  # pragma: no cover - kernels before 5.3
+        time.sleep(PARENT_POLL_SECONDS)
+        try:
+            os.kill(pid, 0)
+        except ProcessLookupError:
+            os._exit(1)
+        except PermissionError:
+            pass
+
+
+def _worker_init(main_pid: int) -> None:
     # Ctrl-C reaches the whole process group; only the parent decides what to do.
     signal.signal(signal.SIGINT, signal.SIG_IGN)
+    _die_with_parent()
+    if os.getppid() == 1 or not _alive(main_pid):
+        os._exit(1)
+    threading.Thread(target=_watch, args=(main_pid,), name="sbaes-parent-watch",
+                     daemon=True).start()
+
+
+def _alive(pid: int) -> bool:
+    try:
+        os.kill(pid, 0)
+    except ProcessLookupError:
+        return False
+    except PermissionError:
+        return True
+    return True
 
 
 def _check_workers(workers: Any) -> int:
@@ -85,7 +150,8 @@ class LocalExecutor(Executor):
         if self._pool is None:
             self._pool = ProcessPoolExecutor(max_workers=self.workers,
                                              mp_context=multiprocessing.get_context("forkserver"),
-                                             initializer=_ignore_sigint)
+                                             initializer=_worker_init,
+                                             initargs=(os.getpid(),))
         return self._pool
 
     def map_unordered(self, fn, tasks):
@@ -155,6 +221,49 @@ class LocalExecutor(Executor):
         return f"LocalExecutor(workers={self.workers})"
 
 
+CONNECT_TIMEOUT = 3.0
+
+
+def check_reachable(address: str, timeout: float = CONNECT_TIMEOUT) -> None:
+    """Refuse within ``timeout`` seconds a Ray address nothing listens on (``ray.init``
+    would retry for half a minute, then fail with a traceback)."""
+    if address in ("auto", "local"):
+        return
+    hostport = address.split("://", 1)[1] if "://" in address else address
+    host, sep, port_text = hostport.rpartition(":")
+    if not sep or not host or not port_text.isdigit() or not 0 < int(port_text) < 65536:
+        raise SbaesValueError(f"--address: expected host:port (or ray://host:port, auto), "
+                              f"got {address!r}")
+    try:
+        socket.create_connection((host.strip("[]"), int(port_text)), timeout=timeout).close()
+    except OSError as exc:
+        reason = "timed out" if isinstance(exc, TimeoutError) else (exc.strerror or str(exc))
+        raise SbaesError(f"cannot reach the Ray cluster at {address} ({reason} after at "
+                         f"most {timeout:g} s); is it running?") from None
+    if "://" not in address:
+        _ask_gcs(address, timeout)
+
+
+def _ask_gcs(address: str, timeout: float) -> None:
+    """Ask the GCS at ``address`` for its cluster id, the first call ``ray.init`` makes:
+    something else listening there (a proxy, another service) is refused at once."""
+    try:
+        import grpc
+        from ray.core.generated import gcs_service_pb2, gcs_service_pb2_grpc
+    except ImportError:  # pragma: no cover - Ray without its generated stubs
+        return
+    channel = grpc.insecure_channel(address)
+    try:
+        gcs_service_pb2_grpc.NodeInfoGcsServiceStub(channel).GetClusterId(
+            gcs_service_pb2.GetClusterIdRequest(), timeout=timeout)
+    except grpc.RpcError as exc:
+        detail = " ".join((exc.details() or "").split())[:120]
+        raise SbaesError(f"no Ray cluster answers at {address} ({exc.code().name}: {detail})"
+                         ) from None
+    finally:
+        channel.close()
+
+
 def _call(fn, task):
     return fn(task)
 
@@ -176,8 +285,15 @@ class RayExecutor(Executor):
         self._ray = ray
         self._started = False
         if not ray.is_initialized():
-            ray.init(address=address, num_cpus=num_cpus, include_dashboard=False,
-                     log_to_driver=False, ignore_reinit_error=True, logging_level=logging.WARNING)
+            if address is not None:
+                check_reachable(address)
+            try:
+                ray.init(address=address, num_cpus=num_cpus, include_dashboard=False,
+                         log_to_driver=False, ignore_reinit_error=True,
+                         logging_level=logging.WARNING)
+            except (ConnectionError, TimeoutError, ValueError) as exc:
+                raise SbaesError(f"cannot use the Ray cluster at {address or 'a local instance'}: "
+                                 f"{' '.join(str(exc).split())[:200]}") from None
             self._started = True
         cpus = int(ray.cluster_resources().get("CPU", 1))
         self.workers = max(1, cpus if num_cpus is None or address is not None else min(cpus, num_cpus))

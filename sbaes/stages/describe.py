@@ -83,7 +83,10 @@ def run_dir_for(setup: Setup, run: str | Path | None) -> Path:
 
 
 def ensure_description(setup: Setup, run_dir: Path) -> Description:
-    """The example's description from the run directory, made if missing."""
+    """The example's description from the run directory, made if missing; refuses a run
+    directory of another experiment or configuration (``run.json``)."""
+    from sbaes.stages.identity import claim_run
+    claim_run(setup, run_dir)
     path = run_dir / "description.lp"
     if path.exists():
         start, end = read_description(path)

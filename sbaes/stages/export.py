@@ -11,6 +11,8 @@ from sbaes.planning import ExportResult, SafeRelease, export_release
 
 def load_run_region(setup: Setup, run_dir: str | Path) -> SafeRegionDocument:
     """The run's safe_region.json; refuses one learned for another experiment."""
+    from sbaes.stages.identity import claim_run
+    claim_run(setup, run_dir, create=False)
     path = Path(run_dir) / "safe_region.json"
     document = load_safe_region(path)
     if document.experiment != setup.experiment.name:

@@ -3,13 +3,15 @@ from __future__ import annotations
 
 from pathlib import Path
 
+from sbaes.errors import StoreError
 from sbaes.io.files import plain
 from sbaes.logic.postconditions import Postcondition, required_end_atoms
 from sbaes.model.constants import SIZES
 from sbaes.model.frame import frame_of
 from sbaes.model.setup import Setup
 from sbaes.sampling.executors import make_executor
-from sbaes.sampling.labelling import LabelSummary, label_run
+from sbaes.sampling.labelling import LabelSummary, label_run, run_config
+from sbaes.sampling.store import SampleStore, config_changes
 from sbaes.sampling.worker import LabelConfig, label_chunk
 from sbaes.sim.engine import EngineSettings
 from sbaes.stages.describe import Description, ensure_description
@@ -46,6 +48,23 @@ def label_config_hash(setup: Setup, post: Postcondition, engine: EngineSettings)
         "postcondition": {"required": post.required, "forbidden": post.forbidden},
         "engine": engine,
     })
+
+
+def check_store(store: SampleStore, setup: Setup, post: Postcondition, limits,
+                engine: EngineSettings = EngineSettings()) -> None:
+    """Refuse (``StoreError``, naming what changed) samples labelled under another
+    experiment or configuration than the one at hand: learning from them would be
+    learning another world."""
+    sizes = [s for s in SIZES if s in store.samples_per_size]
+    expected = run_config(run_id=setup.experiment.name, experiment=setup.experiment.name,
+                          limits_by_size={s: limits[s] for s in sizes}, seed=store.seed,
+                          chunk_size=store.chunk_size,
+                          config_for_hash=label_config_hash(setup, post, engine))
+    changed = config_changes(store.config, expected)
+    if changed:
+        shown = ", ".join(changed[:6]) + (f", and {len(changed) - 6} more" if len(changed) > 6 else "")
+        raise StoreError(f"the samples in {store.root} were labelled with another configuration "
+                         f"(changed: {shown}); label again into a new --run")
 
 
 def label_step(setup: Setup, run_dir: Path, *, samples: int, seed: int = 0, workers: int = 1,

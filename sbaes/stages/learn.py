@@ -23,7 +23,7 @@ from sbaes.sampling.executors import make_executor
 from sbaes.sampling.store import SampleStore
 from sbaes.sim.engine import EngineSettings
 from sbaes.stages.describe import ensure_description
-from sbaes.stages.label import label_config
+from sbaes.stages.label import check_store, label_config
 from sbaes.stages.limits import limits_step, postcondition
 from sbaes.stages.report import report
 from sbaes.sim.scene_spec import scene_block
@@ -87,6 +87,7 @@ def learn_step(setup: Setup, run_dir: Path, options: LearnOptions = LearnOptions
     description = ensure_description(setup, run_dir)
     limits = limits_step(setup, run_dir)
     post = postcondition(setup, description)
+    check_store(store, setup, post, limits, engine)
     counts = store.counts()
     for size in SIZES:
         if not counts.get(size):
