@@ -91,7 +91,8 @@ def test_learned_document_follows_the_contract(learned):
     assert {b["name"] for b in scene["bodies"]} == {"floor", "table"}
     assert set(scene["object"]["sizes"]) >= {"small", "middle", "large"}
     assert "on(die,table)" in scene["success"]["required"]
-    assert "Validation" in (run_dir / "report.md").read_text()
+    text = (run_dir / "report.md").read_text()
+    assert "Validation" in text and "Connected pieces" in text and "all 1" in text
 
 
 def test_learn_without_samples_is_a_clear_error(tmp_path, capsys):

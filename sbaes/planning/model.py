@@ -12,6 +12,7 @@ import re
 from collections.abc import Mapping, Sequence
 from dataclasses import dataclass, field
 
+import networkx as nx
 import numpy as np
 
 from sbaes.errors import SbaesValueError
@@ -38,12 +39,60 @@ def inward(lo: float, hi: float) -> Interval:
     return int(ilo), int(ihi)
 
 
+def _merged(a: Mapping[str, Interval], b: Mapping[str, Interval],
+            dims: Sequence[str]) -> dict[str, Interval] | None:
+    """The one box that is exactly ``a`` ∪ ``b``, if there is one: equal on every dim but
+    one, and touching or overlapping on that one."""
+    differ = [d for d in dims if a[d] != b[d]]
+    if len(differ) > 1:
+        return None
+    if not differ:
+        return dict(a)
+    d = differ[0]
+    (alo, ahi), (blo, bhi) = a[d], b[d]
+    if ahi < blo or bhi < alo:
+        return None
+    return {**a, d: (min(alo, blo), max(ahi, bhi))}
+
+
+def _volume(box: Mapping[str, Interval]) -> int:
+    return math.prod(hi - lo for lo, hi in box.values())
+
+
+def merge_boxes(boxes: Sequence[Mapping[str, Interval]],
+                dims: Sequence[str]) -> tuple[dict[str, Interval], ...]:
+    """Fewer boxes, the same set: planners pay per disjunct (numeric PDDL) and per pose.
+
+    Each round builds the graph of boxes whose union is a box (edges weighted by the
+    merged volume), merges a maximum-weight matching of it at once, and repeats until
+    no two boxes can merge.  Deterministic: ties are broken by the boxes' order."""
+    current = [dict(b) for b in boxes]
+    while len(current) > 1:
+        graph = nx.Graph()
+        graph.add_nodes_from(range(len(current)))
+        for i in range(len(current)):
+            for j in range(i + 1, len(current)):
+                union = _merged(current[i], current[j], dims)
+                if union is not None:
+                    graph.add_edge(i, j, weight=_volume(union))
+        matching = nx.max_weight_matching(graph)
+        if not matching:
+            break
+        pairs = sorted(tuple(sorted(e)) for e in matching)
+        used = {i for pair in pairs for i in pair}
+        merged = {i: _merged(current[i], current[j], dims) for i, j in pairs}
+        current = [merged[i] if i in merged else box for i, box in enumerate(current)
+                   if i in merged or i not in used]
+    return tuple(current)
+
+
 @dataclass(frozen=True, slots=True)
 class QuantisedRegion:
     """A region on the integer grid: boxes (dim -> (lo, hi)) over ``dims``, and limits.
 
     Boxes are closed; a parameter outside ``dims`` is free within ``limits``.
-    Boxes that rounding leaves without interior are dropped.
+    Boxes that rounding leaves without interior are dropped, and boxes whose union
+    is a box are merged (:func:`merge_boxes`).
     """
 
     dims: tuple[str, ...]
@@ -62,7 +111,7 @@ class QuantisedRegion:
                 q[d] = (max(lo, llo), min(hi, lhi))
             if all(lo < hi for lo, hi in q.values()):
                 boxes.append(q)
-        return cls(tuple(region.dims), tuple(boxes), limits)
+        return cls(tuple(region.dims), merge_boxes(boxes, region.dims), limits)
 
     def is_empty(self) -> bool:
         return not self.boxes

@@ -130,7 +130,8 @@ def learn_step(setup: Setup, run_dir: Path, options: LearnOptions = LearnOptions
                                   "vocabulary": "sbaes/logic/programs/vocabulary.lp "
                                                 "(docs/formats.md)"}, engine, extra))
     path = document.write(run_dir / "safe_region.json")
+    pieces = {name: len(r.components()) for name, r in regions.items()}
     report_path = write_text(run_dir / "report.md", report(document.to_json(), space.history,
-                                                           recall))
+                                                           recall, pieces))
     # Every region, not just the exported intersection: a failing one is reported.
     return LearnResult(path, report_path, document, all(v["passed"] for v in validation.values()))

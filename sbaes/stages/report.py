@@ -6,7 +6,8 @@ def _fmt(v: float) -> str:
     return "n/a" if v is None or v != v else f"{v:.3f}"
 
 
-def report(doc: dict, history: dict[str, list], recall: dict[str, float]) -> str:
+def report(doc: dict, history: dict[str, list], recall: dict[str, float],
+           pieces: dict[str, int] | None = None) -> str:
     """``report.md``: weights, importance order, dims, boxes, validation, verdict."""
     params = doc["parameters"]
     lines = [f"# Safe region of {doc['experiment']}",
@@ -35,6 +36,9 @@ def report(doc: dict, history: dict[str, list], recall: dict[str, float]) -> str
         steps = "; ".join(f"({', '.join(d)}): {_fmt(f)}" for d, f in history.get(size, []))
         lines.append(f"| {size} | {steps or '-'} | ({', '.join(region['dims'])}) | "
                      f"{len(region['boxes'])} | {_fmt(doc['coverage'].get(size, float('nan')))} |")
+    if pieces:
+        lines += ["", "Connected pieces (boxes that overlap or share a face form one piece): "
+                  + ", ".join(f"{name} {n}" for name, n in pieces.items())]
     lb = doc.get("largest_box")
     if lb:
         lines += ["", "Largest single box inside the intersection (a conjunctive precondition): "
