@@ -191,10 +191,11 @@ def test_from_dict_errors(data, message):
         Region.from_dict(data, LIM)
 
 
-def test_union_and_largest_box_fallback():
+def test_largest_box_of_two_overlapping_boxes_and_its_fallback():
     a = R("x", ((0.0, 0.25),))
     b = R("y", ((0.5, 1.0),))
-    u = a | b
+    dims = ("x", "y")
+    u = Region(dims, a.extended(dims).boxes + b.extended(dims).boxes, a.limits)
     assert u.dims == ("x", "y")
     inside = u.contains(PTS, PARAMS)
     np.testing.assert_array_equal(inside, a.contains(PTS, PARAMS) | b.contains(PTS, PARAMS))

@@ -236,19 +236,6 @@ class Region:
 
     __and__ = intersect
 
-    def union(self, other: "Region") -> "Region":
-        """Points in either region, over the union of dims.
-
-        Limits are this region's, completed by ``other``'s for parameters only it has.
-        """
-        limits = {**other.limits, **self.limits}
-        dims = tuple(self.dims) + tuple(d for d in other.dims if d not in self.dims)
-        a = Region(self.dims, self.boxes, limits).extended(dims)
-        b = Region(other.dims, other.boxes, limits).extended(dims)
-        return Region(dims, a.boxes + b.boxes, limits)
-
-    __or__ = union
-
     def simplified(self) -> "Region":
         """The same set with boxes merged greedily on the grid of box edges."""
         if len(self.boxes) <= 1 or not self.dims:
