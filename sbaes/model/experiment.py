@@ -74,6 +74,7 @@ class Experiment:
     orientation_tolerance: float | None = None  # grasp holds the example's orientation within this
     clutter: tuple[Clutter, ...] = ()
     keep_others: bool = True         # success also needs every clutter object to stay put
+    frame: str = "target"            # what the releasing-state parameters mean (sbaes.model.frame)
     description: str = ""
     source: str = ""
     uncertainty: Uncertainty | None = None   # None: nominal physics, labels as without a model
