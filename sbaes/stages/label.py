@@ -9,7 +9,9 @@ from sbaes.model.constants import SIZES
 from sbaes.model.frame import frame_of
 from sbaes.model.setup import Setup
 from sbaes.sampling.executors import make_executor
+from sbaes.learn.adaptive import AdaptiveOptions
 from sbaes.sampling.labelling import LabelSummary, label_run
+from sbaes.sampling.rounds import label_adaptive
 from sbaes.sampling.worker import LabelConfig, label_chunk
 from sbaes.sim.engine import EngineSettings
 from sbaes.stages.describe import Description, ensure_description
@@ -51,12 +53,24 @@ def label_config_hash(setup: Setup, post: Postcondition, engine: EngineSettings)
 def label_step(setup: Setup, run_dir: Path, *, samples: int, seed: int = 0, workers: int = 1,
                executor: str = "local", address: str | None = None,
                chunk_size: int = DEFAULT_CHUNK, engine: EngineSettings = EngineSettings(),
-               progress: bool | None = None, sizes: tuple[str, ...] = SIZES) -> LabelSummary:
-    """Label ``samples`` releases per size into ``run_dir/samples``, resuming what exists."""
+               progress: bool | None = None, sizes: tuple[str, ...] = SIZES,
+               strategy: str = "uniform", adaptive: AdaptiveOptions = AdaptiveOptions()) -> LabelSummary:
+    """Label ``samples`` releases per size into ``run_dir/samples``, resuming what exists.
+
+    ``strategy="adaptive"``: in rounds (``sbaes.sampling.rounds``), ``samples`` the whole budget.
+    """
     description = ensure_description(setup, run_dir)
     limits = {size: per for size, per in limits_step(setup, run_dir).items() if size in sizes}
     post = postcondition(setup, description)
     with make_executor(executor, workers, address) as pool:
+        if strategy == "adaptive":
+            return label_adaptive(run_dir, run_id=setup.experiment.name,
+                                  experiment=setup.experiment.name, limits_by_size=limits,
+                                  budget=samples, seed=seed, chunk_size=min(chunk_size, samples),
+                                  labeller=label_chunk,
+                                  labeller_config=label_config(setup, description, engine),
+                                  config_for_hash=label_config_hash(setup, post, engine),
+                                  executor=pool, options=adaptive, progress=progress)[0]
         return label_run(run_dir, run_id=setup.experiment.name, experiment=setup.experiment.name,
                          limits_by_size=limits, samples_per_size=samples, seed=seed,
                          chunk_size=min(chunk_size, max(1, samples)), labeller=label_chunk,
