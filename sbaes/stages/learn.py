@@ -1,4 +1,5 @@
-"""SBAES step 4: WEIGHT-INDEXES + FIND-HIST per size, the intersection, validation.
+"""SBAES step 4: WEIGHT-INDEXES + FIND-HIST per size (or the adaptive rounds' regions),
+the intersection, validation.
 
 Reads the labelled samples of the run directory, runs Algorithm 1
 (:func:`sbaes.learn.safe_space.find_safe_state_space`) over them, validates
@@ -20,6 +21,8 @@ from sbaes.learn.validation import pooled
 from sbaes.model.constants import PARAMETERS, SIZES
 from sbaes.model.setup import Setup
 from sbaes.sampling.executors import make_executor
+from sbaes.model.region import intersect_all
+from sbaes.sampling.rounds import adaptive_learners, strategy_of
 from sbaes.sampling.store import SampleStore
 from sbaes.sim.engine import EngineSettings
 from sbaes.stages.describe import ensure_description
@@ -63,12 +66,16 @@ def chunk_source(store: SampleStore, size: str):
     return source
 
 
-def _recall(store: SampleStore, region) -> dict[str, float]:
-    """Share of each size's successful training releases the region contains."""
+def _recall(store: SampleStore, region, adaptive=None) -> dict[str, float]:
+    """Share of each size's successful training releases the region contains.
+
+    Of an adaptive run only the initial round's releases count: the only uniform ones.
+    """
     recall = {}
     for size in SIZES:
         inside = positives = 0
-        for X, y in chunk_source(store, size)():
+        chunks = adaptive[size].uniform_chunks() if adaptive else chunk_source(store, size)()
+        for X, y in chunks:
             pos = y == 1
             positives += int(pos.sum())
             inside += int(region.contains(X[pos], PARAMETERS).sum())
@@ -91,12 +98,25 @@ def learn_step(setup: Setup, run_dir: Path, options: LearnOptions = LearnOptions
     for size in SIZES:
         if not counts.get(size):
             raise InputError(f"holds no samples of the {size} size", path=run_dir / "samples")
-    learner = FindHist(threshold=options.threshold, certified=options.certified,
-                       grid=options.grid, samples_per_bin=options.samples_per_bin,
-                       min_count=options.min_count)
-    space = find_safe_state_space({s: chunk_source(store, s) for s in SIZES}, limits,
-                                  threshold=options.threshold, learner=learner, sizes=SIZES)
-    regions = space.regions
+    strategy = strategy_of(store)
+    adaptive = None
+    if strategy == "adaptive":
+        # The rounds decided the regions while labelling; replaying them reads it back.
+        adaptive = adaptive_learners(store, options.threshold)
+        regions = {s: adaptive[s].region_ for s in SIZES}
+        regions["all"] = intersect_all(regions[s] for s in SIZES)
+        weights = {s: adaptive[s].weights_ for s in SIZES}
+        history = {}
+        learning = {"strategy": strategy, "adaptive": {s: adaptive[s].summary() for s in SIZES}}
+    else:
+        learner = FindHist(threshold=options.threshold, certified=options.certified,
+                           grid=options.grid, samples_per_bin=options.samples_per_bin,
+                           min_count=options.min_count)
+        space = find_safe_state_space({s: chunk_source(store, s) for s in SIZES}, limits,
+                                      threshold=options.threshold, learner=learner, sizes=SIZES)
+        regions, weights, history = space.regions, space.weights, space.history
+        learning = {"certified": options.certified, "grid": options.grid,
+                    "samples_per_bin": options.samples_per_bin, "min_count": options.min_count}
 
     geometries = world.sizes(exp.object)
     extents = held_out_extents(*(geometries[s].largest_extent for s in SIZES))
@@ -112,7 +132,7 @@ def learn_step(setup: Setup, run_dir: Path, options: LearnOptions = LearnOptions
             regions["all"], [*SIZES, *extents], config, n=options.validation_samples,
             threshold=options.threshold, seed=options.seed + 1, executor=pool,
             desc="validating the intersection"), options.threshold)
-    recall = _recall(store, regions["all"])
+    recall = _recall(store, regions["all"], adaptive)
 
     common = {p: (max(limits[s][p][0] for s in SIZES), min(limits[s][p][1] for s in SIZES))
               for p in PARAMETERS}
@@ -121,9 +141,7 @@ def learn_step(setup: Setup, run_dir: Path, options: LearnOptions = LearnOptions
         experiment=exp.name, operator=exp.operator, object=exp.object, target=exp.target,
         threshold=options.threshold, regions=regions, limits=common, parameters=PARAMETERS,
         limits_by_size={s: dict(limits[s]) for s in SIZES},
-        weights=space.weights["middle"], weights_by_size=space.weights,
-        learning={"certified": options.certified, "grid": options.grid,
-                  "samples_per_bin": options.samples_per_bin, "min_count": options.min_count},
+        weights=weights["middle"], weights_by_size=weights, learning=learning,
         recall=recall, samples=counts, validation=validation,
         scene=scene_block(setup, {"required": list(post.required),
                                   "forbidden": list(post.forbidden),
@@ -134,7 +152,8 @@ def learn_step(setup: Setup, run_dir: Path, options: LearnOptions = LearnOptions
                                   "support_normal": world.physics.support_normal},
                           engine, extra))
     path = document.write(run_dir / "safe_region.json")
-    report_path = write_text(run_dir / "report.md", report(document.to_json(), space.history,
-                                                           recall))
+    pieces = {name: len(r.components()) for name, r in regions.items()}
+    report_path = write_text(run_dir / "report.md", report(document.to_json(), history,
+                                                           recall, pieces))
     # Every region, not just the exported intersection: a failing one is reported.
     return LearnResult(path, report_path, document, all(v["passed"] for v in validation.values()))

@@ -6,14 +6,17 @@ def _fmt(v: float) -> str:
     return "n/a" if v is None or v != v else f"{v:.3f}"
 
 
-def report(doc: dict, history: dict[str, list], recall: dict[str, float]) -> str:
+def report(doc: dict, history: dict[str, list], recall: dict[str, float],
+           pieces: dict[str, int] | None = None) -> str:
     """``report.md``: weights, importance order, dims, boxes, validation, verdict."""
     params = doc["parameters"]
     lines = [f"# Safe region of {doc['experiment']}",
              "",
              f"Operator `{doc['operator']}({doc['object']}, {doc['target']})`, threshold "
-             f"{doc['threshold']}, {'certified (Wilson 95% lower bound)' if doc['certified'] else 'plain success rate'}, "
-             f"grid `{doc['grid']}`.",
+             + (f"{doc['threshold']}, adaptive rounds (cells certified, boxes confirmed on fresh "
+                f"releases; docs/learning.md)." if doc.get("strategy") == "adaptive" else
+                f"{doc['threshold']}, {'certified (Wilson 95% lower bound)' if doc['certified'] else 'plain success rate'}, "
+                f"grid `{doc['grid']}`."),
              ""]
     failing = [name for name, v in doc["validation"].items() if not v.get("passed")]
     if not failing:
@@ -29,12 +32,28 @@ def report(doc: dict, history: dict[str, list], recall: dict[str, float]) -> str
     for size, w in doc["weights_by_size"].items():
         order = ", ".join(p for p in sorted(params, key=lambda p: -w[p]) if w[p] > 0)
         lines.append(f"| {size} | " + " | ".join(f"{w[p]:.3f}" for p in params) + f" | {order} |")
-    lines += ["", "## FIND-HIST", "", "| size | steps (dims: max trusted F) | final dims | boxes | share of limits |",
+    if doc.get("strategy") == "adaptive":
+        lines += ["", "## Adaptive rounds", "",
+                  "| size | releases (of budget) | rounds | split dims | cells safe/unsafe/open/exhausted "
+                  "| boxes confirmed (tested) |", "|---|---|---|---|---|---|"]
+        for size, a in doc["adaptive"].items():
+            cells = a["history"][-1]["cells"] if a["history"] else {}
+            kept = sum(c["passed"] for c in a["confirmation"])
+            tested = sum(c["n"] > 0 for c in a["confirmation"])
+            lines.append(f"| {size} | {a['used']} ({a['budget']}) | {a['rounds']} | "
+                         f"({', '.join(a['dims'])}) | "
+                         + "/".join(str(cells.get(k, 0)) for k in ("safe", "unsafe", "open", "exhausted"))
+                         + f" | {kept} ({tested}) |")
+    lines += ["", "## Regions" if doc.get("strategy") == "adaptive" else "## FIND-HIST", "",
+              "| size | steps (dims: max trusted F) | final dims | boxes | share of limits |",
               "|---|---|---|---|---|"]
     for size, region in doc["regions"].items():
         steps = "; ".join(f"({', '.join(d)}): {_fmt(f)}" for d, f in history.get(size, []))
         lines.append(f"| {size} | {steps or '-'} | ({', '.join(region['dims'])}) | "
                      f"{len(region['boxes'])} | {_fmt(doc['coverage'].get(size, float('nan')))} |")
+    if pieces:
+        lines += ["", "Connected pieces (boxes that overlap or share a face form one piece): "
+                  + ", ".join(f"{name} {n}" for name, n in pieces.items())]
     lb = doc.get("largest_box")
     if lb:
         lines += ["", "Largest single box inside the intersection (a conjunctive precondition): "
