@@ -12,8 +12,8 @@ share of the set that is truly unsafe.  Then FindHist.fit_chunks on
 SeedSequence(seed).spawn(n_chunks) (two passes), in a fresh subprocess so
 that its peak RSS (resource.getrusage) is its own.
 
-With --json the first line is one JSON object; the last line is always a
-one-line summary.
+With --json stdout holds one JSON object only (the summary goes to stderr);
+otherwise the last line is a one-line summary.
 """
 from __future__ import annotations
 
@@ -36,6 +36,7 @@ from sbaes.learn import (  # noqa: E402
     NBins,
     validate_predicate,
 )
+from sbaes.io.files import json_text  # noqa: E402
 from sbaes.learn.synthetic import SyntheticTask  # noqa: E402
 
 THRESHOLD = 0.9
@@ -155,8 +156,10 @@ def main(argv: list[str] | None = None) -> int:
         summary += (f" | fit_chunks {scale['samples']:.0e}x{scale['parameters']}: "
                     f"{scale['fit_chunks_s']} s, peak RSS {scale['peak_rss_mb']:.0f} MB")
     if args.json:
-        print(json.dumps({"threshold": THRESHOLD, "samples": args.samples,
-                          "learners": rows, "scale": scale}))
+        print(json_text({"threshold": THRESHOLD, "samples": args.samples,
+                         "learners": rows, "scale": scale}, indent=None), end="")
+        print(summary, file=sys.stderr)
+        return 0
     else:
         cols = ["learner", "fit_s", "dims", "set_fraction", "true_safe_covered",
                 "unsafe_share", "success_rate", "wilson95", "passed", "boxes"]

@@ -20,6 +20,7 @@ from pathlib import Path
 import numpy as np
 
 from sbaes.io.experiments import load_setup
+from sbaes.io.files import json_text
 from sbaes.learn import (
     EnclosingEllipsoid,
     FindHist,
@@ -92,18 +93,22 @@ def main() -> int:
                    "note": str(exc).splitlines()[0]}
         rows.append({"learner": name, "fit_s": fit, "recall": recall, "precision": precision,
                      "validation": val})
+    best = max(rows, key=lambda r: (r["validation"]["passed"], r["recall"]))
+    summary = (f"{args.experiment} {args.size}: {len(y)} training releases; best validated "
+               f"recall: {best['learner']} ({best['recall']:.3f})")
     if args.json:
-        print(json.dumps({"experiment": args.experiment, "size": args.size,
-                          "train": int(len(y)), "held_out": int(len(yh)), "rows": rows}))
+        print(json_text({"experiment": args.experiment, "size": args.size,
+                         "train": int(len(y)), "held_out": int(len(yh)), "rows": rows},
+                        indent=None), end="")
+        print(summary, file=sys.stderr)
+        return 0
     print(f"{'learner':<32}{'fit s':>7}{'recall':>8}{'prec.':>7}{'valid.':>8}  Wilson95       pass")
     for r in rows:
         v = r["validation"]
         print(f"{r['learner']:<32}{r['fit_s']:>7.2f}{r['recall']:>8.3f}{r['precision']:>7.3f}"
               f"{v['success_rate']:>8.3f}  [{v['wilson95'][0]:.3f}, {v['wilson95'][1]:.3f}]"
               f"  {'yes' if v['passed'] else 'no'}")
-    best = max(rows, key=lambda r: (r["validation"]["passed"], r["recall"]))
-    print(f"{args.experiment} {args.size}: {len(y)} training releases; best validated recall: "
-          f"{best['learner']} ({best['recall']:.3f})")
+    print(summary)
     return 0
 
 
