@@ -26,7 +26,7 @@ from sbaes.sampling.rounds import adaptive_learners, strategy_of
 from sbaes.sampling.store import SampleStore
 from sbaes.sim.engine import EngineSettings
 from sbaes.stages.describe import ensure_description
-from sbaes.stages.label import label_config
+from sbaes.stages.label import check_store, label_config
 from sbaes.stages.limits import limits_step, postcondition
 from sbaes.stages.report import report
 from sbaes.sim.scene_spec import scene_block
@@ -94,6 +94,7 @@ def learn_step(setup: Setup, run_dir: Path, options: LearnOptions = LearnOptions
     description = ensure_description(setup, run_dir)
     limits = limits_step(setup, run_dir)
     post = postcondition(setup, description)
+    check_store(store, setup, post, limits, engine)
     counts = store.counts()
     for size in SIZES:
         if not counts.get(size):
@@ -152,7 +153,8 @@ def learn_step(setup: Setup, run_dir: Path, options: LearnOptions = LearnOptions
                                   "support_normal": world.physics.support_normal},
                           engine, extra))
     path = document.write(run_dir / "safe_region.json")
+    pieces = {name: len(r.components()) for name, r in regions.items()}
     report_path = write_text(run_dir / "report.md", report(document.to_json(), history,
-                                                           recall))
+                                                           recall, pieces))
     # Every region, not just the exported intersection: a failing one is reported.
     return LearnResult(path, report_path, document, all(v["passed"] for v in validation.values()))
