@@ -68,7 +68,15 @@ def measure(name: str, args) -> dict:
     options = LearnOptions(validation_samples=args.validate, workers=args.workers, seed=args.seed)
     out = {"samples_per_size": args.samples, "validation_samples": args.validate}
     dirs, files = {}, {}
+    given = {"nominal": args.nominal_run, "robust": args.robust_run}
     for kind, setup in (("nominal", nominal), ("robust", robust)):
+        if any(given.values()) and not given[kind]:
+            continue                # measure only the runs named
+        if given[kind]:             # a run learned before: measured as it is
+            run_dir = Path(given[kind])
+            dirs[kind], files[kind] = run_dir, load_safe_region(run_dir / "safe_region.json")
+            out[kind] = {"run": str(run_dir), "samples": dict(files[kind].samples)}
+            continue
         run_dir = Path(args.out) / name / kind
         t0 = time.perf_counter()
         label_step(setup, run_dir, samples=args.samples, seed=args.seed, workers=args.workers,
@@ -79,14 +87,18 @@ def measure(name: str, args) -> dict:
         out[kind] = {"label_seconds": round(t1 - t0, 1),
                      "learn_and_validate_seconds": round(time.perf_counter() - t1, 1)}
     for kind in ("nominal", "robust"):
+        if kind not in files:
+            continue
         region = files[kind].all
         out[kind].update({
             "size": region.fraction(),
-            "recall_of_nominal_successes": _recall(region, dirs["nominal"]),
-            "recall_of_perturbed_successes": _recall(region, dirs["robust"]),
+            "recall_of_nominal_successes": _recall(region, dirs["nominal"]) if "nominal" in dirs else None,
+            "recall_of_perturbed_successes": _recall(region, dirs["robust"]) if "robust" in dirs else None,
             "success_rate_of_store": {s: _rate(dirs[kind], s) for s in SIZES},
             "validated_in_own_world": _brief(files[kind].validation["all"])})
-    out["iou"] = _iou(files["nominal"].all, files["robust"].all)
+    out["iou"] = _iou(files["nominal"].all, files["robust"].all) if len(files) == 2 else None
+    if "nominal" not in files:
+        return out
 
     exp, world = nominal.experiment, nominal.world
     description = ensure_description(nominal, dirs["nominal"])
@@ -119,8 +131,12 @@ def main() -> int:
     parser.add_argument("--workers", type=int, default=2)
     parser.add_argument("--seed", type=int, default=0)
     parser.add_argument("--out", default="runs/uncertainty")
+    parser.add_argument("--nominal-run", help="an existing nominal run of the (one) experiment")
+    parser.add_argument("--robust-run", help="an existing run of it under the default uncertainty")
     parser.add_argument("--json", action="store_true")
     args = parser.parse_args()
+    if (args.nominal_run or args.robust_run) and len(args.experiments) != 1:
+        parser.error("--nominal-run / --robust-run name the runs of one experiment")
     results = {}
     for name in args.experiments:
         results[name] = measure(name, args)

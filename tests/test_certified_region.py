@@ -107,3 +107,28 @@ def test_the_documented_example_runs(setups, tmp_path, monkeypatch):
     exec(compile(block, "docs/planning.md", "exec"), scope)
     assert scope["region"].contains(scope["pose"], 0.01)
     assert scope["p"] == scope["region"].lower_bound(scope["pose"], 0.01) > 0.9
+
+
+def test_a_target_frame_document_is_asked_in_world_poses(setups, tmp_path):
+    from sbaes.model.frame import frame_of
+    from support.export import pencil_document
+    setup = setups["pencil_into_box"]
+    exp = setup.experiment
+    assert exp.frame == "target"
+    doc = pencil_document()
+    doc["scene"] = scene_block(setup, {"required": ["inside(pencil,box)"], "forbidden": []},
+                               EngineSettings(), {})
+    region = CertifiedRegion.load(write_run(tmp_path / "p", doc) / "safe_region.json")
+    frame = frame_of(setup.world, exp.target, exp.frame)
+    for size in ("small", "large"):
+        geometry = setup.world.geometry("pencil", size)
+        poses = region.draw(size, 30, seed=2)
+        params = frame.from_world(poses, geometry)
+        assert np.allclose(frame.to_world(params, geometry), poses)
+        assert region.document.all.contains(params).all()    # the region's own parameters
+        assert region.contains(poses, size).all()
+        assert (poses[:, 2] > frame.origin[2]).all()          # world heights, not clearances
+    # the same parameters are another world pose for another size: the pencil's centre rises
+    small = frame.to_world(params[:1], setup.world.geometry("pencil", "small"))
+    large = frame.to_world(params[:1], setup.world.geometry("pencil", "large"))
+    assert large[0, 2] > small[0, 2]
