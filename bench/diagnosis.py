@@ -10,7 +10,8 @@ The moved parameter is the known cause.  Four kinds, a quarter of the cases
 each:
 
 - die_on_table, past the edge: x or y;
-- die_on_inclined_table, too high on the incline: z;
+- die_on_inclined_table, too high on the incline: z (the small die, against its
+  own region: the intersection is empty at the sample counts measured);
 - pencil_into_box, tilted into the holder's wall: roll or pitch;
 - die_on_cluttered_table, onto the clutter: x or y, moved onto the can's top
   from a start already level with it on the other axis.
@@ -50,10 +51,13 @@ from sbaes.model.experiment import Release
 from sbaes.model.frame import frame_of
 from sbaes.sampling.worker import label_states
 
-KINDS = {"die_on_table": ("past the edge", ("x", "y")),
-         "die_on_inclined_table": ("too high on the incline", ("z",)),
-         "pencil_into_box": ("tilted into the holder's wall", ("roll", "pitch")),
-         "die_on_cluttered_table": ("onto the clutter", ("x", "y"))}
+# kind: what goes wrong, the parameters moved, the region held against and the size.
+# The inclined table's intersection is empty at the sample counts this machine
+# affords (docs/experiments.md): its cases use the small die's own region.
+KINDS = {"die_on_table": ("past the edge", ("x", "y"), "all", "middle"),
+         "die_on_inclined_table": ("too high on the incline", ("z",), "small", "small"),
+         "pencil_into_box": ("tilted into the holder's wall", ("roll", "pitch"), "all", "middle"),
+         "die_on_cluttered_table": ("onto the clutter", ("x", "y"), "all", "middle")}
 CASE_STREAM = 9_200_000
 
 
@@ -87,7 +91,7 @@ def _free_part(region, start: np.ndarray, j: int) -> list[tuple[float, float]]:
     return [(a, b) for a, b in out if b - a > 1e-6]
 
 
-def _cases(setup, region, rng, count, config, size="middle"):
+def _cases(setup, region, rng, count, config, size):
     """``count`` failing releases with their known cause, as (Release, parameter)."""
     name = setup.experiment.name
     causes = KINDS[name][1]
@@ -144,25 +148,27 @@ def run_job(job: Job) -> list[dict]:
     rng = np.random.default_rng(np.random.SeedSequence(job.seed, spawn_key=(CASE_STREAM, job.index)))
     threshold = file.threshold
     exp = setup.experiment
+    _, _, region_name, size = KINDS[job.experiment]
     frame = frame_of(setup.world, exp.target, exp.frame)
-    geometry = setup.world.geometry(exp.object, "middle")
+    geometry = setup.world.geometry(exp.object, size)
     records = []
-    for k, (params, cause) in enumerate(_cases(setup, file.regions["all"], rng, job.count, config)):
+    cases = _cases(setup, file.regions[region_name], rng, job.count, config, size)
+    for k, (params, cause) in enumerate(cases):
         # diagnose takes what a robot reports: the world pose (the region speaks the frame's)
         release = Release(*frame.to_world(np.array([params.as_tuple()]), geometry)[0])
         t0 = time.perf_counter()
-        d = diagnose(setup, release, "middle", run_dir, seed=job.seed + k)
+        d = diagnose(setup, release, size, run_dir, region_name=region_name, seed=job.seed + k)
         seconds = time.perf_counter() - t0
         named = d.region.violations[0].parameter if d.region and d.region.violations else None
         cause_ok = False
         if named is not None:
-            labels = label_states(config, "middle",
+            labels = label_states(config, size,
                                   np.array([_repair_alone(d, params, named).as_tuple()])).labels
             cause_ok = bool(labels[0] == 1)
         s = d.suggestion
         repair_ok = False
         if s is not None:
-            check = estimate(config, "middle", s.release, job.check_trials,
+            check = estimate(config, size, s.release, job.check_trials,
                              np.random.default_rng([job.seed, job.index, k, 1]))
             repair_ok = check.rate >= threshold
         records.append({"experiment": job.experiment, "cause": cause, "named": named,

@@ -52,8 +52,9 @@ def _recall(region, run_dir: Path) -> float:
 
 
 def _iou(a, b) -> float:
-    union = (a | b).volume()
-    return (a & b).volume() / union if union > 0 else float("nan")
+    both = a.intersect(b).volume()
+    union = a.volume() + b.volume() - both
+    return both / union if union > 0 else float("nan")
 
 
 def _brief(validation: dict) -> dict:
