@@ -1,7 +1,9 @@
 PYTHON ?= python3
 VENV   ?= .venv
 BIN    := $(VENV)/bin
-EXTRAS ?= dev,ray,planning
+# make install / make demo: the core and figures; make test: every extra the tests exercise.
+EXTRAS ?= plot
+TEST_EXTRAS ?= dev,plot,ray,planning
 
 .PHONY: install demo test bench clean
 
@@ -15,6 +17,7 @@ install: $(BIN)/activate
 demo: install
 	$(BIN)/python -m sbaes.demo
 
+test: EXTRAS = $(TEST_EXTRAS)
 test: install
 	$(BIN)/python -m pytest -q
 

@@ -33,10 +33,31 @@ from sbaes.sampling.store import SampleStore  # noqa: E402
 REGION_COLOUR = "#d62728"           # the paper's red safe areas
 POSITIVE = "#4a90d9"
 NEGATIVE = "#7f7f7f"
-OUTLINE = "#222222"
+OUTLINE = "#222222"                 # the target
+SCENE_OUTLINE = "#a6761d"           # every other body of the scene (the table under a box, clutter)
 SIZE_STYLES = {"small": (":", "#6a3d9a"), "middle": ("--", "#e08214"), "large": ("-.", "#1b7837")}
 ANGLES = ("roll", "pitch", "yaw")
 SLAB = 0.1          # samples within this share of a slice dim's span are drawn in a slice
+NEAR = 0.25         # an outline this share of a limit's span beyond the limits still widens the view
+
+
+def number(x: float, digits: int = 3) -> str:
+    """``x`` to ``digits`` decimals, never ``-0.000``."""
+    text = f"{x:.{digits}f}"
+    return text[1:] if text.startswith("-") and float(text) == 0 else text
+
+
+def share_text(share: float) -> str:
+    """A share of the limits for a person: ``0.4 %``, ``36 %``; never ``0%`` for a box."""
+    if share <= 0:
+        return "0 %"
+    if share < 0.0001:
+        return "< 0.01 %"
+    return f"{100 * share:.2g} %"
+
+
+def plural(n: int, word: str, words: str | None = None) -> str:
+    return f"{n} {word if n == 1 else (words or word + 's')}"
 
 
 def plot_axes(file: SafeRegionDocument) -> tuple[tuple[str, str], tuple[str, ...]]:
@@ -115,9 +136,11 @@ def _target_outline(ax, setup: Setup, h: str, v: str) -> list[tuple[float, float
     if h in ANGLES or v in ANGLES:
         return []
     drawn = []
+    target = setup.experiment.target
 
-    def draw(hs, vs):
-        ax.plot(hs, vs, color=OUTLINE, lw=1.2)
+    def draw(hs, vs, is_target=False):
+        ax.plot(hs, vs, color=OUTLINE if is_target else SCENE_OUTLINE, lw=1.4 if is_target else 1.0,
+                zorder=3 if is_target else 2)
         drawn.append((min(hs), max(hs), min(vs), max(vs)))
 
     world = setup.world
@@ -134,10 +157,10 @@ def _target_outline(ax, setup: Setup, h: str, v: str) -> list[tuple[float, float
                 other = "x" if "x" in (h, v) else "y"
                 (a0, a1) = (x0, x1) if other == "x" else (y0, y1)
                 pts = {other: [a0, a1, a1, a0, a0], "z": [z0, z0, z1, z1, z0]}
-                draw(pts[h], pts[v])
+                draw(pts[h], pts[v], name == target)
                 continue
             corners = np.array([[x0, y0, z1], [x1, y0, z1], [x1, y1, z1], [x0, y1, z1], [x0, y0, z1]])
-        draw(list(corners[:, j(h)]), list(corners[:, j(v)]))
+        draw(list(corners[:, j(h)]), list(corners[:, j(v)]), name == target)
     for item in setup.experiment.clutter:
         # Other objects on the surface: their footprint (a cylinder's circle) or side view.
         (cx, cy, cz), _ = world.clutter_pose(item)
@@ -188,31 +211,49 @@ def _panel(ax, setup: Setup, region: Region, h: str, v: str, fixed: Mapping[str,
             style, colour = SIZE_STYLES[size]
             ax.contour(hs, vs, mask.astype(float), levels=[0.5], colors=[colour],
                        linestyles=[style], linewidths=1.3)
-    # the view takes in the limits and the target, so a table just below the limits shows
-    bounds = _target_outline(ax, setup, h, v) + [(*lims[0], *lims[1])]
-    (a, b), (c, d) = ((min(x[0] for x in bounds), max(x[1] for x in bounds)),
-                      (min(x[2] for x in bounds), max(x[3] for x in bounds)))
-    pad_h, pad_v = 0.02 * (b - a), 0.02 * (d - c)
-    ax.set_xlim(a - pad_h, b + pad_h)
-    ax.set_ylim(c - pad_v, d + pad_v)
+    # The view is the limits, widened to an outline just beyond them (a table top just below
+    # the lowest release) but not to a body far outside (the table around a 5 cm holder).
+    bounds = _target_outline(ax, setup, h, v)
+    view = []
+    for (lo, hi), k in ((lims[0], 0), (lims[1], 2)):
+        near = NEAR * (hi - lo)
+        lows = [b[k] for b in bounds if lo - near <= b[k] < lo]
+        highs = [b[k + 1] for b in bounds if hi < b[k + 1] <= hi + near]
+        a, b = min([lo, *lows]), max([hi, *highs])
+        view.append((a - 0.03 * (b - a), b + 0.03 * (b - a)))
+    ax.set_xlim(*view[0])
+    ax.set_ylim(*view[1])
     if {h, v} <= {"x", "y"}:
         ax.set_aspect("equal")
     ax.set_xlabel(f"{h} ({_unit(h)})")
     ax.set_ylabel(f"{v} ({_unit(v)})")
-    share = region.fraction()
-    ax.set_title(f"{title}\n{len(region.boxes)} boxes over ({', '.join(region.dims) or '-'}), "
-                 f"{share:.0%} of the limits", fontsize=9)
+    free = [p for p in PARAMETERS if p not in region.dims and p not in fixed]
+    if region.is_empty():
+        ax.text(0.5, 0.5, "empty", transform=ax.transAxes, ha="center", va="center",
+                fontsize=20, color="#555555")
+        summary = f"empty: no release is safe enough (over {', '.join(region.dims) or '-'})"
+    else:
+        summary = (f"{plural(len(region.boxes), 'box', 'boxes')} over ({', '.join(region.dims)}), "
+                   f"{share_text(region.fraction())} of the limits")
+    ax.set_title(f"{title}\n{summary}\nfree (any value in the limits): {', '.join(free) or 'none'}",
+                 fontsize=9)
 
 
-def _legend(fig, with_sizes: bool) -> None:
+def _legend(fig, setup: Setup, with_sizes: bool) -> None:
+    others = [n for n in setup.experiment.scene if n != setup.experiment.target]
+    if setup.experiment.clutter:
+        others.append("clutter")
     handles = [Patch(facecolor=REGION_COLOUR, alpha=0.6, label="safe region"),
                Line2D([], [], ls="", marker="o", ms=4, color=POSITIVE, label="training: success"),
                Line2D([], [], ls="", marker="o", ms=4, color=NEGATIVE, label="training: failure"),
-               Line2D([], [], color=OUTLINE, label="target outline")]
+               Line2D([], [], color=OUTLINE, lw=1.4, label=f"target: {setup.experiment.target}")]
+    if others:
+        handles.append(Line2D([], [], color=SCENE_OUTLINE, label=", ".join(others)))
     if with_sizes:
         handles += [Line2D([], [], ls=style, color=colour, label=f"{size} region")
                     for size, (style, colour) in SIZE_STYLES.items()]
-    fig.legend(handles=handles, loc="lower center", ncol=len(handles), fontsize=8, frameon=False)
+    fig.legend(handles=handles, loc="lower center", ncol=min(len(handles), 8), fontsize=8,
+               frameon=False)
 
 
 def _fixed_at(file: SafeRegionDocument, cut: Sequence[str]) -> dict[str, float]:
@@ -223,7 +264,7 @@ def _fixed_at(file: SafeRegionDocument, cut: Sequence[str]) -> dict[str, float]:
 
 
 def _fmt_cut(fixed: Mapping[str, float]) -> str:
-    return ", ".join(f"{d} = {x:.3f} {_unit(d)}" for d, x in fixed.items())
+    return ", ".join(f"{d} = {number(x)} {_unit(d)}" for d, x in fixed.items())
 
 
 def _size_name(setup: Setup, name: str) -> str:
@@ -237,7 +278,7 @@ def region_figure(setup: Setup, file: SafeRegionDocument, samples: Mapping[str, 
     """Four panels: small, middle, large and their intersection."""
     (h, v), cut = plot_axes(file)
     fixed = _fixed_at(file, cut) if fixed is None else fixed
-    fig, axes = plt.subplots(2, 2, figsize=(10, 10.6))
+    fig, axes = plt.subplots(2, 2, figsize=(10, 11.2))
     for ax, name in zip(axes.ravel(), REGION_NAMES):
         outlines = {s: file.regions[s] for s in SIZES} if name == "all" else None
         data = _pooled(samples, points) if name == "all" else samples.get(name)
@@ -246,9 +287,9 @@ def region_figure(setup: Setup, file: SafeRegionDocument, samples: Mapping[str, 
     sup = (f"Safe region of {file.operator}({file.object}, {file.target}), "
            f"threshold {file.threshold}")
     if fixed:
-        sup += f"\nslice at {_fmt_cut(fixed)} (training samples within ±{SLAB:.0%} of its span)"
+        sup += f"\nslice at {_fmt_cut(fixed)} (training samples within ±{SLAB * 100:.0f} % of its span)"
     fig.suptitle(sup, fontsize=11)
-    _legend(fig, with_sizes=True)
+    _legend(fig, setup, with_sizes=True)
     fig.tight_layout(rect=(0, 0.03, 1, 0.97))
     fig.savefig(path, dpi=110, bbox_inches="tight")
     plt.close(fig)
@@ -270,7 +311,7 @@ def slices_figure(setup: Setup, file: SafeRegionDocument, samples: Mapping[str, 
             data = _pooled(samples, points) if name == "all" else samples.get(name)
             _panel(ax, setup, file.regions[name], h, v, fixed, data, f"{name}: {_fmt_cut(fixed)}")
     fig.suptitle(f"Safe regions of {file.experiment} cut along {first}", fontsize=12)
-    _legend(fig, with_sizes=False)
+    _legend(fig, setup, with_sizes=False)
     fig.tight_layout(rect=(0, 0.03, 1, 0.97))
     fig.savefig(path, dpi=90, bbox_inches="tight")
     plt.close(fig)
@@ -303,8 +344,12 @@ def scene_figure(setup: Setup, file: SafeRegionDocument, path: Path) -> Path:
     axes[1].set_xlabel("x (m)")
     axes[1].set_ylabel("y (m)")
     axes[1].set_title("from above", fontsize=10)
-    fig.suptitle(f"{file.experiment}: safe region for all graspable sizes (red, projected "
-                 f"onto x-y) on the {file.target}", fontsize=11)
+    if rects:
+        sup = (f"{file.experiment}: safe region for all graspable sizes (red, projected "
+               f"onto x-y) on the {file.target}")
+    else:
+        sup = f"{file.experiment}: the safe region for all graspable sizes is empty (nothing painted)"
+    fig.suptitle(sup, fontsize=11)
     fig.tight_layout(rect=(0, 0, 1, 0.95))
     fig.savefig(path, dpi=100, bbox_inches="tight")
     plt.close(fig)

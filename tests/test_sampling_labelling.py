@@ -8,6 +8,7 @@ from support.sampling import LIMITS, LIMITS_BY_SIZE, run
 
 from sbaes.errors import SbaesValueError
 from sbaes.sampling import Progress, SizeTally, summary_line
+from sbaes.sampling.progress import endings_legend
 
 
 def test_summary_counts_and_line(tmp_path):
@@ -44,9 +45,34 @@ def test_bad_arguments(tmp_path, overrides, match):
         run(tmp_path, **overrides)
 
 
-def test_progress_is_silent_off_a_terminal():
+class _Clock:
+    def __init__(self):
+        self.now = 0.0
+
+    def __call__(self):
+        return self.now
+
+
+def test_progress_off_a_terminal_prints_an_estimate_then_periodic_lines():
+    out, clock = io.StringIO(), _Clock()
+    with Progress(1000, file=out, interval=30, clock=clock) as bar:
+        clock.now = 2.0
+        bar.update(100, 50)            # first chunk: the estimate of what is left
+        clock.now = 10.0
+        bar.update(100, 50)            # within the interval: quiet
+        clock.now = 40.0
+        bar.update(300, 150)           # past it: a line
+        clock.now = 80.0
+        bar.update(500, 250)           # done: the summary line follows elsewhere
+    lines = out.getvalue().splitlines()
+    assert lines == ["labelling: the first 100 of 1,000 releases took 2.0 s; about 18 s left",
+                     "labelling: 500/1,000 releases (50%), 12 releases/s, success 50.0%, "
+                     "about 40 s left"]
+
+
+def test_progress_disabled_prints_nothing():
     out = io.StringIO()
-    with Progress(100, file=out) as bar:
+    with Progress(100, file=out, enabled=False) as bar:
         bar.update(50, 10)
     assert out.getvalue() == ""
 
@@ -63,3 +89,12 @@ def test_summary_line_when_nothing_to_do():
     line = summary_line({"small": SizeTally(rows=10, successes=4, timeouts=1, diverged=2)},
                         new_releases=0, wall_time=0.01, nothing_to_do=True)
     assert line == "already complete: nothing to do; small 10 (4 successes, 1 timeouts, 2 diverged)"
+
+
+def test_summary_shows_overlap_and_the_legend_explains_skipped():
+    sizes = {"small": SizeTally(rows=10, successes=4, skipped=1, overlap=3)}
+    line = summary_line(sizes, new_releases=10, wall_time=1.0, nothing_to_do=False)
+    assert "small 10 (4 successes, 0 timeouts, 1 skipped, 3 overlap)" in line
+    legend = endings_legend(sizes)
+    assert "skipped: fell past every body" in legend and "overlap: started inside another body" in legend
+    assert "timeouts" not in legend and endings_legend({"small": SizeTally(rows=4, successes=4)}) == ""

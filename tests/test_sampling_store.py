@@ -78,7 +78,7 @@ def test_another_configuration_is_refused_naming_what_changed(tmp_path):
     run(tmp_path)
     changed = {**LIMITS_BY_SIZE, "small": dict(LIMITS, x=(-0.5, 0.5))}
     with pytest.raises(StoreError, match=r"was labelled with another configuration "
-                                         r"\(changed: limits\.small\.x, seed\); use a new --out or delete .*samples"):
+                                         r"\(changed: limits\.small\.x, seed\); use --run another directory, or delete .*samples"):
         run(tmp_path, limits_by_size=changed, seed=8)
     with pytest.raises(StoreError, match=r"changed: labeller"):
         run(tmp_path, config_for_hash={"labeller": "physics"})

@@ -6,6 +6,17 @@ import json
 from pathlib import Path
 
 from sbaes.cli.args import json_option, positive_int, run_option, simulation, verb
+from sbaes.errors import SbaesError
+
+
+def plot_run(*args, **kwargs):
+    """``sbaes.figures.plot_run``, or one clear error when the ``plot`` extra is missing."""
+    try:
+        import matplotlib  # noqa: F401
+    except ImportError:
+        raise SbaesError("figures need matplotlib, the 'plot' extra: pip install 'sbaes[plot]'") from None
+    from sbaes.figures import plot_run as plot
+    return plot(*args, **kwargs)
 
 
 def _plot_args(parser: argparse.ArgumentParser) -> None:
@@ -19,7 +30,6 @@ def _plot_args(parser: argparse.ArgumentParser) -> None:
 
 @verb("plot", "draw the safe regions over the training samples, and the scene", _plot_args)
 def _plot(args: argparse.Namespace) -> int:
-    from sbaes.figures import plot_run
     from sbaes.io.experiments import load_setup
     from sbaes.stages import run_dir_for
 

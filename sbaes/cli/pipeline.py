@@ -2,6 +2,7 @@
 from __future__ import annotations
 
 import argparse
+import hashlib
 import json
 import sys
 from pathlib import Path
@@ -93,6 +94,8 @@ def _label_into(setup, run_dir: Path, args: argparse.Namespace) -> None:
     summary = label_step(setup, run_dir, samples=args.samples, seed=args.seed,
                          workers=args.workers, executor=args.executor, address=args.address)
     print(summary.line())
+    if summary.legend():
+        print(f"  {summary.legend()}")
 
 
 @verb("label", "simulate random releases and label them by the postconditions", _label_args)
@@ -131,19 +134,38 @@ def _learn_args(parser: argparse.ArgumentParser) -> None:
     _learn_options(parser)
 
 
+def _validation_line(doc, passed: bool) -> str:
+    v = doc.validation["all"]
+    if doc.all.is_empty():
+        return "  the intersection is empty: no release to validate: FAILED"
+    return (f"  validation inside the intersection: {v['success_rate']:.3f} "
+            f"(Wilson 95% [{v['wilson95'][0]:.3f}, {v['wilson95'][1]:.3f}]) over {v['n']} releases "
+            f"at {len(v['by_size'])} sizes: {'passed' if passed else 'FAILED'}")
+
+
+def _region_line(doc) -> str:
+    n = len(doc.all.boxes)
+    if not n:
+        return f"{doc.experiment}: the safe region over ({', '.join(doc.all.dims)}) is empty"
+    share = doc.all.fraction()
+    shown = f"{share:.1%}" if share >= 0.001 or share == 0 else f"{share:.2%}"
+    return (f"{doc.experiment}: safe region over ({', '.join(doc.all.dims)}), "
+            f"{n} {'box' if n == 1 else 'boxes'}, {shown} of the limits")
+
+
 def _learn_report(result) -> int:
     doc = result.document
-    v = doc.validation["all"]
-    print(f"{doc.experiment}: safe region over ({', '.join(doc.all.dims)}), "
-          f"{len(doc.all.boxes)} boxes, {doc.all.fraction():.1%} of the limits")
-    print(f"  validation inside the intersection: {v['success_rate']:.3f} "
-          f"(Wilson 95% [{v['wilson95'][0]:.3f}, {v['wilson95'][1]:.3f}]) over {v['n']} releases "
-          f"at {len(v['by_size'])} sizes: {'passed' if result.passed else 'FAILED'}")
+    print(_region_line(doc))
+    print(_validation_line(doc, result.passed))
     print(f"  written to {result.path} and {result.report_path}")
     if not result.passed:
         failing = [n for n, v in doc.validation.items() if not v["passed"]]
         print(f"sbaes: regions failed validation: {', '.join(failing)}; see {result.report_path}",
               file=sys.stderr)
+        for line in result.why:
+            print(f"  {line}", file=sys.stderr)
+        if result.advice:
+            print(f"  {result.advice}", file=sys.stderr)
     return 0 if result.passed else 1
 
 
@@ -168,23 +190,87 @@ def _run_args(parser: argparse.ArgumentParser) -> None:
     simulation(parser)
     _label_options(parser)
     _learn_options(parser)
+    parser.add_argument("--points", type=positive_int, default=20000, metavar="N",
+                        help="training samples drawn behind each figure panel (default 20000)")
+    parser.add_argument("--force", action="store_true",
+                        help="learn, validate, export and plot again even if their inputs are "
+                             "unchanged (labelled samples are always kept)")
 
 
-@verb("run", "describe, limits, label, learn, export and plot in one go, resuming what exists",
-      _run_args)
+def _setup_digest(*parts) -> str:
+    from sbaes.io.files import json_text, plain
+    return hashlib.sha256(json_text(plain(list(parts))).encode("utf-8")).hexdigest()
+
+
+def _step(stamps, name: str, inputs, force: bool, make):
+    """Run ``make() -> list[Path]`` unless the stamps say its outputs are up to date."""
+    kept = None if force else stamps.fresh(name, inputs)
+    if kept is not None:
+        return kept, False
+    stamps.forget(name)
+    paths = make()
+    stamps.record(name, inputs, paths)
+    return paths, True
+
+
+@verb("run", "describe, limits, label, learn, export and plot in one go; a rerun redoes only "
+             "what changed", _run_args)
 def _run(args: argparse.Namespace) -> int:
-    from sbaes.figures import plot_run
+    from sbaes.cli.figures import plot_run
+    from sbaes.errors import SbaesError
     from sbaes.io.experiments import load_setup
+    from sbaes.io.safe_region import load_safe_region
     from sbaes.stages import ensure_description, export_step, learn_step, run_dir_for
+    from sbaes.stages.stamps import Stamps, inputs_of
 
     setup = load_setup(args.simulation)
     run_dir = run_dir_for(setup, args.run)
     description = ensure_description(setup, run_dir)
     print(f"{setup.experiment.name}: example ends in " + ", ".join(description.end))
     _label_into(setup, run_dir, args)
-    code = _learn_report(learn_step(setup, run_dir, _options(args)))
-    paths = export_step(setup, run_dir).paths
-    print(f"  exported for planners: {', '.join(str(p.relative_to(run_dir)) for p in paths)}")
-    figures = plot_run(setup, run_dir)
-    print(f"  figures: {', '.join(str(p.relative_to(run_dir)) for p in figures)}")
+    stamps = Stamps(run_dir)
+    options = _options(args)
+    learned = {}
+
+    def learn():
+        learned["result"] = learn_step(setup, run_dir, options)
+        return [learned["result"].path, learned["result"].report_path]
+
+    learn_inputs = inputs_of(run_dir, ("samples/manifest.json", "limits.json", "description.lp"),
+                             {"threshold": options.threshold, "certified": options.certified,
+                              "grid": options.grid, "samples_per_bin": options.samples_per_bin,
+                              "min_count": options.min_count, "seed": options.seed,
+                              "validation_samples": options.validation_samples})
+    _, relearned = _step(stamps, "learn", learn_inputs, args.force, learn)
+    if relearned:
+        code = _learn_report(learned["result"])
+    else:
+        doc = load_safe_region(run_dir / "safe_region.json")
+        passed = all(v.get("passed") for v in doc.validation.values())
+        print(_region_line(doc))
+        print(f"  learn: samples and options unchanged, kept {run_dir / 'safe_region.json'} and "
+              f"report.md ({'passed' if passed else 'FAILED, see report.md'})")
+        code = 0 if passed else 1
+    export_inputs = inputs_of(run_dir, ("safe_region.json",),
+                              {"setup": _setup_digest(setup.operator, setup.experiment.release)})
+    paths, exported = _step(stamps, "export", export_inputs, args.force,
+                            lambda: list(export_step(setup, run_dir).paths))
+    print(f"  {'exported' if exported else 'unchanged, kept the exports'} for planners: "
+          f"{', '.join(str(p.relative_to(run_dir)) for p in paths)}")
+    plot_inputs = inputs_of(run_dir, ("safe_region.json", "samples/manifest.json"),
+                            {"points": args.points,
+                             "setup": _setup_digest(setup.world, setup.experiment)})
+    try:
+        figures, plotted = _step(stamps, "plot", plot_inputs, args.force,
+                                 lambda: plot_run(setup, run_dir, points=args.points))
+        print(f"  {'figures' if plotted else 'unchanged, kept the figures'}: "
+              f"{', '.join(str(p.relative_to(run_dir)) for p in figures)}")
+    except SbaesError as exc:
+        if "'plot' extra" not in str(exc):
+            raise
+        plotted = False
+        print(f"  figures: skipped, {exc}")
+    if not (relearned or exported or plotted):
+        print(f"{setup.experiment.name}: already complete: nothing to do "
+              f"(--force learns, validates, exports and plots again)")
     return code

@@ -71,10 +71,11 @@ def simulate_outcome(setup: Setup, release: Release, size: str | float,
                    _rpy(body.orientation), tuple(end), post.required, post.forbidden)
 
 
-def no_region_hint(setup: Setup, run_dir: Path) -> str:
+def no_region_hint(setup: Setup, run_dir: Path, learn_option: bool = False) -> str:
+    """How to get a region; ``learn_option`` for ``diagnose``, which has ``--learn``."""
     return (f"no learned safe region in {run_dir}; make one with '"
             + LEARN_HINT.format(simulation=setup.experiment.name)
-            + "' (or pass --learn)")
+            + ("' (or pass --learn)" if learn_option else "'"))
 
 
 def estimate(config: LabelConfig, size: str | float, release: Release, n: int,
@@ -130,7 +131,7 @@ def diagnose(setup: Setup, release: Release, size: str | float, run_dir: Path, *
     file = ExportedRegions.load(setup, run_dir)
     if file is None:
         return Diagnosis(setup.experiment.name, outcome, tuple(observed), None, given, (), (),
-                         no_region_hint(setup, run_dir))
+                         no_region_hint(setup, run_dir, learn_option=True))
     check = check_region(file, region_name, release)
     region = file.regions[region_name]
     threshold = file.threshold

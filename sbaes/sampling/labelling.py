@@ -19,7 +19,7 @@ import pyarrow as pa
 from sbaes.errors import SbaesValueError
 from sbaes.model.constants import SIZES
 from sbaes.sampling.executors import Executor
-from sbaes.sampling.progress import Progress, summary_line
+from sbaes.sampling.progress import Progress, endings_legend, summary_line
 from sbaes.sampling.sampler import ChunkTask, chunk_layout, normalize_limits, size_index
 from sbaes.sampling.store import SampleStore, SizeTally, canonical_config
 
@@ -49,6 +49,10 @@ class LabelSummary:
         """The final summary line for the user (the caller prints it)."""
         return summary_line(self.sizes, new_releases=self.new_releases, wall_time=self.wall_time,
                             nothing_to_do=self.nothing_to_do)
+
+    def legend(self) -> str:
+        """What the unusual endings in the line mean ('' when there are none)."""
+        return endings_legend(self.sizes)
 
     def __str__(self) -> str:
         return self.line()

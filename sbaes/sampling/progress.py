@@ -1,31 +1,69 @@
-"""What a user sees while labelling: a progress bar on a terminal, one summary line at the end."""
+"""What a user sees while labelling: a progress bar on a terminal, progress lines in a log,
+an estimate of the time left after the first result, one summary line at the end."""
 from __future__ import annotations
 
 import sys
+import time
 from collections.abc import Mapping
-from typing import IO
+from typing import IO, Callable
 
 from tqdm import tqdm
 
 from sbaes.sampling.store import SizeTally
 
+# Off a terminal (a log file, a pipe), one progress line at most this often.
+LOG_INTERVAL = 30.0
+
+
+def duration(seconds: float) -> str:
+    """``42 s``, ``3 min 20 s``, ``1 h 05 min``: how long, for a person."""
+    seconds = max(0.0, seconds)
+    if seconds < 10:
+        return f"{seconds:.1f} s"
+    if seconds < 60:
+        return f"{seconds:.0f} s"
+    if seconds < 3600:
+        return f"{int(seconds // 60)} min {int(seconds % 60):02d} s"
+    return f"{int(seconds // 3600)} h {int(seconds % 3600 // 60):02d} min"
+
 
 class Progress:
-    """A tqdm bar in the parent process counting releases, with releases/s, ETA and success rate.
+    """Counts releases: a tqdm bar with releases/s, ETA and success rate on a terminal;
+    off one, a plain line every ``interval`` seconds; on both, after the first result,
+    one line estimating the time left.
 
-    ``enabled=None`` shows it only when ``file`` (stderr by default) is a
-    terminal, so logs, pipes and ``--json`` output stay clean.
+    ``enabled=None`` chooses by whether ``file`` (stderr by default) is a terminal;
+    ``enabled=False`` prints nothing (``--json``, tests), ``True`` forces the bar.
     """
 
     def __init__(self, total: int, *, desc: str = "labelling", file: IO[str] | None = None,
-                 enabled: bool | None = None) -> None:
+                 enabled: bool | None = None, interval: float = LOG_INTERVAL,
+                 clock: Callable[[], float] = time.monotonic) -> None:
         file = sys.stderr if file is None else file
-        if enabled is None:
-            enabled = bool(getattr(file, "isatty", lambda: False)())
+        terminal = bool(getattr(file, "isatty", lambda: False)())
+        self._bar_on = terminal if enabled is None else enabled
+        self._lines_on = enabled is None and not terminal
+        self._file, self._desc, self._total = file, desc, total
+        self._interval, self._clock = interval, clock
+        self._start = self._last_line = clock()
         self._done = 0
         self._successes = 0
+        self._estimated = False
         self._bar = tqdm(total=total, desc=desc, unit=" releases", unit_scale=True, file=file,
-                         disable=not enabled, dynamic_ncols=True, smoothing=0.1)
+                         disable=not self._bar_on, dynamic_ncols=True, smoothing=0.1)
+
+    @property
+    def silent(self) -> bool:
+        return not (self._bar_on or self._lines_on)
+
+    def _say(self, text: str) -> None:
+        if self._bar_on:
+            self._bar.write(text, file=self._file)
+        elif self._lines_on:
+            print(text, file=self._file, flush=True)
+
+    def _left(self, elapsed: float) -> float:
+        return elapsed / self._done * (self._total - self._done)
 
     def update(self, releases: int, successes: int = 0) -> None:
         self._done += releases
@@ -33,6 +71,20 @@ class Progress:
         if self._done:
             self._bar.set_postfix_str(f"success {self._successes / self._done:.1%}", refresh=False)
         self._bar.update(releases)
+        if self.silent or not self._done:
+            return
+        now = self._clock()
+        elapsed = now - self._start
+        if not self._estimated and self._done < self._total:
+            self._estimated = True
+            self._say(f"{self._desc}: the first {self._done:,} of {self._total:,} releases took "
+                      f"{duration(elapsed)}; about {duration(self._left(elapsed))} left")
+        elif self._lines_on and now - self._last_line >= self._interval and self._done < self._total:
+            self._last_line = now
+            self._say(f"{self._desc}: {self._done:,}/{self._total:,} releases "
+                      f"({self._done / self._total:.0%}), {self._done / max(elapsed, 1e-9):,.0f} "
+                      f"releases/s, success {self._successes / self._done:.1%}, "
+                      f"about {duration(self._left(elapsed))} left")
 
     def close(self) -> None:
         self._bar.close()
@@ -44,13 +96,27 @@ class Progress:
         self.close()
 
 
+# What the summary's unusual endings mean (printed once under the line when they occur).
+ENDINGS = {
+    "timeouts": "still moving at the experiment's max_time (a failure)",
+    "diverged": "the physics blew up (a failure)",
+    "skipped": "fell past every body, labelled a failure without simulating",
+    "overlap": "started inside another body, labelled a failure without simulating",
+}
+
+
 def _size_part(size: str, tally: SizeTally) -> str:
     extras = [f"{tally.successes} successes", f"{tally.timeouts} timeouts"]
-    if tally.diverged:
-        extras.append(f"{tally.diverged} diverged")
-    if tally.skipped:
-        extras.append(f"{tally.skipped} skipped")
+    for name in ("diverged", "skipped", "overlap"):
+        if getattr(tally, name):
+            extras.append(f"{getattr(tally, name)} {name}")
     return f"{size} {tally.rows} ({', '.join(extras)})"
+
+
+def endings_legend(sizes: Mapping[str, SizeTally]) -> str:
+    """One line explaining the unusual endings the tallies contain ('' when none)."""
+    seen = [name for name in ENDINGS if any(getattr(t, name) for t in sizes.values())]
+    return "; ".join(f"{name}: {ENDINGS[name]}" for name in seen)
 
 
 def summary_line(sizes: Mapping[str, SizeTally], *, new_releases: int, wall_time: float,

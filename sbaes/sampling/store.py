@@ -169,13 +169,15 @@ class SizeTally:
     timeouts: int = 0
     diverged: int = 0
     skipped: int = 0
+    overlap: int = 0
 
     @classmethod
     def of_records(cls, records: Sequence[ChunkRecord]) -> SizeTally:
         return cls(rows=sum(r.rows for r in records), successes=sum(r.successes for r in records),
                    timeouts=sum(r.statuses.get("timeout", 0) for r in records),
                    diverged=sum(r.statuses.get("diverged", 0) for r in records),
-                   skipped=sum(r.statuses.get("skipped", 0) for r in records))
+                   skipped=sum(r.statuses.get("skipped", 0) for r in records),
+                   overlap=sum(r.statuses.get("overlap", 0) for r in records))
 
     def __add__(self, other: SizeTally) -> SizeTally:
         return SizeTally(*(a + b for a, b in zip(dataclasses.astuple(self), dataclasses.astuple(other))))
@@ -305,7 +307,7 @@ class SampleStore:
                 fcntl.flock(fd, fcntl.LOCK_EX | fcntl.LOCK_NB)
             except BlockingIOError:
                 raise StoreError(f"run directory {self.run_dir} is being labelled by another process; "
-                                 f"wait for it to finish or use a new --out") from None
+                                 f"wait for it to finish or use --run another directory") from None
             try:
                 yield
             finally:
@@ -337,15 +339,23 @@ class SampleStore:
         if self._header is not None:
             if self._header["config_hash"] != digest:
                 changed = config_changes(self._header["config"], config) or ["<serialisation>"]
+                if changed == ["seed"]:
+                    raise StoreError(f"run directory {self.run_dir} was labelled with seed "
+                                     f"{self._header['seed']}, not {seed}; pass --seed "
+                                     f"{self._header['seed']} to reuse or extend it, or --run another "
+                                     f"directory for seed {seed}")
                 shown = ", ".join(changed[:8]) + (f", and {len(changed) - 8} more" if len(changed) > 8 else "")
                 raise StoreError(f"run directory {self.run_dir} was labelled with another configuration "
-                                 f"(changed: {shown}); use a new --out or delete {self.root}")
+                                 f"(changed: {shown}); use --run another directory, or delete {self.root}")
             old = self._header["samples_per_size"]
             fewer = {s: (old[s], n) for s, n in targets.items() if n < old.get(s, 0)}
             if fewer:
-                detail = ", ".join(f"{s}: {a} → {b}" for s, (a, b) in fewer.items())
+                held = max(a for a, _ in fewer.values())
+                detail = ", ".join(f"{s} {a}" for s, (a, _) in fewer.items())
                 raise StoreError(f"run directory {self.run_dir} already holds more samples per size "
-                                 f"than asked for ({detail}); ask for at least as many, or use a new --out")
+                                 f"({detail}) than the {min(b for _, b in fewer.values())} asked for; "
+                                 f"pass --samples {held} (or more) to use them, or --run another "
+                                 f"directory")
             if targets == {s: old[s] for s in targets} and set(old) <= set(targets):
                 self._remove_stale_temporaries()
                 return

@@ -9,11 +9,15 @@ from sbaes.model.constants import SIZES
 from sbaes.model.setup import Setup
 from sbaes.sampling.executors import make_executor
 from sbaes.sampling.labelling import LabelSummary, label_run
+from sbaes.sampling.store import SampleStore
 from sbaes.sampling.worker import LabelConfig, label_chunk
 from sbaes.sim.engine import EngineSettings
 from sbaes.stages.describe import Description, ensure_description
 from sbaes.stages.limits import limits_step, postcondition
 
+# Fixed, not derived from the number of samples: a run grows by appending chunks, and
+# a sample's id alone decides its chunk, so the same seed gives the same samples
+# whatever numbers a run grows through.
 DEFAULT_CHUNK = 2000
 LABELLER_VERSION = "sbaes.engine/1"
 
@@ -48,16 +52,23 @@ def label_config_hash(setup: Setup, post: Postcondition, engine: EngineSettings)
 
 def label_step(setup: Setup, run_dir: Path, *, samples: int, seed: int = 0, workers: int = 1,
                executor: str = "local", address: str | None = None,
-               chunk_size: int = DEFAULT_CHUNK, engine: EngineSettings = EngineSettings(),
+               chunk_size: int | None = None, engine: EngineSettings = EngineSettings(),
                progress: bool | None = None, sizes: tuple[str, ...] = SIZES) -> LabelSummary:
-    """Label ``samples`` releases per size into ``run_dir/samples``, resuming what exists."""
+    """Label ``samples`` releases per size into ``run_dir/samples``, resuming what exists.
+
+    ``chunk_size`` None keeps the store's own (a store made before it was fixed keeps
+    growing in its chunks), else ``DEFAULT_CHUNK``.
+    """
+    if chunk_size is None:
+        store = SampleStore(run_dir)
+        chunk_size = store.chunk_size if store.exists else DEFAULT_CHUNK
     description = ensure_description(setup, run_dir)
     limits = {size: per for size, per in limits_step(setup, run_dir).items() if size in sizes}
     post = postcondition(setup, description)
     with make_executor(executor, workers, address) as pool:
         return label_run(run_dir, run_id=setup.experiment.name, experiment=setup.experiment.name,
                          limits_by_size=limits, samples_per_size=samples, seed=seed,
-                         chunk_size=min(chunk_size, max(1, samples)), labeller=label_chunk,
+                         chunk_size=chunk_size, labeller=label_chunk,
                          labeller_config=label_config(setup, description, engine),
                          config_for_hash=label_config_hash(setup, post, engine),
                          executor=pool, progress=progress)

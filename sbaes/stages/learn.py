@@ -14,6 +14,7 @@ import numpy as np
 from sbaes.errors import InputError
 from sbaes.io.files import write_text
 from sbaes.io.safe_region import SafeRegionDocument
+from sbaes.learn.advice import GridFacts, advice, explain
 from sbaes.learn.findhist import FindHist
 from sbaes.learn.safe_space import find_safe_state_space
 from sbaes.learn.validation import pooled
@@ -50,6 +51,8 @@ class LearnResult:
     report_path: Path
     document: SafeRegionDocument
     passed: bool            # every region passed its validation, not only the intersection
+    why: tuple[str, ...] = ()   # why each empty or failing region is so (sbaes.learn.advice)
+    advice: str = ""            # what to do about it ('' when every region passed)
 
 
 def chunk_source(store: SampleStore, size: str):
@@ -129,8 +132,14 @@ def learn_step(setup: Setup, run_dir: Path, options: LearnOptions = LearnOptions
                                   "forbidden": list(post.forbidden),
                                   "vocabulary": "sbaes/logic/programs/vocabulary.lp "
                                                 "(docs/formats.md)"}, engine, extra))
+    facts = {s: GridFacts.of(s, space.learners[s]) for s in SIZES}
+    why = tuple(explain(regions, validation, facts, options.threshold, SIZES))
+    hint = advice(facts) if why else ""
     path = document.write(run_dir / "safe_region.json")
-    report_path = write_text(run_dir / "report.md", report(document.to_json(), space.history,
-                                                           recall))
+    text = report(document.to_json(), space.history, recall, seed=store.seed,
+                  validation_seed=options.seed, why=why, advice=hint,
+                  extents={s: geometries[s].largest_extent for s in SIZES})
+    report_path = write_text(run_dir / "report.md", text)
     # Every region, not just the exported intersection: a failing one is reported.
-    return LearnResult(path, report_path, document, all(v["passed"] for v in validation.values()))
+    return LearnResult(path, report_path, document, all(v["passed"] for v in validation.values()),
+                       why, hint)

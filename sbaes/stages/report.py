@@ -1,28 +1,102 @@
 """``report.md``: the learned safe region for a person to read."""
 from __future__ import annotations
 
+from collections.abc import Mapping, Sequence
+
+from sbaes.model.constants import SIZES
+
+ANGLES = frozenset({"roll", "pitch", "yaw"})
+SHOWN_BOXES = 12        # per region; every box is in safe_region.json
+
 
 def _fmt(v: float) -> str:
     return "n/a" if v is None or v != v else f"{v:.3f}"
 
 
-def report(doc: dict, history: dict[str, list], recall: dict[str, float]) -> str:
-    """``report.md``: weights, importance order, dims, boxes, validation, verdict."""
+def unit(parameter: str) -> str:
+    return "rad" if parameter in ANGLES else "m"
+
+
+def _interval(parameter: str, lo: float, hi: float) -> str:
+    return f"[{lo:.4f}, {hi:.4f}] {unit(parameter)}"
+
+
+def size_label(key: str, extents: Mapping[str, float]) -> str:
+    """``small (5 mm)`` for a size category, ``7.5 mm (held out)`` for a held-out size."""
+    if key in SIZES:
+        extent = extents.get(key)
+        return key if extent is None else f"{key} ({extent * 1000:g} mm)"
+    return f"{float(key) * 1000:g} mm (held out)"
+
+
+def _verdict(doc: dict) -> str:
+    failing = [name for name, v in doc["validation"].items() if not v.get("passed")]
+    if not failing:
+        return "**Validation: PASSED**"
+    advice = ("do not use the intersection as a precondition" if "all" in failing
+              else "the exported intersection itself passed")
+    return f"**Validation: FAILED** for {', '.join(failing)}; {advice}."
+
+
+def _limits(doc: dict) -> list[str]:
     params = doc["parameters"]
+    lines = ["## Limits of the releasing state", "",
+             "Each size is sampled uniformly in its own limits (metres, radians); the intersection "
+             "lives in the limits common to all sizes.", "",
+             "| size | " + " | ".join(params) + " |", "|---|" + "---|" * len(params)]
+    rows = [*doc["limits_by_size"].items(), ("common", doc["limits"])]
+    for size, per in rows:
+        lines.append(f"| {size} | " + " | ".join(f"[{per[p][0]:.4g}, {per[p][1]:.4g}]" for p in params) + " |")
+    return lines + [""]
+
+
+def _boxes(doc: dict) -> list[str]:
+    lines = ["## Boxes", "",
+             "Each region is a union of boxes over its dims (the parameters it constrains; the "
+             "others may take any value within the limits).", ""]
+    for name, region in doc["regions"].items():
+        boxes, dims = region["boxes"], region["dims"]
+        if not boxes:
+            lines += [f"- **{name}**: empty (no box)"]
+            continue
+        lines += [f"- **{name}** over ({', '.join(dims)}): {len(boxes)} "
+                  f"{'box' if len(boxes) == 1 else 'boxes'}"]
+        for i, box in enumerate(boxes[:SHOWN_BOXES]):
+            lines.append(f"  - box {i}: " + ", ".join(f"{d} in {_interval(d, *box[d])}" for d in dims))
+        if len(boxes) > SHOWN_BOXES:
+            lines.append(f"  - ... and {len(boxes) - SHOWN_BOXES} more (all in safe_region.json)")
+    return lines + [""]
+
+
+def report(doc: dict, history: dict[str, list], recall: dict[str, float], *, seed: int | None = None,
+           validation_seed: int | None = None, extents: Mapping[str, float] | None = None,
+           why: Sequence[str] = (), advice: str = "") -> str:
+    """``report.md``: settings and seeds, verdict (and why), limits, weights, FIND-HIST, boxes,
+    validation, recall.
+
+    ``extents`` maps each size category to the object's largest extent in metres; ``why``
+    and ``advice`` explain an empty or failing region (``sbaes.learn.advice``).
+    """
+    params = doc["parameters"]
+    extents = extents or {}
+    seeds = []
+    if seed is not None:
+        seeds.append(f"samples labelled with seed {seed}")
+    if validation_seed is not None:
+        seeds.append(f"validation draws with seed {validation_seed} (intersection: {validation_seed + 1})")
     lines = [f"# Safe region of {doc['experiment']}",
              "",
              f"Operator `{doc['operator']}({doc['object']}, {doc['target']})`, threshold "
              f"{doc['threshold']}, {'certified (Wilson 95% lower bound)' if doc['certified'] else 'plain success rate'}, "
-             f"grid `{doc['grid']}`.",
-             ""]
-    failing = [name for name, v in doc["validation"].items() if not v.get("passed")]
-    if not failing:
-        verdict = "**Validation: PASSED**"
-    else:
-        advice = ("do not use the intersection as a precondition" if "all" in failing
-                  else "the exported intersection itself passed")
-        verdict = f"**Validation: FAILED** for {', '.join(failing)}; {advice}."
-    lines += [verdict, ""]
+             f"grid `{doc['grid']}`."
+             + (f" Samples per size: {', '.join(f'{k} {v}' for k, v in doc['samples'].items())}; "
+                f"{'; '.join(seeds)}." if seeds else ""),
+             "",
+             _verdict(doc), ""]
+    if why:
+        lines += ["## Why, and what to do", ""] + [f"- {line}" for line in why]
+        lines += ([f"- {advice}"] if advice else []) + [""]
+    lines += _limits(doc)
     lines += ["## Weights (WEIGHT-INDEXES)", "",
               "| size | " + " | ".join(params) + " | importance order |",
               "|---|" + "---|" * (len(params) + 1)]
@@ -35,15 +109,21 @@ def report(doc: dict, history: dict[str, list], recall: dict[str, float]) -> str
         steps = "; ".join(f"({', '.join(d)}): {_fmt(f)}" for d, f in history.get(size, []))
         lines.append(f"| {size} | {steps or '-'} | ({', '.join(region['dims'])}) | "
                      f"{len(region['boxes'])} | {_fmt(doc['coverage'].get(size, float('nan')))} |")
+    lines.append("")
+    lines += _boxes(doc)
     lb = doc.get("largest_box")
     if lb:
-        lines += ["", "Largest single box inside the intersection (a conjunctive precondition): "
-                  + ", ".join(f"{d} in [{lo:.4f}, {hi:.4f}]" for d, (lo, hi) in lb.items())]
-    lines += ["", "## Validation on fresh releases inside the regions", "",
+        lines += ["Largest single box inside the intersection (a conjunctive precondition): "
+                  + ", ".join(f"{d} in {_interval(d, lo, hi)}" for d, (lo, hi) in lb.items()), ""]
+    lines += ["## Validation on fresh releases inside the regions", "",
+              "Sizes are the object's largest extent; the held-out sizes lie between the "
+              "categories and were never sampled for training.", "",
               "| region | size | n | success rate | Wilson 95% | passed |", "|---|---|---|---|---|---|"]
     for name, v in doc["validation"].items():
+        empty = not doc["regions"][name]["boxes"]
         for size, r in v.get("by_size", {}).items():
-            lines.append(f"| {name} | {size} | {r['n']} | {_fmt(r['success_rate'])} | "
+            rate = "n/a (region empty)" if empty else _fmt(r['success_rate'])
+            lines.append(f"| {name} | {size_label(size, extents)} | {r['n']} | {rate} | "
                          f"[{_fmt(r['wilson95'][0])}, {_fmt(r['wilson95'][1])}] | "
                          f"{'yes' if r['passed'] else 'NO'} |")
     if recall:

@@ -1,0 +1,98 @@
+"""Why a learned region is empty or fails its validation, and how many samples would help.
+
+The HyperGrid rule (``grid.default_bins``) gives ``b = floor((m / 50) ** (1 / n))``
+bins on each of ``n`` parameters for ``m`` samples per size, so ``b`` bins need
+``50 * b ** n`` samples. With two bins a cell spans half of a limit: it mixes
+safe and unsafe releases and rarely reaches the threshold.
+"""
+from __future__ import annotations
+
+from collections.abc import Mapping, Sequence
+from dataclasses import dataclass
+from typing import Any
+
+
+@dataclass(frozen=True, slots=True)
+class GridFacts:
+    """The HyperGrid one size was learned on."""
+
+    size: str
+    samples: int
+    dims: tuple[str, ...]        # the parameters the grid rule counts
+    bins: int                    # bins on each of them
+    per_bin: int                 # the rule's samples per cell
+    best_rate: float             # the highest trusted success rate FIND-HIST saw
+    min_count: int
+
+    @classmethod
+    def of(cls, size: str, learner: Any) -> GridFacts:
+        """From a fitted ``FindHist``."""
+        report = learner.weight_report_
+        relevant = report.order()[:report.nonzero()] if learner.grid == "relevant" else ()
+        dims = tuple(relevant) or tuple(learner.parameters if learner.grid == "paper"
+                                        else report.order()[:1])
+        return cls(size=size, samples=int(learner.n_samples_), dims=dims,
+                   bins=int(max(learner.grid_.bins_of(dims))), per_bin=int(learner.samples_per_bin),
+                   best_rate=float(learner.max_rate_), min_count=int(learner.min_count))
+
+    def samples_for(self, bins: int) -> int:
+        """Samples per size the rule needs for ``bins`` bins on each of ``dims``."""
+        return self.per_bin * bins ** len(self.dims)
+
+    def grid_text(self) -> str:
+        return (f"{self.samples:,} samples per size give {self.bins} bins on each of "
+                f"{', '.join(self.dims)} ({self.bins ** len(self.dims):,} cells of about "
+                f"{self.samples // self.bins ** len(self.dims):,} samples)")
+
+
+def _finer(facts: GridFacts) -> str:
+    return ", ".join(f"{facts.samples_for(b)} for {b} bins" for b in range(facts.bins + 1, facts.bins + 4))
+
+
+def explain(regions: Mapping[str, Any], validation: Mapping[str, Mapping], facts: Mapping[str, GridFacts],
+            threshold: float, sizes: Sequence[str]) -> list[str]:
+    """Sentences saying why each empty or failing region is so, and what to do; [] when all passed.
+
+    ``regions`` maps each size and ``all`` to its Region, ``validation`` to its pooled
+    validation entry, ``facts`` each size to its grid.
+    """
+    lines = []
+    for name in (*sizes, "all"):
+        region, verdict = regions[name], validation[name]
+        if verdict.get("passed"):
+            continue
+        if name != "all":
+            f = facts[name]
+            if region.is_empty():
+                best = (f"the best trusted cell succeeded {f.best_rate:.2f}" if f.best_rate > 0
+                        else f"no cell held the {f.min_count} samples needed to trust it")
+                why = (f"{name} is empty: no cell reached the threshold {threshold:g} "
+                       f"({best}); {f.grid_text()}")
+            else:
+                lo = verdict["wilson95"][0]
+                why = (f"{name} failed validation: Wilson 95% lower bound {lo:.3f} < {threshold:g} "
+                       f"on fresh releases; its cells are coarse: {f.grid_text()}")
+            lines.append(f"{why}. More samples per size give finer cells: {_finer(f)}.")
+        elif region.is_empty():
+            nonempty = [s for s in sizes if not regions[s].is_empty()]
+            if len(nonempty) == len(sizes):
+                lines.append("all (the intersection) is empty: the regions of the sizes do not "
+                             "overlap; more samples make each region finer and can make them meet.")
+            else:
+                empty = [s for s in sizes if regions[s].is_empty()]
+                lines.append(f"all (the intersection) is empty because {', '.join(empty)} "
+                             f"{'is' if len(empty) == 1 else 'are'} empty (see above).")
+        else:
+            lo = verdict["wilson95"][0]
+            lines.append(f"all (the intersection) failed validation: Wilson 95% lower bound {lo:.3f} "
+                         f"< {threshold:g}, also at the held-out sizes; more samples give finer cells.")
+    return lines
+
+
+def advice(facts: Mapping[str, GridFacts]) -> str:
+    """One sentence: the ``--samples`` to ask for next (the smallest giving every size one more bin)."""
+    need = max(f.samples_for(f.bins + 1) for f in facts.values())
+    more = max(f.samples_for(f.bins + 2) for f in facts.values())
+    return (f"What to do: label more releases per size, e.g. --samples {need} (one more bin on "
+            f"every relevant parameter) or --samples {more} (two more); a region worth a "
+            f"planner's trust usually wants tens of thousands.")
