@@ -86,7 +86,7 @@ class SafeRegionDocument:
     limits_by_size: Mapping[str, Mapping[str, Interval]] = field(default_factory=dict)
     weights: Mapping[str, float] = field(default_factory=dict)
     weights_by_size: Mapping[str, Mapping[str, float]] = field(default_factory=dict)
-    learning: Mapping[str, Any] = field(default_factory=dict)  # certified, grid, samples_per_bin, min_count
+    learning: Mapping[str, Any] = field(default_factory=dict)  # certified, grid, ...; strategy, adaptive
     recall: Mapping[str, float] = field(default_factory=dict)
     samples: Mapping[str, int] = field(default_factory=dict)
     validation: Mapping[str, Mapping[str, Any]] = field(default_factory=dict)
@@ -183,8 +183,8 @@ class SafeRegionDocument:
             if isinstance(n, bool) or not isinstance(n, int) or n < 0:
                 raise _fail(path, f"samples.{s}", "expected a count")
             samples[str(s)] = n
-        learning = {k: doc[k] for k in ("certified", "grid", "samples_per_bin", "min_count")
-                    if k in doc}
+        learning = {k: doc[k] for k in ("certified", "grid", "samples_per_bin", "min_count",
+                                        "strategy", "adaptive") if k in doc}
         recall = {str(s): (math.nan if r is None else _number(r, path, f"recall.{s}"))
                   for s, r in _mapping(doc.get("recall", {}), path, "recall").items()}
         return cls(

@@ -61,7 +61,12 @@ def explain(regions: Mapping[str, Any], validation: Mapping[str, Mapping], facts
         region, verdict = regions[name], validation[name]
         if verdict.get("passed"):
             continue
-        if name != "all":
+        if name != "all" and name not in facts:      # no HyperGrid (adaptive rounds)
+            state = "is empty" if region.is_empty() else "failed validation"
+            lines.append(f"{name} {state}: no cell was certified safe at the threshold "
+                         f"{threshold:g} with the releases labelled; a larger budget (--samples) "
+                         f"labels more releases in the open cells.")
+        elif name != "all":
             f = facts[name]
             if region.is_empty():
                 best = (f"the best trusted cell succeeded {f.best_rate:.2f}" if f.best_rate > 0
@@ -91,8 +96,11 @@ def explain(regions: Mapping[str, Any], validation: Mapping[str, Mapping], facts
 
 def advice(facts: Mapping[str, GridFacts]) -> str:
     """One sentence: the ``--samples`` to ask for next (the smallest giving every size one more bin)."""
+    if not facts:
+        return "What to do: label more releases (a larger --samples), or lower --threshold."
     need = max(f.samples_for(f.bins + 1) for f in facts.values())
     more = max(f.samples_for(f.bins + 2) for f in facts.values())
-    return (f"What to do: label more releases per size, e.g. --samples {need} (one more bin on "
-            f"every relevant parameter) or --samples {more} (two more); a region worth a "
-            f"planner's trust usually wants tens of thousands.")
+    return (f"What to do: label more releases per size: at least --samples {need} for one more "
+            f"bin on every relevant parameter, --samples {more} for two (more parameters may turn "
+            f"relevant with more samples, and each needs more); a region worth a planner's trust "
+            f"usually wants tens of thousands.")
