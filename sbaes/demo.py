@@ -21,13 +21,14 @@ def command() -> str:
 
 
 def run(argv: list[str] | None = None) -> int:
-    samples = (argv or [DEMO_SAMPLES])[0]
+    """``argv``: the samples per size, then further options of ``run`` (the tests pass fewer)."""
+    samples, *extra = argv or [DEMO_SAMPLES]
     for name in EXPERIMENTS:
         code = main(["describe", name])
         if code:
             return code
     print(f"\nThe whole pipeline on die_on_table, {samples} releases per size:")
-    code = main(["run", "die_on_table", "--samples", samples])
+    code = main(["run", "die_on_table", "--samples", samples, *extra])
     sbaes = command()
     print("\nResults: runs/die_on_table/ (safe_region.json, report.md, safe_region.lp, pddl/, "
           "figures/, samples/); descriptions: runs/<experiment>/description.lp")

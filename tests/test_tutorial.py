@@ -46,3 +46,6 @@ def test_tutorial_runs(project_copy, monkeypatch, capsys):
     doc = json.loads((run / "safe_region.json").read_text())
     assert doc["experiment"] == "marker_on_table" and doc["object"] == "marker"
     assert doc["samples"] == {"small": 400, "middle": 400, "large": 400}
+    if not doc["validation"]["all"]["passed"]:      # as the tutorial says: why, and what to do
+        report = (run / "report.md").read_text()
+        assert "400 samples per size give" in report and "--samples" in report
