@@ -27,7 +27,7 @@ from sbaes.sampling.rounds import adaptive_learners, strategy_of
 from sbaes.sampling.store import SampleStore
 from sbaes.sim.engine import EngineSettings
 from sbaes.stages.describe import ensure_description
-from sbaes.stages.label import label_config
+from sbaes.stages.label import check_store, label_config
 from sbaes.stages.limits import limits_step, postcondition
 from sbaes.stages.report import report
 from sbaes.sim.scene_spec import scene_block
@@ -97,6 +97,7 @@ def learn_step(setup: Setup, run_dir: Path, options: LearnOptions = LearnOptions
     description = ensure_description(setup, run_dir)
     limits = limits_step(setup, run_dir)
     post = postcondition(setup, description)
+    check_store(store, setup, post, limits, engine)
     counts = store.counts()
     for size in SIZES:
         if not counts.get(size):
@@ -158,7 +159,8 @@ def learn_step(setup: Setup, run_dir: Path, options: LearnOptions = LearnOptions
     why = tuple(explain(regions, validation, facts, options.threshold, SIZES))
     hint = advice(facts) if why else ""
     path = document.write(run_dir / "safe_region.json")
-    text = report(document.to_json(), history, recall, seed=store.seed,
+    pieces = {name: len(r.components()) for name, r in regions.items()}
+    text = report(document.to_json(), history, recall, pieces, seed=store.seed,
                   validation_seed=options.seed, why=why, advice=hint,
                   extents={s: geometries[s].largest_extent for s in SIZES})
     report_path = write_text(run_dir / "report.md", text)

@@ -68,13 +68,15 @@ def _boxes(doc: dict) -> list[str]:
     return lines + [""]
 
 
-def report(doc: dict, history: dict[str, list], recall: dict[str, float], *, seed: int | None = None,
+def report(doc: dict, history: dict[str, list], recall: dict[str, float],
+           pieces: dict[str, int] | None = None, *, seed: int | None = None,
            validation_seed: int | None = None, extents: Mapping[str, float] | None = None,
            why: Sequence[str] = (), advice: str = "") -> str:
     """``report.md``: settings and seeds, verdict (and why), limits, weights, FIND-HIST, boxes,
     validation, recall.
 
-    ``extents`` maps each size category to the object's largest extent in metres; ``why``
+    ``pieces`` counts each region's connected pieces; ``extents`` maps each size category
+    to the object's largest extent in metres; ``why``
     and ``advice`` explain an empty or failing region (``sbaes.learn.advice``).
     """
     params = doc["parameters"]
@@ -124,6 +126,9 @@ def report(doc: dict, history: dict[str, list], recall: dict[str, float], *, see
         steps = "; ".join(f"({', '.join(d)}): {_fmt(f)}" for d, f in history.get(size, []))
         lines.append(f"| {size} | {steps or '-'} | ({', '.join(region['dims'])}) | "
                      f"{len(region['boxes'])} | {_fmt(doc['coverage'].get(size, float('nan')))} |")
+    if pieces:
+        lines += ["", "Connected pieces (boxes that overlap or share a face form one piece): "
+                  + ", ".join(f"{name} {n}" for name, n in pieces.items())]
     lines.append("")
     lines += _boxes(doc)
     lb = doc.get("largest_box")
