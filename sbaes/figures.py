@@ -22,6 +22,7 @@ import matplotlib.pyplot as plt  # noqa: E402
 import numpy as np  # noqa: E402
 from matplotlib.lines import Line2D  # noqa: E402
 from matplotlib.patches import Patch, Rectangle  # noqa: E402
+from matplotlib.ticker import MaxNLocator  # noqa: E402
 
 from sbaes.errors import InputError  # noqa: E402
 from sbaes.io.safe_region import SafeRegionDocument, load_safe_region  # noqa: E402
@@ -227,7 +228,9 @@ def _panel(ax, setup: Setup, region: Region, h: str, v: str, fixed: Mapping[str,
         ax.set_aspect("equal")
     ax.set_xlabel(f"{h} ({_unit(h)})")
     ax.set_ylabel(f"{v} ({_unit(v)})")
-    free = [p for p in PARAMETERS if p not in region.dims and p not in fixed]
+    ax.xaxis.set_major_locator(MaxNLocator(5))
+    ax.yaxis.set_major_locator(MaxNLocator(6))
+    free = [p for p in PARAMETERS if p not in region.dims]     # a slice only draws them fixed
     if region.is_empty():
         ax.text(0.5, 0.5, "empty", transform=ax.transAxes, ha="center", va="center",
                 fontsize=20, color="#555555")

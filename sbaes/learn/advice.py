@@ -40,7 +40,7 @@ class GridFacts:
         return self.per_bin * bins ** len(self.dims)
 
     def grid_text(self) -> str:
-        return (f"{self.samples:,} samples per size give {self.bins} bins on each of "
+        return (f"{self.samples} samples per size give {self.bins} bins on each of "
                 f"{', '.join(self.dims)} ({self.bins ** len(self.dims):,} cells of about "
                 f"{self.samples // self.bins ** len(self.dims):,} samples)")
 
