@@ -17,6 +17,7 @@ from pathlib import Path
 from typing import Any
 
 from sbaes.errors import InputError, SbaesValueError
+from sbaes.io.fields import identifier_problem
 from sbaes.io.files import write_json
 from sbaes.model.constants import PARAMETERS, REGION_NAMES
 from sbaes.model.region import Region
@@ -60,6 +61,10 @@ def _limits(value: Any, parameters: tuple[str, ...], path: Path | None,
 
 def _weights(value: Any, path: Path | None, key: str) -> dict[str, float]:
     raw = _mapping(value, path, key)
+    unknown = sorted(set(map(str, raw)) - set(PARAMETERS))
+    if unknown:
+        raise _fail(path, f"{key}.{unknown[0]}", f"unknown parameter; expected some of "
+                                                 f"{', '.join(PARAMETERS)}")
     return {str(p): _number(w, path, f"{key}.{p}") for p, w in raw.items()}
 
 
@@ -147,8 +152,10 @@ class SafeRegionDocument:
         names = {}
         for key in ("experiment", "operator", "object", "target"):
             value = doc.get(key, "")
-            if not isinstance(value, str):
-                raise _fail(path, key, f"expected a name, got {type(value).__name__}")
+            # These names are written into ASP and PDDL files: one grammar, no escapes.
+            problem = identifier_problem(value) if value != "" or key == "experiment" else None
+            if problem:
+                raise _fail(path, key, problem)
             names[key] = value
         parameters = doc["parameters"]
         if (not isinstance(parameters, list) or sorted(parameters) != sorted(PARAMETERS)):

@@ -15,7 +15,7 @@ from clingo import Function, Number, Symbol
 
 from sbaes.io.files import write_text
 from sbaes.logic import PROGRAMS
-from sbaes.planning.model import SafeRelease
+from sbaes.planning.model import SafeRelease, comment_text
 from sbaes.units import to_fact
 
 RULES = PROGRAMS / "safe_release.lp"
@@ -78,7 +78,7 @@ def region_box_facts(release: SafeRelease, name: str, index: int) -> list[Symbol
 def _write(out: TextIO, releases: Iterable[SafeRelease]) -> None:
     for release in releases:
         for line in release.header():
-            out.write(f"% {line}\n")
+            out.write(f"% {comment_text(line)}\n")
         out.write(f"% Units: mm and mrad. Include {RULES.relative_to(RULES.parents[3])} for "
                   "safe_release/8.\n")
         for fact in facts(release):

@@ -22,6 +22,15 @@ from sbaes.model.operator import Operator
 from sbaes.model.region import Box, Region
 from sbaes.units import SCALE, from_fact
 
+_UNPRINTABLE = re.compile(r"[^\x20-\x7e]")
+
+
+def comment_text(text: str, limit: int = 240) -> str:
+    """``text`` safe inside a one-line ASP or PDDL comment: printable ASCII only (a newline
+    would end the comment and let the rest be read as facts), at most ``limit`` characters."""
+    text = _UNPRINTABLE.sub("?", str(text))
+    return text if len(text) <= limit else text[:limit - 3] + "..."
+
 # Float noise tolerated when snapping an edge to the integer grid (in mm / mrad):
 # 0.19999999999999996 m is the 200 mm edge, not 199 mm.
 _SNAP = 1e-6
@@ -211,6 +220,9 @@ class SafeRelease:
         return self.operator.parameters[1][1]
 
     def header(self) -> list[str]:
+        return [comment_text(line) for line in self._header()]
+
+    def _header(self) -> list[str]:
         """Lines every exported file starts with (as comments): provenance and status."""
         lines = [f"sbaes export of {self.experiment}: {self.operator.name}({self.object}, "
                  f"{self.target}), threshold {self.threshold:g}",

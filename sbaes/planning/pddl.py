@@ -25,7 +25,7 @@ from typing import TextIO, Union
 from sbaes.errors import SbaesValueError
 from sbaes.io.files import write_text
 from sbaes.model.operator import Literal
-from sbaes.planning.model import QuantisedRegion, SafeRelease
+from sbaes.planning.model import QuantisedRegion, SafeRelease, comment_text
 from sbaes.units import SCALE, from_fact, to_fact
 
 Sexp = Union[str, tuple["Sexp", ...]]
@@ -132,7 +132,7 @@ class PDDLWriter:
     def _write_domain(self, out: TextIO) -> None:
         d = self._need(self.domain, "domain")
         for line in d.comments:
-            out.write(f"; {line}\n")
+            out.write(f"; {comment_text(line)}\n")
         out.write(f"(define (domain {d.name})\n")
         out.write(f"  (:requirements {' '.join(d.requirements)})\n")
         if d.types:
@@ -153,7 +153,7 @@ class PDDLWriter:
         for a in d.actions:
             out.write("\n")
             if a.comment:
-                out.write(f"  ; {a.comment}\n")
+                out.write(f"  ; {comment_text(a.comment)}\n")
             out.write(f"  (:action {a.name}\n")
             out.write(f"    :parameters ({_typed(a.parameters)})\n")
             out.write(f"    :precondition {_conj(a.precondition, '    ')}\n")
@@ -163,7 +163,7 @@ class PDDLWriter:
     def _write_problem(self, out: TextIO) -> None:
         p = self._need(self.problem, "problem")
         for line in p.comments:
-            out.write(f"; {line}\n")
+            out.write(f"; {comment_text(line)}\n")
         out.write(f"(define (problem {p.name})\n  (:domain {p.domain})\n")
         out.write("  (:objects\n")
         for name, type_ in p.objects:
