@@ -25,7 +25,8 @@ Per case ``diagnose`` runs as the CLI runs it (default jittered trials).  Then:
   region's threshold over fresh jittered trials (``--check-trials``, another
   seed than the diagnosis used);
 - ``seconds_per_diagnosis``: wall time of ``diagnose`` per case, the workers
-  sharing the machine's cores.
+  sharing the machine's cores (without ``--json``, stderr also gives the CPU
+  time, which a machine shared with other work does not inflate).
 
 ``--json`` prints only ``{"n", "cause_named", "repair_succeeds",
 "seconds_per_diagnosis"}``.  RUN DIR holds one run directory per experiment
@@ -156,9 +157,9 @@ def run_job(job: Job) -> list[dict]:
     for k, (params, cause) in enumerate(cases):
         # diagnose takes what a robot reports: the world pose (the region speaks the frame's)
         release = Release(*frame.to_world(np.array([params.as_tuple()]), geometry)[0])
-        t0 = time.perf_counter()
+        t0, c0 = time.perf_counter(), time.process_time()
         d = diagnose(setup, release, size, run_dir, region_name=region_name, seed=job.seed + k)
-        seconds = time.perf_counter() - t0
+        seconds, cpu = time.perf_counter() - t0, time.process_time() - c0
         named = d.region.violations[0].parameter if d.region and d.region.violations else None
         cause_ok = False
         if named is not None:
@@ -173,7 +174,7 @@ def run_job(job: Job) -> list[dict]:
             repair_ok = check.rate >= threshold
         records.append({"experiment": job.experiment, "cause": cause, "named": named,
                         "cause_named": cause_ok, "repair_succeeds": repair_ok,
-                        "seconds": seconds, "release": release.as_dict(),
+                        "seconds": seconds, "cpu_seconds": cpu, "release": release.as_dict(),
                         "suggestion": None if s is None else s.release.as_dict()})
     return records
 
@@ -189,8 +190,13 @@ def main() -> int:
     parser.add_argument("--json", action="store_true")
     parser.add_argument("--experiments", nargs="+", choices=list(KINDS), default=list(KINDS),
                         help="only these kinds of case (default: all four)")
-    parser.add_argument("--dump", help="write every case's record (JSON) to this file")
+    parser.add_argument("--dump", help="write every case's record to this file (JSON lines)")
+    parser.add_argument("--summarize", metavar="DUMP",
+                        help="print the figures of the cases a --dump file holds, and stop")
     args = parser.parse_args()
+    if args.summarize:
+        lines = Path(args.summarize).read_text(encoding="utf-8").splitlines()
+        return _report([json.loads(line) for line in lines if line.strip()], args.json)
     if args.n < len(args.experiments):
         parser.error(f"--n must be >= {len(args.experiments)}")
     dirs = {name: Path(args.runs) / name for name in args.experiments}
@@ -207,26 +213,42 @@ def main() -> int:
     per = [args.n // len(dirs) + (i < args.n % len(dirs)) for i in range(len(dirs))]
     jobs, index = [], 0
     for (name, d), count in zip(dirs.items(), per):
-        for start in range(0, count, 25):
-            jobs.append(Job(name, str(d), min(25, count - start), args.seed, index, args.check_trials))
+        for start in range(0, count, 5):
+            jobs.append(Job(name, str(d), min(5, count - start), args.seed, index, args.check_trials))
             index += 1
+    # Interleaved, so that a run stopped early has measured every kind.
+    first = {}
+    for j in jobs:
+        first.setdefault(j.experiment, j.index)
+    jobs.sort(key=lambda j: (j.index - first[j.experiment], list(dirs).index(j.experiment)))
     from sbaes.sampling.executors import make_executor
     records = []
+    dump = open(args.dump, "w", encoding="utf-8") if args.dump else None
     try:
         with make_executor("local", args.workers) as pool:
             for _, out in pool.map_unordered(run_job, jobs):
                 records += out
+                if dump:                      # one line per case, as they come
+                    dump.writelines(json.dumps(r) + "\n" for r in out)
+                    dump.flush()
     except InputError as exc:
         print(f"error: {exc}", file=sys.stderr)
         return 2
-    if args.dump:
-        Path(args.dump).write_text(json.dumps(records, indent=1) + "\n", encoding="utf-8")
+    if dump:
+        dump.close()
+    return _report(records, args.json)
+
+
+def _report(records: list[dict], as_json: bool) -> int:
     n = len(records)
+    if not n:
+        print("error: no cases", file=sys.stderr)
+        return 2
     result = {"n": n,
               "cause_named": sum(r["cause_named"] for r in records) / n,
               "repair_succeeds": sum(r["repair_succeeds"] for r in records) / n,
               "seconds_per_diagnosis": sum(r["seconds"] for r in records) / n}
-    if not args.json:
+    if not as_json:
         by = {}
         for r in records:
             e = by.setdefault(r["experiment"], {"n": 0, "cause_named": 0, "repair_succeeds": 0,
@@ -236,6 +258,9 @@ def main() -> int:
             e["repair_succeeds"] += r["repair_succeeds"]
             e["named_is_injected"] += r["named"] == r["cause"]
         print(json.dumps(by, indent=2), file=sys.stderr)
+        print(f"cpu seconds per diagnosis: {sum(r['cpu_seconds'] for r in records) / n:.3f} "
+              f"(wall {result['seconds_per_diagnosis']:.3f} on a machine shared with other work)",
+              file=sys.stderr)
     print(json.dumps(result, indent=2))
     return 0
 
