@@ -20,6 +20,9 @@ from clingo import ast
 from sbaes.errors import InputError, LogicError
 
 
+MAX_PROGRAM_BYTES = 16 << 20  # description.lp is a few lines; the largest program a few kB
+
+
 @lru_cache(maxsize=64)
 def _checked(path: str, mtime: float) -> str:
     """Parse ``path`` once per modification time and refuse scripts."""
@@ -31,11 +34,12 @@ def _checked(path: str, mtime: float) -> str:
             problems.append(InputError("logic files may not run scripts (#script)",
                                        path=path, line=loc.line, column=loc.column))
 
-    with open(path, encoding="utf-8") as fh:
-        for number, line in enumerate(fh, 1):
-            if line.lstrip().startswith("#include"):
-                raise InputError("logic files may not #include others; list the file instead",
-                                 path=path, line=number, column=line.index("#") + 1)
+    from sbaes.io.yamlfile import read_text
+    text = read_text(Path(path), "logic file", max_bytes=MAX_PROGRAM_BYTES)
+    for number, line in enumerate(text.splitlines(), 1):
+        if line.lstrip().startswith("#include"):
+            raise InputError("logic files may not #include others; list the file instead",
+                             path=path, line=number, column=line.index("#") + 1)
     messages: list[str] = []
     try:
         ast.parse_files([path], visit, logger=lambda code, msg: messages.append(msg))

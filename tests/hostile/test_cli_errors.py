@@ -108,3 +108,11 @@ def test_no_traceback_from_a_subprocess(tmp_path):
                            str(tmp_path / "f" / "x")], capture_output=True, text=True, timeout=60)
     assert proc.returncode == 2 and "Traceback" not in proc.stderr
     assert len(proc.stderr.strip().splitlines()) == 1
+
+
+@pytest.mark.parametrize("data, message", [(b"\x00\xff\xfe", "binary"),
+                                           (b"end(\xff).", "not UTF-8 text")])
+def test_a_binary_description_in_the_run_is_refused(capsys, tmp_path, data, message):
+    (tmp_path / "description.lp").write_bytes(data)
+    code, _, err = _run(capsys, "limits", "die_on_table", "--run", str(tmp_path))
+    assert code == 2 and err.count("\n") == 1 and message in err and "description.lp" in err
