@@ -111,22 +111,27 @@ def test_the_coupled_synthetic_task_needs_the_height_too():
     assert inside.any() and truth[inside].mean() >= 0.97
 
 
-def test_the_confirmation_round_keeps_false_certificates_rare():
-    # Everywhere below the threshold: p = 0.87 on one half, 0.2 on the other. In-round
-    # decisions at 95 % on many cells certify some; the confirmation must drop them.
+def test_the_confirmation_round_drops_boxes_the_rounds_were_wrong_about():
+    # The rounds see a success rate of 0.99 on the left half; fresh releases in the
+    # confirmation round see the truth. Boxes below the threshold must be dropped (the
+    # family-wise error is 5 %), boxes well above it kept.
     limits = SyntheticTask().limits
 
-    def label(X, rng):
-        p = np.where(X[:, 0] < 0, 0.87, 0.2)
-        return np.where(rng.random(len(X)) < p, 1, -1)
+    def labeller(refinement, truth):
+        def label(X, rng):
+            p = np.where(X[:, 0] < 0, truth if refinement.phase == "confirm" else 0.99, 0.05)
+            return np.where(rng.random(len(X)) < p, 1, -1)
+        return label
 
-    kept = certified = 0
-    for seed in range(20):
-        refinement = drive(Refinement(limits, 3000), label, seed=seed)
-        certified += bool(refinement.boxes)
-        kept += not refinement.region().is_empty()
-    assert certified >= 3        # the in-round decisions alone would be wrong this often
-    assert kept <= 2             # family-wise 5 %: expected at most 1 of 20
+    kept = {}
+    for truth in (0.85, 0.97):
+        kept[truth] = 0
+        for seed in range(20):
+            refinement = Refinement(limits, 3000)
+            drive(refinement, labeller(refinement, truth), seed=seed)
+            assert refinement.boxes                    # the rounds certified something
+            kept[truth] += not refinement.region().is_empty()
+    assert kept[0.85] <= 2 and kept[0.97] >= 18
 
 
 def test_clopper_pearson_and_the_bonferroni_floor():
@@ -134,7 +139,7 @@ def test_clopper_pearson_and_the_bonferroni_floor():
     assert clopper_pearson_lower(0, 50, 0.05) == 0.0
     counts = confirmation_plan([4.0, 1.0, 1.0], 600, OPTIONS)
     floor = math.ceil(3 * math.log(0.05 / 3) / math.log(0.9))
-    assert min(counts) >= floor and sum(counts) <= 600 and counts[0] > counts[1]
+    assert min(counts) >= floor and sum(counts) <= 600 and counts == [200, 200, 200]
     # Too small a budget: the smallest boxes are left out, the correction counts only the rest.
     assert confirmation_plan([4.0, 1.0, 0.5], 250, OPTIONS)[2] == 0
     assert confirmation_plan([4.0, 1.0, 0.5], 150, OPTIONS) == [150, 0, 0]

@@ -6,21 +6,22 @@ states, labelling them and keeping them in the store is ``sbaes/sampling/rounds.
 
 1. An initial uniform round over the limits; WEIGHT-INDEXES on it decides which
    parameters the partition splits (those with a non-zero weight).
-2. The cells: a binary partition of those parameters, rebuilt from all labels so far.
+2. The cells: a binary partition of those parameters, extended from all labels so far.
    A cell with enough releases is *safe* when the Wilson lower bound of its success rate
-   reaches the threshold and none of its slices (``bins`` per parameter) is shown to fall
-   below it, *unsafe* when its upper bound is below ``unsafe_share`` times the threshold
-   (then not even that share of it can be safe; a cell too narrow to split: below the
-   threshold), *open* otherwise. An
-   open cell is split along its most informative parameter (the largest reduction of
-   the binomial entropy, over cuts at ``k / splits`` of its width) when both parts keep
-   ``min_samples``; otherwise it is resampled. Cells narrower than ``min_width`` are not split; one that stays open after
+   reaches the threshold and none of its slices is shown to fall below it; *unsafe* when
+   its upper bound is below the threshold and no cut shows a better part (or it is too
+   narrow to cut), or below ``unsafe_share`` times the threshold; *open* otherwise. An
+   open cell is cut along its most informative parameter (the largest drop of the
+   binomial entropy over cuts at ``k / splits`` of its width) when that cut has the
+   evidence ``split_evidence`` (likelihood-ratio G); otherwise it gets fresh releases.
+   Cells narrower than ``min_width`` are not cut; one that stays open after
    ``max_cell_samples`` is *exhausted* and left out.
-3. Refinement rounds give ``cell_samples`` fresh releases to each open cell, largest
-   first, until the refinement budget is spent or no open cell remains.
-4. The safe cells merge into boxes; a confirmation round of fresh releases tests each
-   box (one-sided Clopper-Pearson at ``1 - confidence`` shared by Bonferroni over the
-   boxes tested). Only boxes that pass form the region.
+3. Refinement rounds give ``cell_samples`` fresh releases to each open cell, most
+   promising first, until the refinement budget is spent or no open cell remains.
+4. The safe cells merge into boxes; a confirmation round of fresh releases (the rest of
+   the budget, at least ``confirm_fraction`` of it) tests each box: one-sided
+   Clopper-Pearson at ``1 - confidence``, shared by Bonferroni over the boxes tested.
+   Only boxes that pass form the region.
 
 What this guarantees (docs/learning.md): with probability at least ``confidence`` every
 box of the region has a success probability, averaged uniformly over the box (and over
@@ -62,6 +63,8 @@ class AdaptiveOptions:
     bins: int = 8                     # slices per parameter of the homogeneity check
     slice_z: float = 1.0              # Wilson bound of a slice: a weak hint of failure suffices to split
     unsafe_share: float = 0.25        # a splittable cell is unsafe if even this share of it cannot be safe
+    split_evidence: float = 9.0       # likelihood-ratio G a cut needs; a cell without one is resampled
+    unsafe_margin: float = 0.1        # an uncut cell this far below the threshold is given up
     z: float = 1.96                   # Wilson bound of the in-round decisions
 
     def __post_init__(self) -> None:
@@ -70,7 +73,7 @@ class AdaptiveOptions:
                 raise SbaesValueError(f"The adaptive option '{name}' must be {what}. "
                                       f"Got {getattr(self, name)!r} instead.")
         for name in ("threshold", "confidence", "initial_fraction", "round_fraction",
-                     "confirm_fraction", "min_width", "unsafe_share"):
+                     "confirm_fraction", "min_width", "unsafe_share", "unsafe_margin"):
             v = getattr(self, name)
             check(name, isinstance(v, (int, float)) and 0 < v < 1, "a number in (0, 1)")
         check("initial_fraction", self.initial_fraction + self.confirm_fraction < 1,
@@ -78,7 +81,7 @@ class AdaptiveOptions:
         for name in ("min_samples", "cell_samples", "max_cell_samples", "bins", "splits"):
             v = getattr(self, name)
             check(name, isinstance(v, int) and not isinstance(v, bool) and v >= 1, "an int >= 1")
-        for name in ("z", "slice_z"):
+        for name in ("z", "slice_z", "split_evidence"):
             check(name, isinstance(getattr(self, name), (int, float)) and getattr(self, name) > 0,
                   "a positive number")
 
@@ -162,18 +165,23 @@ def partition(U: np.ndarray, positive: np.ndarray, options: AdaptiveOptions,
         else:
             n = len(idx)
             s = int(positive[idx].sum())
+            split, evidence = _best_split(U[idx], positive[idx], lo, hi, options)
+            informative = split is not None and evidence >= options.split_evidence
+            narrow = not _splittable(lo, hi, options)
             status = OPEN
             if n >= options.min_samples:
                 wlo, whi = wilson(s, n, options.z)
-                slices = _slice_upper(U[idx], positive[idx], lo, hi, options)
-                narrow = not _splittable(lo, hi, options)
-                if whi < (t if narrow else options.unsafe_share * t):
+                # Below the threshold and no sign of a better part (or no room to find one).
+                # A large mixed cell (failing along two opposite faces) may show no single
+                # good cut yet: only a clearly low or well-sampled one is given up.
+                hopeless = narrow or (split is not None and not informative and (
+                    whi < t - options.unsafe_margin or n >= options.max_cell_samples))
+                if whi < options.unsafe_share * t or (whi < t and hopeless):
                     status = UNSAFE
-                elif wlo >= t and not np.any(slices < t):
+                elif wlo >= t and not np.any(_slice_upper(U[idx], positive[idx], lo, hi, options) < t):
                     status = SAFE
-            split = _best_split(U[idx], positive[idx], lo, hi, options) if status == OPEN else None
-            if split is None:
-                if status == OPEN and not _splittable(lo, hi, options) and n >= options.max_cell_samples:
+            if status != OPEN or not informative:
+                if status == OPEN and n >= options.max_cell_samples:
                     status = EXHAUSTED
                 leaves.append(Cell(path, tuple(lo.tolist()), tuple(hi.tolist()), n, s, status))
                 continue
@@ -189,8 +197,9 @@ def partition(U: np.ndarray, positive: np.ndarray, options: AdaptiveOptions,
 
 
 def _best_split(U: np.ndarray, positive: np.ndarray, lo: np.ndarray, hi: np.ndarray,
-                options: AdaptiveOptions) -> tuple[tuple[int, int], np.ndarray] | None:
-    """The most informative split of an open cell, or None (too narrow or too few releases).
+                options: AdaptiveOptions) -> tuple[tuple[tuple[int, int], np.ndarray] | None, float]:
+    """The most informative split of a cell and its evidence, or (None, 0) (too narrow or
+    too few releases).
 
     Candidates: every parameter at ``k / splits`` of the cell's width (``k = 1 ..
     splits - 1``), both parts at least ``min_width`` wide and holding ``min_samples``.
@@ -200,7 +209,7 @@ def _best_split(U: np.ndarray, positive: np.ndarray, lo: np.ndarray, hi: np.ndar
     """
     n = len(U)
     if n < 2 * options.min_samples:
-        return None
+        return None, 0.0
     m = options.splits
     s = int(positive.sum())
     whole = float(_entropy(np.array(s), np.array(n)))
@@ -221,10 +230,10 @@ def _best_split(U: np.ndarray, positive: np.ndarray, lo: np.ndarray, hi: np.ndar
             if best_score is None or score > best_score:
                 best, best_score = (d, int(k)), score
     if best is None:
-        return None
+        return None, 0.0
     d, k = best
     left = U[:, d] < lo[d] + (hi[d] - lo[d]) * k / m
-    return best, left
+    return (best, left), 2 * best_score[0]   # the likelihood-ratio statistic G
 
 
 def _splittable(lo: np.ndarray, hi: np.ndarray, options: AdaptiveOptions) -> bool:
@@ -237,8 +246,8 @@ def _slice_upper(U: np.ndarray, positive: np.ndarray, lo: np.ndarray, hi: np.nda
                  options: AdaptiveOptions) -> np.ndarray:
     """Wilson upper bounds of the slices of a cell (empty ones: 1).
 
-    The slices: ``bins`` per parameter, and per parameter the two strips ``min_width``
-    wide along the cell's faces. A cell is safe only if no slice is shown below the
+    The slices: ``bins`` per parameter, and per parameter the two strips twice
+    ``min_width`` wide along the cell's faces. A cell is safe only if no slice is shown below the
     threshold, so a failing strip averaged with a safe bulk (the table's edge inside a
     cell, or just beyond a cut that overshoots it) is split, not certified.
     """
@@ -250,8 +259,9 @@ def _slice_upper(U: np.ndarray, positive: np.ndarray, lo: np.ndarray, hi: np.nda
         n = np.bincount(j, minlength=b)
         s = np.bincount(j, weights=positive.astype(np.float64), minlength=b)
         out.append(wilson(s, n, options.slice_z)[1])
-        if width > 2 * options.min_width:
-            for strip in (U[:, d] < lo[d] + options.min_width, U[:, d] > hi[d] - options.min_width):
+        face = 2 * options.min_width
+        if width > 2 * face:
+            for strip in (U[:, d] < lo[d] + face, U[:, d] > hi[d] - face):
                 out.append(np.atleast_1d(wilson(int(positive[strip].sum()), int(strip.sum()),
                                                 options.slice_z)[1]))
     return np.concatenate(out) if out else np.ones(0)
@@ -311,12 +321,12 @@ def clopper_pearson_lower(successes: int, n: int, alpha: float) -> float:
 
 
 def confirmation_plan(volumes: Sequence[float], budget: int, options: AdaptiveOptions) -> list[int]:
-    """Releases per box (0: not tested, dropped), by volume share above a floor.
+    """Releases per box (0: not tested, dropped): the budget in equal shares.
 
-    The floor is three times the releases at which a box with no failure at all would
-    just pass at the Bonferroni level, so a box that is truly safe with some margin can
-    pass; when the budget cannot give every box its floor the smallest boxes are left out
-    (and no longer count in the correction).
+    Every tested box gets at least three times the releases at which a box with no
+    failure at all would just pass at the Bonferroni level, so a box that is truly safe
+    with some margin can pass; when the budget cannot give every box that floor the
+    smallest boxes are left out (and no longer count in the correction).
     """
     order = sorted(range(len(volumes)), key=lambda i: (-volumes[i], i))
     tested = len(order)
@@ -329,11 +339,10 @@ def confirmation_plan(volumes: Sequence[float], budget: int, options: AdaptiveOp
     counts = [0] * len(volumes)
     if not tested:
         return counts
-    chosen = order[:tested]
-    total = sum(volumes[i] for i in chosen)
-    spare = budget - floor * tested
-    for i in chosen:
-        counts[i] = floor + int(spare * volumes[i] / total)
+    # Equal shares: a large box deep inside passes with few releases, the small ones
+    # along the boundary are the close calls.
+    for i in order[:tested]:
+        counts[i] = budget // tested
     return counts
 
 
@@ -391,7 +400,9 @@ class Refinement:
             lo, hi = self.limits[p]
             if p in self.dims:
                 j = self.dims.index(p)
-                lo, hi = lo + (hi - lo) * cell_lo[j], lo + (hi - lo) * cell_hi[j]
+                # Rounded so that a cut at a round number (the table's edge) is that number.
+                lo, hi = (round(lo + (hi - lo) * cell_lo[j], 12),
+                          round(lo + (hi - lo) * cell_hi[j], 12))
             out.append((p, float(lo), float(hi)))
         return tuple(out)
 
@@ -466,7 +477,7 @@ class Refinement:
         self.boxes = merge_boxes([self._cell_box(c) for c in safe], self.dims)
 
     def _plan_confirmation(self) -> None:
-        budget = min(self.budget - self.used, max(self.confirm_budget, 0))
+        budget = self.budget - self.used   # at least the confirmation's share; all if refinement ended early
         volumes = [b.volume() for b in self.boxes]
         counts = confirmation_plan(volumes, budget, self.options)
         self._tested = [i for i, n in enumerate(counts) if n > 0]

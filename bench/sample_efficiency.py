@@ -1,0 +1,241 @@
+"""Recall and validated success against the number of simulations: uniform + FIND-HIST vs adaptive.
+
+    python bench/sample_efficiency.py [--experiments die_on_table,...] [--uniform 6000,20000]
+        [--adaptive 1500,3000,6000,20000] [--test 20000] [--reference 60000]
+        [--validation 1000] [--workers 2] [--cache DIR] [--figure PATH] [--json]
+
+Per experiment and strategy, for each budget (simulations per size), a run is
+labelled (``sbaes label``'s ``label_step``) and learnt (``learn_step``: the
+regions, their intersection and the validation on fresh releases inside them).
+It is then scored on data it has never seen:
+
+- **recall**: the share of the successful releases of a fresh uniform test set (``--test``
+  per size, labelled once) that the intersection contains, per size;
+- **validated success**: the Wilson 95 % lower bound of fresh releases simulated inside
+  the intersection at the three sizes and the two held-out sizes (``--validation`` per
+  size), and whether every size passed;
+- **oracle**: the share of the test set's successes whose *local* success probability is
+  at least the threshold. The local probability of a test release is the success rate of
+  its ``--neighbours`` (100) nearest releases of a dense uniform reference (``--reference``
+  per size, labelled once). Distances are in the parameters WEIGHT-INDEXES finds relevant
+  on the reference, each scaled to its range. Smoothing over the neighbours blurs a sharp
+  boundary, so near it the oracle errs on both sides; the radius it smooths over is printed.
+  ``--reference 0`` uses the test set itself (each release left out of its own neighbours).
+
+Every labelled run is cached under ``--cache`` (default ``bench/.cache/sample_efficiency``)
+and resumed, so a rerun only computes what is missing. ``--json`` prints only JSON.
+"""
+from __future__ import annotations
+
+import argparse
+import contextlib
+import json
+import sys
+import time
+from pathlib import Path
+
+import numpy as np
+from scipy.spatial import cKDTree
+
+from sbaes.io.experiments import load_setup
+from sbaes.learn.validation import wilson
+from sbaes.learn.weights import weight_indexes
+from sbaes.model.experiment import PARAMETERS
+from sbaes.model.constants import SIZES as SIZE_CATEGORIES
+from sbaes.stages import LearnOptions, label_step, learn_step
+from sbaes.sampling.store import SampleStore
+
+THRESHOLD = 0.9
+TEST_SEED, REFERENCE_SEED = 1_000_001, 1_000_002
+
+
+def _ints(text: str) -> list[int]:
+    return [int(v) for v in text.split(",") if v.strip()]
+
+
+def _load(run_dir: Path, size: str) -> tuple[np.ndarray, np.ndarray]:
+    table = SampleStore(run_dir).read(size, list(PARAMETERS) + ["label"])
+    X = np.column_stack([table.column(p).to_numpy() for p in PARAMETERS])
+    return X, table.column("label").to_numpy() == 1
+
+
+def _uniform(setup, run_dir: Path, n: int, seed: int, workers: int) -> float:
+    start = time.perf_counter()
+    label_step(setup, run_dir, samples=n, seed=seed, workers=workers, progress=False)
+    return time.perf_counter() - start
+
+
+def oracle(setup, cache: Path, test: int, reference: int, neighbours: int, workers: int) -> dict:
+    """Local success probability from the dense reference; the oracle recall per size."""
+    name = setup.experiment.name
+    _uniform(setup, cache / name / "test", test, TEST_SEED, workers)
+    if reference:
+        _uniform(setup, cache / name / "reference", reference, REFERENCE_SEED, workers)
+    ref_dir = cache / name / ("reference" if reference else "test")
+    limits = json.loads((ref_dir / "limits.json").read_text())
+    out = {}
+    for size in SIZE_CATEGORIES:
+        Xr, yr = _load(ref_dir, size)
+        Xt, yt = _load(cache / name / "test", size)
+        lim = {p: tuple(limits[size][p]) for p in PARAMETERS}
+        wi = weight_indexes(Xr, yr, lim, PARAMETERS)
+        dims = [p for p in PARAMETERS if wi.weights[p] > 0] or list(PARAMETERS)
+        cols = [PARAMETERS.index(p) for p in dims]
+        lo = np.array([lim[p][0] for p in dims])
+        span = np.array([max(lim[p][1] - lim[p][0], 1e-12) for p in dims])
+        tree = cKDTree((Xr[:, cols] - lo) / span)
+        if reference:
+            dist, idx = tree.query((Xt[yt][:, cols] - lo) / span, k=neighbours)
+        else:   # the test set is its own reference: leave each release itself out
+            dist, idx = tree.query((Xt[yt][:, cols] - lo) / span, k=neighbours + 1)
+            dist, idx = dist[:, 1:], idx[:, 1:]
+        local = yr[idx].mean(axis=1)
+        out[size] = {"oracle": float(np.mean(local >= THRESHOLD)) if yt.any() else float("nan"),
+                     "dims": dims, "test_successes": int(yt.sum()), "test": int(len(yt)),
+                     "reference": int(len(yr)) if reference else "the test set (leave one out)",
+                     "median_radius": float(np.median(dist[:, -1]))}
+    return out
+
+
+def score(setup, run_dir: Path, test_dir: Path, validation: int, workers: int) -> dict:
+    """Learn a labelled run (with validation) and score it on the test set."""
+    start = time.perf_counter()
+    result = learn_step(setup, run_dir, LearnOptions(threshold=THRESHOLD, validation_samples=validation,
+                                                     workers=workers, seed=77))
+    learn_seconds = time.perf_counter() - start
+    from sbaes.io.safe_region import load_safe_region
+    region = load_safe_region(result.path).all
+    recall = {}
+    for size in SIZE_CATEGORIES:
+        Xt, yt = _load(test_dir, size)
+        recall[size] = float(region.contains(Xt[yt], PARAMETERS).mean()) if yt.any() else float("nan")
+    v = result.document["validation"]["all"]
+    return {"recall": recall, "recall_min": min(recall.values()),
+            "validation": {"n": v["n"], "success_rate": v["success_rate"], "wilson_lower": v["wilson95"][0],
+                           "passed": v["passed"],
+                           "by_size": {k: {"n": r["n"], "wilson_lower": r["wilson95"][0], "passed": r["passed"]}
+                                       for k, r in v["by_size"].items()}},
+            "all_regions_passed": result.passed, "boxes": len(result.document["regions"]["all"]["boxes"]),
+            "learn_seconds": learn_seconds}
+
+
+def curve(setup, cache: Path, strategy: str, budgets: list[int], validation: int, workers: int) -> list[dict]:
+    name = setup.experiment.name
+    points = []
+    for budget in budgets:
+        run_dir = cache / name / f"{strategy}-{budget}"
+        start = time.perf_counter()
+        summary = label_step(setup, run_dir, samples=budget, seed=0, workers=workers, progress=False,
+                             strategy=strategy)
+        label_seconds = time.perf_counter() - start
+        simulations = {s: t.rows for s, t in summary.sizes.items()}
+        point = {"budget": budget, "simulations": simulations,
+                 "simulations_total": sum(simulations.values()),
+                 "label_seconds": label_seconds, "label_cached": summary.nothing_to_do}
+        point.update(score(setup, run_dir, cache / name / "test", validation, workers))
+        points.append(point)
+    return points
+
+
+def _interpolate(points: list[dict], recall: float) -> float | None:
+    """Simulations per size at which a curve first reaches ``recall`` (log-linear between points)."""
+    pts = sorted((p["budget"], p["recall_min"]) for p in points)
+    for (b0, r0), (b1, r1) in zip([(0, 0.0)] + pts[:-1], pts):
+        if r1 >= recall:
+            if b0 == 0 or r1 == r0:
+                return float(b1)
+            f = (recall - r0) / (r1 - r0)
+            return float(np.exp(np.log(b0) + f * (np.log(b1) - np.log(b0))))
+    return None
+
+
+def ratio(uniform: list[dict], adaptive: list[dict]) -> dict | None:
+    """Simulations uniform needs for its best recall over those adaptive needs for the same."""
+    if not uniform or not adaptive:
+        return None
+    best = max(uniform, key=lambda p: p["recall_min"])
+    target = best["recall_min"]
+    needed = _interpolate(adaptive, target)
+    return {"recall": target, "uniform_simulations": best["budget"], "adaptive_simulations": needed,
+            "ratio": None if not needed else best["budget"] / needed}
+
+
+def figure(results: dict, path: Path) -> None:
+    import matplotlib
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    fig, axes = plt.subplots(1, len(results), figsize=(5 * len(results), 4), squeeze=False)
+    for ax, (name, res) in zip(axes[0], results.items()):
+        for strategy, style in (("uniform", "o-"), ("adaptive", "s-")):
+            pts = sorted(res["curves"].get(strategy, []), key=lambda p: p["budget"])
+            if pts:
+                ax.plot([p["budget"] for p in pts], [p["recall_min"] for p in pts], style, label=strategy)
+                for p in pts:
+                    if not p["validation"]["passed"]:
+                        ax.plot(p["budget"], p["recall_min"], "x", color="red", markersize=10)
+        oracle_min = min(v["oracle"] for v in res["oracle"].values())
+        ax.axhline(oracle_min, color="grey", ls="--", label="oracle (min over sizes)")
+        ax.axhline(0.9 * oracle_min, color="grey", ls=":", label="0.9 × oracle")
+        ax.set_xscale("log")
+        ax.set_ylim(0, 1)
+        ax.set_xlabel("simulations per size")
+        ax.set_ylabel("recall of the intersection (min over sizes)")
+        ax.set_title(name)
+        ax.legend(fontsize=8)
+    fig.suptitle("red x: validation failed")
+    fig.tight_layout()
+    path.parent.mkdir(parents=True, exist_ok=True)
+    fig.savefig(path, dpi=120)
+    plt.close(fig)
+
+
+def main() -> int:
+    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    ap.add_argument("--experiments", default="die_on_table,die_on_inclined_table,pencil_into_box")
+    ap.add_argument("--uniform", type=_ints, default=[6000, 20000])
+    ap.add_argument("--adaptive", type=_ints, default=[1500, 3000, 6000, 20000])
+    ap.add_argument("--test", type=int, default=20000, help="fresh uniform test releases per size")
+    ap.add_argument("--reference", type=int, default=200000,
+                    help="dense uniform reference per size (0: the test set, leave one out)")
+    ap.add_argument("--neighbours", type=int, default=100)
+    ap.add_argument("--validation", type=int, default=1000, help="fresh releases per size inside a region")
+    ap.add_argument("--workers", type=int, default=2)
+    ap.add_argument("--cache", type=Path, default=Path("bench/.cache/sample_efficiency"))
+    ap.add_argument("--figure", type=Path, default=Path("docs/figures/sample_efficiency.png"))
+    ap.add_argument("--json", action="store_true")
+    args = ap.parse_args()
+
+    results = {}
+    sink = sys.stderr if args.json else sys.stdout
+    for name in [n for n in args.experiments.split(",") if n]:
+        setup = load_setup(name)
+        with contextlib.redirect_stdout(sink):
+            orc = oracle(setup, args.cache, args.test, args.reference, args.neighbours, args.workers)
+            curves = {"uniform": curve(setup, args.cache, "uniform", args.uniform, args.validation, args.workers),
+                      "adaptive": curve(setup, args.cache, "adaptive", args.adaptive, args.validation,
+                                        args.workers)}
+        results[name] = {"oracle": orc, "curves": curves,
+                         "ratio_at_equal_recall": ratio(curves["uniform"], curves["adaptive"])}
+        if not args.json:
+            print(f"{name}: oracle " + ", ".join(f"{s} {v['oracle']:.3f} (radius {v['median_radius']:.3f})"
+                                                 for s, v in orc.items()))
+            for strategy, pts in curves.items():
+                for p in pts:
+                    v = p["validation"]
+                    print(f"  {strategy:8s} {p['budget']:>7d}/size: recall "
+                          + " ".join(f"{p['recall'][s]:.3f}" for s in SIZE_CATEGORIES)
+                          + f"  validation {v['wilson_lower']:.3f} {'passed' if v['passed'] else 'FAILED'}"
+                          f"  label {p['label_seconds']:.1f} s{' (cached)' if p['label_cached'] else ''}")
+            print(f"  ratio at equal recall: {results[name]['ratio_at_equal_recall']}")
+    if args.figure:
+        figure(results, args.figure)
+    meta = {"test_per_size": args.test, "reference_per_size": args.reference, "neighbours": args.neighbours,
+            "validation_per_size": args.validation, "workers": args.workers, "threshold": THRESHOLD}
+    if args.json:
+        print(json.dumps({"settings": meta, "experiments": results}, allow_nan=True))
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())
