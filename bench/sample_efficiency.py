@@ -103,19 +103,18 @@ def score(setup, run_dir: Path, test_dir: Path, validation: int, workers: int) -
     result = learn_step(setup, run_dir, LearnOptions(threshold=THRESHOLD, validation_samples=validation,
                                                      workers=workers, seed=77))
     learn_seconds = time.perf_counter() - start
-    from sbaes.io.safe_region import load_safe_region
-    region = load_safe_region(result.path).all
+    region = result.document.all
     recall = {}
     for size in SIZE_CATEGORIES:
         Xt, yt = _load(test_dir, size)
         recall[size] = float(region.contains(Xt[yt], PARAMETERS).mean()) if yt.any() else float("nan")
-    v = result.document["validation"]["all"]
+    v = result.document.validation["all"]
     return {"recall": recall, "recall_min": min(recall.values()),
             "validation": {"n": v["n"], "success_rate": v["success_rate"], "wilson_lower": v["wilson95"][0],
                            "passed": v["passed"],
                            "by_size": {k: {"n": r["n"], "wilson_lower": r["wilson95"][0], "passed": r["passed"]}
                                        for k, r in v["by_size"].items()}},
-            "all_regions_passed": result.passed, "boxes": len(result.document["regions"]["all"]["boxes"]),
+            "all_regions_passed": result.passed, "boxes": len(result.document.all.boxes),
             "learn_seconds": learn_seconds}
 
 
