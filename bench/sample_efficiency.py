@@ -139,7 +139,7 @@ def curve(setup, cache: Path, strategy: str, budgets: list[int], validation: int
 def _interpolate(points: list[dict], recall: float) -> float | None:
     """Simulations per size at which a curve first reaches ``recall`` (log-linear between points)."""
     pts = sorted((p["budget"], p["recall_min"]) for p in points)
-    for (b0, r0), (b1, r1) in zip([(0, 0.0)] + pts[:-1], pts):
+    for (b0, r0), (b1, r1) in zip([(0, 0.0)] + pts[:-1], pts):  # noqa: B007
         if r1 >= recall:
             if b0 == 0 or r1 == r0:
                 return float(b1)
@@ -155,8 +155,10 @@ def ratio(uniform: list[dict], adaptive: list[dict]) -> dict | None:
     best = max(uniform, key=lambda p: p["recall_min"])
     target = best["recall_min"]
     needed = _interpolate(adaptive, target)
+    # If adaptive's smallest budget already reaches the recall, the ratio is only a lower bound.
+    bound = "at least" if needed is not None and needed <= min(p["budget"] for p in adaptive) else "equal"
     return {"recall": target, "uniform_simulations": best["budget"], "adaptive_simulations": needed,
-            "ratio": None if not needed else best["budget"] / needed}
+            "ratio": None if not needed else best["budget"] / needed, "ratio_is": bound}
 
 
 def figure(results: dict, path: Path) -> None:
