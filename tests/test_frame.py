@@ -1,10 +1,15 @@
 """The releasing-state frame: world <-> target conversions against Bullet's own geometry."""
 from __future__ import annotations
 
+import json
+import sys
+from pathlib import Path
+
 import numpy as np
 import pytest
 
-from sbaes.errors import SbaesValueError
+from sbaes.errors import InputError, SbaesValueError
+from sbaes.io.safe_region import load_safe_region
 from sbaes.model.frame import WORLD, Frame, centre_height, frame_of, target_origin
 from sbaes.model.world import Geometry, Material
 from sbaes.sim.physics import Physics, quaternion
@@ -104,3 +109,38 @@ def test_origins_of_a_surface_and_a_container(setups):
     box = world.containers["box"]
     assert target_origin(world, "box") == (box.position[0], box.position[1], box.floor_top)
     assert frame_of(world, "box", "world") == WORLD
+
+
+def _doc(**kw):
+    sys.path.insert(0, str(Path(__file__).parent))
+    from support.documents import region_document
+    return region_document(**kw)
+
+
+def test_safe_region_format_2_carries_the_frame_and_format_1_still_loads(tmp_path):
+    doc = _doc()
+    assert doc["format"] == "sbaes.safe_region/2"
+    assert doc["frame"] == {"name": "world", "origin": [0.0, 0.0, 0.0], "height": "centre"}
+    old = {k: v for k, v in doc.items() if k != "frame"} | {"format": "sbaes.safe_region/1"}
+    path = tmp_path / "safe_region.json"
+    path.write_text(json.dumps(old))
+    assert load_safe_region(path).frame == WORLD
+    target = dict(doc, frame={"name": "target", "origin": [0.1, 0.0, 0.74], "height": "clearance"})
+    path.write_text(json.dumps(target))
+    assert load_safe_region(path).frame == Frame("target", (0.1, 0.0, 0.74))
+    assert load_safe_region(path).to_json()["frame"] == target["frame"]
+
+
+@pytest.mark.parametrize("frame", [None, {"name": "target", "origin": [0, 0], "height": "clearance"},
+                                   {"name": "target", "origin": [0, 0, 0], "height": "centre"}])
+def test_a_format_2_document_without_a_good_frame_is_refused(tmp_path, frame):
+    doc = _doc()
+    if frame is None:
+        del doc["frame"]
+    else:
+        doc["frame"] = frame
+    path = tmp_path / "safe_region.json"
+    path.write_text(json.dumps(doc))
+    with pytest.raises(InputError) as err:
+        load_safe_region(path)
+    assert "frame" in str(err.value) and str(path) in str(err.value)

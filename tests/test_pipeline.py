@@ -79,7 +79,8 @@ def test_learned_region_excludes_the_edge_and_includes_the_centre(learned):
 def test_learned_document_follows_the_contract(learned):
     run_dir, result = learned
     doc = json.loads((run_dir / "safe_region.json").read_text())
-    assert doc["format"] == "sbaes.safe_region/1"
+    assert doc["format"] == "sbaes.safe_region/2"
+    assert doc["frame"] == {"name": "world", "origin": [0.0, 0.0, 0.0], "height": "centre"}
     assert doc["parameters"] == ["x", "y", "z", "roll", "pitch", "yaw"]
     assert set(doc["regions"]) == {"small", "middle", "large", "all"}
     assert doc["regions"]["all"]["boxes"]

@@ -62,6 +62,11 @@ def _limits(args: argparse.Namespace) -> int:
         return 0
     post = postcondition(setup, ensure_description(setup, run_dir))
     print(f"{setup.experiment.name}: limits of the releasing state (m, rad)")
+    if setup.experiment.frame == "target":
+        from sbaes.model.frame import target_origin
+        origin = ", ".join(f"{v:.4g}" for v in target_origin(setup.world, setup.experiment.target))
+        print(f"  target frame: x, y from {setup.experiment.target}'s origin ({origin}), "
+              "z the clearance of the object's lowest point above it")
     for size, per in limits.items():
         print(f"  {size:<6} " + "  ".join(f"{p} [{lo:.4g}, {hi:.4g}]" for p, (lo, hi) in per.items()))
     print("  success requires: " + ", ".join(post.required)

@@ -31,6 +31,7 @@ from sbaes.diagnosis.results import Diagnosis, Estimate, Outcome, Prediction, Su
 from sbaes.learn.validation import wilson
 from sbaes.model.constants import PARAMETERS
 from sbaes.model.experiment import Release
+from sbaes.model.frame import frame_of
 from sbaes.model.setup import Setup
 from sbaes.sampling.worker import LabelConfig, label_states
 from sbaes.sim.example import simulate_release
@@ -92,13 +93,28 @@ def label_config(setup: Setup, end_atoms: Sequence[str]) -> LabelConfig:
                        end_atoms=tuple(end_atoms))
 
 
+def _frame(setup: Setup, size: str | float):
+    """World pose <-> the region's parameters for the object at ``size``."""
+    exp = setup.experiment
+    frame = frame_of(setup.world, exp.target, exp.frame)
+    geometry = setup.world.geometry(exp.object, size)
+
+    def to_frame(release: Release) -> Release:
+        return Release(*frame.from_world(np.array([release.as_tuple()]), geometry)[0])
+
+    def to_world(params: Release) -> Release:
+        return Release(*frame.to_world(np.array([params.as_tuple()]), geometry)[0])
+    return to_frame, to_world
+
+
 def predict(setup: Setup, release: Release, size: str | float, run_dir: Path,
             region_name: str = "all") -> Prediction:
     """The simulated outcome of one release and whether it lies in the safe region."""
     end_atoms = expected_end(setup, run_dir)
     outcome = simulate_outcome(setup, release, size, end_atoms)
     file = ExportedRegions.load(setup, run_dir)
-    check = None if file is None else check_region(file, region_name, release)
+    to_frame, _ = _frame(setup, size)
+    check = None if file is None else check_region(file, region_name, to_frame(release))
     return Prediction(setup.experiment.name, outcome, check,
                       no_region_hint(setup, run_dir) if file is None else None)
 
@@ -131,7 +147,10 @@ def diagnose(setup: Setup, release: Release, size: str | float, run_dir: Path, *
     if file is None:
         return Diagnosis(setup.experiment.name, outcome, tuple(observed), None, given, (), (),
                          no_region_hint(setup, run_dir))
-    check = check_region(file, region_name, release)
+    # The region speaks the experiment's frame; the robot, and every printed pose, the world's.
+    to_frame, to_world = _frame(setup, size)
+    params = to_frame(release)
+    check = check_region(file, region_name, params)
     region = file.regions[region_name]
     threshold = file.threshold
     candidates: list[tuple[str, Release, int]] = []
@@ -140,13 +159,13 @@ def diagnose(setup: Setup, release: Release, size: str | float, run_dir: Path, *
     else:
         hint = None
         if check.inside:
-            candidates.append(("as_given", release, containing_box(region, release)))
+            candidates.append(("as_given", release, containing_box(region, params)))
         else:
-            moved, box = repair_nearest(region, release, check)
-            candidates.append(("nearest", moved, box))
-        best = safest(region, release)
+            moved, box = repair_nearest(region, params, check)
+            candidates.append(("nearest", to_world(moved), box))
+        best = safest(region, params)
         if best is not None and best[1] >= 0:
-            candidates.append(("safest", *best))
+            candidates.append(("safest", to_world(best[0]), best[1]))
     suggestions = []
     for kind, moved, box in candidates:
         changed = tuple(p for p in PARAMETERS if abs(getattr(moved, p) - getattr(release, p)) > _TOL)

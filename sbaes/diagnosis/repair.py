@@ -20,7 +20,7 @@ from sbaes.model.region import Box, Region
 from sbaes.model.setup import Setup
 from sbaes.planning.asp import region_box_facts
 from sbaes.planning.model import SafeRelease
-from sbaes.stages.export import load_run_region
+from sbaes.stages.export import load_run_region, reference_pose
 
 JITTER = {p: (JITTER_ANGLE if p in ANGLES else JITTER_LENGTH) for p in PARAMETERS}
 # How far a repaired parameter goes inside its interval: several jitters, so
@@ -38,6 +38,7 @@ class ExportedRegions:
     regions: dict[str, Region]         # small, middle, large, all: the exported sets in SI
     weights: dict[str, float]
     threshold: float
+    frame: str = "world"               # what the regions' parameters mean (sbaes.model.frame)
 
     @classmethod
     def load(cls, setup: Setup, run_dir: Path) -> "ExportedRegions | None":
@@ -46,10 +47,10 @@ class ExportedRegions:
         if not path.exists():
             return None
         document = load_run_region(setup, run_dir)
-        release = SafeRelease.from_document(document, setup.operator,
-                                            setup.experiment.release.as_dict())
+        release = SafeRelease.from_document(document, setup.operator, reference_pose(setup))
         regions = {name: release.regions[name].to_region() for name in REGION_NAMES}
-        return cls(path, release, regions, dict(document.weights), document.threshold)
+        return cls(path, release, regions, dict(document.weights), document.threshold,
+                   document.frame.name)
 
     def facts(self, region_name: str, box: int) -> tuple[str, ...]:
         """The ASP facts (mm, mrad) of 0-based ``box`` of ``region_name``, as in
@@ -69,7 +70,7 @@ def check_region(file: ExportedRegions, name: str, release: Release) -> RegionCh
     region = file.regions[name]
     weights = file.weights
     if region.is_empty():
-        return RegionCheck(file.path, name, False, membership, math.inf, ())
+        return RegionCheck(file.path, name, False, membership, math.inf, (), file.frame)
     dist = region.distance(point, PARAMETERS)
     box = region.boxes[dist.box]
     violations = []
@@ -82,7 +83,7 @@ def check_region(file: ExportedRegions, name: str, release: Release) -> RegionCh
     violations.sort(key=lambda v: (-v.weight, -v.distance))
     inside = membership[name]
     return RegionCheck(file.path, name, inside, membership, 0.0 if inside else dist.distance,
-                       tuple(violations))
+                       tuple(violations), file.frame)
 
 
 def point_in(region: Region, release: Release) -> bool:

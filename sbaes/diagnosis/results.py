@@ -124,10 +124,12 @@ class RegionCheck:
     membership: dict[str, bool]      # inside each of small, middle, large, all
     distance: float                  # normalised by the limit spans; 0 inside
     violations: tuple[Violation, ...]
+    frame: str = "world"             # the violations' values are in this frame
+
 
     def to_json(self) -> dict[str, Any]:
         return {"path": str(self.path), "name": self.name, "inside": self.inside,
-                "membership": self.membership, "distance": self.distance}
+                "membership": self.membership, "distance": self.distance, "frame": self.frame}
 
 
 @dataclass(frozen=True, slots=True)

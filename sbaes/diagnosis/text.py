@@ -87,6 +87,9 @@ def diagnosis_text(d: Diagnosis) -> str:
     lines.append(f"  jittered copies of this release succeed {_estimate_text(d.given)}")
     lines.append(_region_line(d.region, d.hint))
     if d.region is not None:
+        if d.region.frame == "target" and d.region.violations:
+            lines.append("    (in the target frame: x, y from the target's origin, z the clearance "
+                         "of the lowest point)")
         for v in d.region.violations:
             lo, hi = v.interval
             lines.append(f"    {v.parameter} = {v.value:.3f} is outside [{lo:.3f}, {hi:.3f}] by "

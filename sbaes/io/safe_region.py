@@ -19,9 +19,11 @@ from typing import Any
 from sbaes.errors import InputError, SbaesValueError
 from sbaes.io.files import write_json
 from sbaes.model.constants import PARAMETERS, REGION_NAMES
+from sbaes.model.frame import WORLD, Frame
 from sbaes.model.region import Region
 
-FORMAT = "sbaes.safe_region/1"
+FORMAT = "sbaes.safe_region/2"
+FORMAT_1 = "sbaes.safe_region/1"   # still read: world-frame, without the frame block
 MAX_BYTES = 64 * 1024 * 1024  # a region document is kilobytes; refuse before parsing a huge one
 
 Interval = tuple[float, float]
@@ -72,7 +74,8 @@ class SafeRegionDocument:
     common to all sizes, ``limits_by_size`` each size's own sampling box.
     ``validation`` holds, per region name, the fresh-release check
     (``n``, ``success_rate``, ``wilson95``, ``threshold``, ``passed``, ``by_size``);
-    ``scene`` the complete physical set-up (docs/formats.md).
+    ``scene`` the complete physical set-up (docs/formats.md).  ``frame`` says what the
+    parameters of limits and regions mean (``sbaes.model.frame``).
     """
 
     experiment: str
@@ -91,6 +94,7 @@ class SafeRegionDocument:
     samples: Mapping[str, int] = field(default_factory=dict)
     validation: Mapping[str, Mapping[str, Any]] = field(default_factory=dict)
     scene: Mapping[str, Any] = field(default_factory=dict)
+    frame: Frame = WORLD
     path: Path | None = None  # where it was read from, if it was
 
     @property
@@ -113,6 +117,7 @@ class SafeRegionDocument:
         box = self.all.largest_box()
         doc: dict[str, Any] = {
             "format": FORMAT,
+            "frame": self.frame.to_dict(),
             "experiment": self.experiment, "operator": self.operator, "object": self.object,
             "target": self.target, "threshold": self.threshold,
             **dict(self.learning),
@@ -139,8 +144,18 @@ class SafeRegionDocument:
     def from_json(cls, doc: Any, path: Path | None = None) -> "SafeRegionDocument":
         """Check every field a consumer uses; one :class:`InputError` naming the key."""
         doc = _mapping(doc, path, "<document>")
-        if doc.get("format") != FORMAT:
-            raise _fail(path, "format", f"expected {FORMAT!r}, got {json.dumps(doc.get('format'))[:60]}")
+        if doc.get("format") not in (FORMAT, FORMAT_1):
+            raise _fail(path, "format", f"expected {FORMAT!r} (or {FORMAT_1!r}), "
+                                        f"got {json.dumps(doc.get('format'))[:60]}")
+        if doc["format"] == FORMAT_1:
+            frame = WORLD
+        elif "frame" not in doc:
+            raise _fail(path, "frame", "missing required key")
+        else:
+            try:
+                frame = Frame.from_dict(doc["frame"])
+            except SbaesValueError as exc:
+                raise _fail(path, "frame", str(exc)) from None
         for key in ("experiment", "parameters", "limits", "regions"):
             if key not in doc:
                 raise _fail(path, key, "missing required key")
@@ -196,7 +211,7 @@ class SafeRegionDocument:
                              _mapping(doc.get("weights_by_size", {}), path,
                                       "weights_by_size").items()},
             learning=learning, recall=recall, samples=samples, validation=validation,
-            scene=dict(_mapping(doc.get("scene", {}), path, "scene")), path=path)
+            scene=dict(_mapping(doc.get("scene", {}), path, "scene")), frame=frame, path=path)
 
 
 def load_safe_region(path: str | Path) -> SafeRegionDocument:
@@ -224,4 +239,4 @@ def load_safe_region(path: str | Path) -> SafeRegionDocument:
     return SafeRegionDocument.from_json(doc, path)
 
 
-__all__ = ["FORMAT", "SafeRegionDocument", "load_safe_region"]
+__all__ = ["FORMAT", "FORMAT_1", "SafeRegionDocument", "load_safe_region"]

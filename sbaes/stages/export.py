@@ -3,8 +3,12 @@ from __future__ import annotations
 
 from pathlib import Path
 
+import numpy as np
+
 from sbaes.errors import InputError
 from sbaes.io.safe_region import SafeRegionDocument, load_safe_region
+from sbaes.model.constants import PARAMETERS
+from sbaes.model.frame import frame_of
 from sbaes.model.setup import Setup
 from sbaes.planning import ExportResult, SafeRelease, export_release
 
@@ -16,13 +20,27 @@ def load_run_region(setup: Setup, run_dir: str | Path) -> SafeRegionDocument:
     if document.experiment != setup.experiment.name:
         raise InputError(f"belongs to experiment {document.experiment!r}, not "
                          f"{setup.experiment.name!r}", path=path, key="experiment")
+    # A target-frame region moves with its target, so only the frame's name must agree.
+    if document.frame.name != setup.experiment.frame:
+        raise InputError(f"was learned in the {document.frame.name} frame, but "
+                         f"{setup.experiment.source} now uses the {setup.experiment.frame} "
+                         "frame; learn it again", path=path, key="frame")
     return document
+
+
+def reference_pose(setup: Setup) -> dict[str, float]:
+    """The example release in the experiment's frame (its YAML gives it as a world pose)."""
+    exp = setup.experiment
+    frame = frame_of(setup.world, exp.target, exp.frame)
+    params = frame.from_world(np.array([exp.release.as_tuple()]),
+                              setup.world.geometry(exp.object, exp.size))[0]
+    return dict(zip(PARAMETERS, (float(v) for v in params)))
 
 
 def load_release(setup: Setup, run_dir: str | Path) -> SafeRelease:
     """The run's safe region, quantised, with the example release as reference pose."""
     return SafeRelease.from_document(load_run_region(setup, run_dir), setup.operator,
-                                     setup.experiment.release.as_dict())
+                                     reference_pose(setup))
 
 
 def export_step(setup: Setup, run_dir: str | Path, **options) -> ExportResult:

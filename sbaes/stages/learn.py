@@ -18,6 +18,7 @@ from sbaes.learn.findhist import FindHist
 from sbaes.learn.safe_space import find_safe_state_space
 from sbaes.learn.validation import pooled
 from sbaes.model.constants import PARAMETERS, SIZES
+from sbaes.model.frame import frame_of
 from sbaes.model.setup import Setup
 from sbaes.sampling.executors import make_executor
 from sbaes.sampling.store import SampleStore
@@ -125,6 +126,7 @@ def learn_step(setup: Setup, run_dir: Path, options: LearnOptions = LearnOptions
         learning={"certified": options.certified, "grid": options.grid,
                   "samples_per_bin": options.samples_per_bin, "min_count": options.min_count},
         recall=recall, samples=counts, validation=validation,
+        frame=frame_of(setup.world, exp.target, exp.frame),
         scene=scene_block(setup, {"required": list(post.required),
                                   "forbidden": list(post.forbidden),
                                   "vocabulary": "sbaes/logic/programs/vocabulary.lp "

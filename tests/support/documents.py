@@ -6,12 +6,13 @@ from pathlib import Path
 
 from sbaes.io.safe_region import SafeRegionDocument
 from sbaes.model.constants import PARAMETERS, SIZES
+from sbaes.model.frame import WORLD, Frame
 from sbaes.model.region import Region
 
 
 def document(experiment: str, operator: str, obj: str, target: str, limits: dict,
              region: tuple, *, sizes: dict | None = None, passed: bool = True,
-             weights: dict | None = None, n: int = 100) -> dict:
+             weights: dict | None = None, n: int = 100, frame: Frame = WORLD) -> dict:
     """A safe_region.json with regions we know exactly; sizes default to the region 'all'."""
     lim = {p: tuple(v) for p, v in limits.items()}
     dims, boxes = region
@@ -25,7 +26,7 @@ def document(experiment: str, operator: str, obj: str, target: str, limits: dict
         experiment=experiment, operator=operator, object=obj, target=target, threshold=0.9,
         regions=regions, limits=lim, parameters=PARAMETERS,
         weights=weights or {}, samples={s: 0 for s in SIZES},
-        validation={"all": {"n": n, "success_rate": rate, "passed": passed}})
+        validation={"all": {"n": n, "success_rate": rate, "passed": passed}}, frame=frame)
     return doc.to_json()
 
 
