@@ -10,6 +10,7 @@ import pytest
 
 from sbaes.errors import InputError, SbaesValueError
 from sbaes.io.safe_region import load_safe_region
+from sbaes.model.constants import PARAMETERS
 from sbaes.model.frame import WORLD, Frame, centre_height, frame_of, target_origin
 from sbaes.model.world import Geometry, Material
 from sbaes.sim.physics import Physics, quaternion
@@ -144,3 +145,22 @@ def test_a_format_2_document_without_a_good_frame_is_refused(tmp_path, frame):
     with pytest.raises(InputError) as err:
         load_safe_region(path)
     assert "frame" in str(err.value) and str(path) in str(err.value)
+
+
+def test_world_form_of_a_target_region_lies_inside_it_for_the_concrete_size():
+    from sbaes.model.region import Box, Region
+    from sbaes.planning.world_form import world_region
+    limits = {"x": (-0.02, 0.02), "y": (-0.02, 0.02), "z": (0.0, 0.19),
+              "roll": (0.0, 0.2), "pitch": (0.0, 0.2), "yaw": (0.0, 1.5708)}
+    region = Region(("x", "z", "roll"), (Box({"x": (0.0, 0.02), "z": (0.0, 0.08),
+                                              "roll": (0.0, 0.1)}),), limits)
+    frame = Frame("target", ORIGIN)
+    for geometry in (CYLINDER, Geometry("cylinder", (0.005, 0.005, 0.125)), BOX):
+        world = world_region(region, frame, geometry)
+        assert world.dims == ("x", "z", "roll") and len(world.boxes) == 1
+        poses = world.sample(2000, np.random.default_rng(6), PARAMETERS)
+        back = frame.from_world(poses, geometry)
+        assert region.contains(back, PARAMETERS).all()
+        # Not much smaller: the world box's z band loses only the spread of h over the tilts.
+        lo, hi = world.boxes[0]["z"]
+        assert hi - lo > 0.08 - 0.01

@@ -60,7 +60,9 @@ def facts(release: SafeRelease) -> list[Symbol]:
     """All facts of one safe region: boxes, intervals, dims, limits, status."""
     op, o, s = _c(release.operator.name), _c(release.object), _c(release.target)
     out = [Function("safe_threshold", [op, o, s, Number(to_fact(release.threshold))]),
-           Function("safe_region_status", [op, o, s, _c("passed" if release.passed else "failed")])]
+           Function("safe_region_status", [op, o, s, _c("passed" if release.passed else "failed")]),
+           Function("safe_frame", [op, o, s, _c(release.frame.name),
+                                   *(Number(to_fact(v)) for v in release.frame.origin)])]
     for name, region in release.regions.items():
         out += [Function("safe_dim", [op, o, s, _c(name), _c(d)]) for d in region.dims]
         out += _limit_facts(release, name)

@@ -17,6 +17,7 @@ import numpy as np
 from sbaes.errors import SbaesValueError
 from sbaes.io.safe_region import SafeRegionDocument
 from sbaes.model.constants import PARAMETERS, SIZES
+from sbaes.model.frame import WORLD, Frame
 from sbaes.model.operator import Operator
 from sbaes.model.region import Box, Region
 from sbaes.units import SCALE, from_fact
@@ -109,6 +110,7 @@ class SafeRelease:
     source: str = ""
     parameters: tuple[str, ...] = PARAMETERS
     action: str = field(default="")
+    frame: Frame = WORLD        # what the parameters of "all" and the size regions mean
 
     def __post_init__(self) -> None:
         for what, name in (("operator", self.operator.name), ("object", self.object),
@@ -143,7 +145,7 @@ class SafeRelease:
         return cls(experiment=sr.experiment, operator=operator, object=sr.object,
                    target=sr.target, regions=regions, reference=ref, threshold=sr.threshold,
                    passed=sr.passed, source="" if sr.path is None else str(sr.path),
-                   parameters=tuple(sr.parameters))
+                   parameters=tuple(sr.parameters), frame=sr.frame)
 
     @property
     def region(self) -> QuantisedRegion:
@@ -168,6 +170,11 @@ class SafeRelease:
                  f"from {self.source}" if self.source else "",
                  f"region 'all' over ({', '.join(self.region.dims)}): {len(self.region.boxes)} "
                  f"boxes, rounded inward to mm / mrad"]
+        if not self.frame.is_world:
+            lines.append("target frame: x, y from the target's origin "
+                         f"({', '.join(f'{v:.4g}' for v in self.frame.origin)}) m, z the "
+                         "clearance of the object's lowest point; <size>_world regions: the "
+                         "same in world coordinates for the object at that size")
         if not self.passed:
             lines.append("WARNING: this region FAILED validation; releases inside it may not "
                          "reach the threshold")

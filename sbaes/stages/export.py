@@ -3,6 +3,8 @@ from __future__ import annotations
 
 from pathlib import Path
 
+import dataclasses
+
 import numpy as np
 
 from sbaes.errors import InputError
@@ -10,7 +12,8 @@ from sbaes.io.safe_region import SafeRegionDocument, load_safe_region
 from sbaes.model.constants import PARAMETERS
 from sbaes.model.frame import frame_of
 from sbaes.model.setup import Setup
-from sbaes.planning import ExportResult, SafeRelease, export_release
+from sbaes.planning import ExportResult, QuantisedRegion, SafeRelease, export_release
+from sbaes.planning.world_form import world_region
 
 
 def load_run_region(setup: Setup, run_dir: str | Path) -> SafeRegionDocument:
@@ -38,9 +41,21 @@ def reference_pose(setup: Setup) -> dict[str, float]:
 
 
 def load_release(setup: Setup, run_dir: str | Path) -> SafeRelease:
-    """The run's safe region, quantised, with the example release as reference pose."""
-    return SafeRelease.from_document(load_run_region(setup, run_dir), setup.operator,
-                                     reference_pose(setup))
+    """The run's safe region, quantised, with the example release as reference pose.
+
+    A target-frame region also gets, per size category, its world-frame form
+    ``<size>_world`` for the object at that size (``sbaes.planning.world_form``)."""
+    document = load_run_region(setup, run_dir)
+    release = SafeRelease.from_document(document, setup.operator, reference_pose(setup))
+    if document.frame.is_world:
+        return release
+    exp = setup.experiment
+    frame = frame_of(setup.world, exp.target, exp.frame)   # the target where it stands now
+    regions = dict(release.regions)
+    for size, geometry in setup.world.sizes(exp.object).items():
+        regions[f"{size}_world"] = QuantisedRegion.from_region(
+            world_region(document.all, frame, geometry), document.parameters)
+    return dataclasses.replace(release, regions=regions, frame=frame)
 
 
 def export_step(setup: Setup, run_dir: str | Path, **options) -> ExportResult:

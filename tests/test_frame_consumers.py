@@ -1,4 +1,4 @@
-"""predict and diagnose take world poses and hold them against a target-frame region."""
+"""predict, diagnose and export of a target-frame region: world poses in, world facts out."""
 from __future__ import annotations
 
 import json
@@ -54,3 +54,33 @@ def test_diagnose_names_the_clearance_and_proposes_a_world_pose(run, capsys):
     clearance = proposed["z"] - origin[2] - 0.0875
     assert 0.0 <= clearance <= 0.04
     assert proposed["x"] == pytest.approx(origin[0] + 0.005, abs=1e-6)
+
+
+def test_export_gives_world_facts_per_size_and_the_size_free_form(run, capsys):
+    from sbaes.logic.solver import solve
+    from sbaes.planning.asp import RULES
+    run_dir, origin = run
+    assert main(["export", SIMULATION, "--run", str(run_dir)]) == 0
+    text = (run_dir / "safe_region.lp").read_text()
+    o = [round(v * 1000) for v in origin]
+    assert f"safe_frame(drop_into,pencil,box,target,{o[0]},{o[1]},{o[2]})." in text
+    assert "safe_box(drop_into,pencil,box,box(drop_into,pencil,box,all,1))." in text
+    for size in ("small", "middle", "large"):
+        assert f"safe_box_size(drop_into,pencil,box,{size}_world," in text
+
+    def accepted(region, x, z):
+        candidate = f"release_candidate(pencil,box,{x},0,{z},0,0,0)."
+        program = run_dir / "candidate.lp"
+        program.write_text(text + candidate + "\n")
+        atoms = {str(a) for a in solve([RULES, program], [])}
+        if region == "all":
+            return f"safe_release(pencil,box,{x},0,{z},0,0,0)" in atoms
+        return f"safe_release_size(pencil,box,{region},{x},0,{z},0,0,0)" in atoms
+
+    # The middle pencil upright 2 cm above the floor: clearance 20 mm, centre 87.5 mm higher.
+    centre = o[2] + 20 + 88
+    assert accepted("middle_world", o[0] + 5, centre)
+    assert not accepted("middle_world", o[0] + 5, centre + 60)      # 8 cm clearance: outside
+    assert not accepted("large_world", o[0] + 5, centre)            # the large pencil's centre is higher
+    assert accepted("large_world", o[0] + 5, o[2] + 20 + 125)
+    assert accepted("all", 5, 20)                                   # the size-free form: clearance
