@@ -27,5 +27,15 @@ objects:
     density: 200                   # a 0.2 kg can of crisps
     lateral_friction: 1.0
     restitution: 0.2
-    rolling_friction: 0.0001
-    spinning_friction: 0.0001
+    rolling_friction: 0.002        # m; below this a can standing on its end rocks for seconds in Bullet
+    spinning_friction: 0.002
+  ketchup_bottle:
+    shape: cylinder
+    radius: 0.03
+    length: 0.2
+    symmetry: cylinder
+    density: 1000                  # a full plastic bottle of ketchup, 0.57 kg
+    lateral_friction: 0.8
+    restitution: 0.2
+    rolling_friction: 0.002        # m; as the can: damps Bullet's rocking of an end face
+    spinning_friction: 0.002

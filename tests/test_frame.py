@@ -164,3 +164,30 @@ def test_world_form_of_a_target_region_lies_inside_it_for_the_concrete_size():
         # Not much smaller: the world box's z band loses only the spread of h over the tilts.
         lo, hi = world.boxes[0]["z"]
         assert hi - lo > 0.08 - 0.01
+
+
+def test_limits_in_the_target_frame(setups):
+    from sbaes.logic.limits import derive_limits
+    import math
+    pencil = setups["pencil_into_box"]
+    end = ("inside(pencil,box)", "at_rest(pencil)", "upright(pencil)")
+    limits = derive_limits(pencil, end)
+    box = pencil.world.containers["box"]
+    for size, g in pencil.world.sizes("pencil").items():
+        lim = limits[size]
+        # Within the opening less the radius (nearer, every orientation starts in a wall).
+        assert lim["x"][1] == pytest.approx(box.inner[0] / 2 - g.radius, abs=1e-3)
+        assert lim["z"] == pytest.approx((0.0, box.inner[2] + pencil.world.limits.container_clearance))
+        # Roll and pitch each up to the tilt whose combination with the other fits the opening.
+        fit = math.atan((min(box.inner[:2]) - 2 * g.radius) / min(g.length, box.inner[2])
+                        / math.sqrt(2))
+        # (facts are whole mm: the small radius 2.4 mm counts as 2 mm)
+        assert lim["roll"][1] == pytest.approx(fit, abs=6e-3) and lim["roll"] == lim["pitch"]
+    can = setups["can_on_table"]
+    limits = derive_limits(can, ("on(crisp_can,table)", "upright(crisp_can)"))
+    for size, g in can.world.sizes("crisp_can").items():
+        lim = limits[size]
+        assert lim["z"] == pytest.approx(can.world.robot.release_clearance)
+        assert lim["x"] == pytest.approx((-0.4, 0.4))
+        # The tipping angle: the centre of mass over the edge it stands on.
+        assert lim["pitch"][1] == pytest.approx(math.atan(g.radius / (g.length / 2)), abs=3e-3)

@@ -11,6 +11,7 @@ EXPECTED_END = {
     "die_on_table": {"on(die,table)", "at_rest(die)"},
     "die_on_inclined_table": {"on(die,inclined_table)", "at_rest(die)"},
     "pencil_into_box": {"inside(pencil,box)", "at_rest(pencil)", "upright(pencil)"},
+    "can_on_table": {"on(crisp_can,table)", "at_rest(crisp_can)", "upright(crisp_can)"},
 }
 
 
@@ -75,3 +76,17 @@ def test_same_release_gives_the_same_trajectory(setups):
     b = simulate_release(setup, release, record_every=0.05)
     assert a.frames == b.frames
     assert a.end.body("die").position == b.end.body("die").position
+
+
+@pytest.mark.parametrize("size", ["small", "large"])
+def test_a_can_released_past_its_tipping_angle_falls_over(setups, size):
+    """The paper's Figure 1, scenario 1: released tilted, the tall can does not stay standing."""
+    setup = setups["can_on_table"]
+    geometry = setup.world.sizes("crisp_can")[size]
+    tilt = 0.5                                   # rad; the tipping angle is atan(r / l) = 0.32
+    import math
+    h = geometry.half_extents[2] * math.cos(tilt) + geometry.radius * math.sin(tilt)
+    atoms, _ = _end_atoms(setup, Release(0.0, 0.0, 0.74 + 0.002 + h, tilt, 0.0, 0.0), size)
+    assert "upright(crisp_can)" not in atoms
+    upright, _ = _end_atoms(setup, Release(0.0, 0.0, 0.74 + 0.005 + geometry.half_extents[2]), size)
+    assert {"upright(crisp_can)", "on(crisp_can,table)", "at_rest(crisp_can)"} <= upright

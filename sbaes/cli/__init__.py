@@ -10,11 +10,12 @@ import argparse
 import sys
 from typing import Sequence
 
-from sbaes.cli import diagnosis, figures, pipeline, planning  # noqa: F401  (register the verbs)
+from sbaes.cli import diagnosis, figures, pipeline, planning, transfer  # noqa: F401  (register the verbs)
 from sbaes.cli.args import VERBS
 from sbaes.errors import SbaesError
 
-ORDER = ("run", "describe", "limits", "label", "learn", "export", "predict", "diagnose", "plot")
+ORDER = ("run", "describe", "limits", "label", "learn", "export", "predict", "diagnose", "plot",
+         "transfer")
 
 
 def build_parser() -> argparse.ArgumentParser:

@@ -77,7 +77,7 @@ def _frame_facts(setup: Setup) -> list[Symbol]:
     frame = frame_of(setup.world, exp.target, exp.frame)
     facts = [_f("frame", frame.name)]
     facts += [_f("origin", axis, to_fact(v)) for axis, v in zip("xyz", frame.origin)]
-    if exp.target in setup.world.containers:
+    if exp.target in setup.world.containers or setup.world.objects[exp.object].symmetry == "cylinder":
         # ASP has no trigonometry: the tangent of every tilt up to the upright tolerance.
         top = to_fact(setup.world.physics.upright_tolerance)
         facts += [_f("tan", a, to_fact(math.tan(from_fact(a)))) for a in range(top + 1)]

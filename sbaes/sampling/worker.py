@@ -8,6 +8,7 @@ through a fresh batched engine, and labels the end states with one clingo solve.
 """
 from __future__ import annotations
 
+import dataclasses
 import time
 from dataclasses import dataclass, field
 from functools import lru_cache
@@ -33,11 +34,16 @@ class LabelConfig:
     end_atoms: tuple[str, ...]            # the example's end sentence
     engine: EngineSettings = field(default_factory=EngineSettings)
     uncertainty: Uncertainty | None = None   # None: the nominal world
+    object: str | None = None             # release this object instead (a shape transfer)
 
 
 @lru_cache(maxsize=8)
-def _context(simulation: str, end_atoms: tuple[str, ...]) -> tuple[Setup, Postcondition, Frame]:
+def _context(simulation: str, end_atoms: tuple[str, ...],
+             other: str | None = None) -> tuple[Setup, Postcondition, Frame]:
     setup = load_setup(simulation)
+    if other is not None:
+        setup = dataclasses.replace(
+            setup, experiment=dataclasses.replace(setup.experiment, object=other))
     exp = setup.experiment
     post = Postcondition.compile(setup.operator, exp.object, exp.target, end_atoms,
                                  setup.world.physics)
@@ -60,7 +66,7 @@ def perturbations_for(config: LabelConfig, seed: int, key: tuple[int, ...],
     """The applied perturbations of releases ``ids`` of stream ``(seed, key)`` (None: nominal)."""
     if config.uncertainty is None:
         return None
-    setup, _, _ = _context(config.simulation, config.end_atoms)
+    setup, _, _ = _context(config.simulation, config.end_atoms, config.object)
     exp = setup.experiment
     return draw(config.uncertainty, Nominal.of(setup.world, exp.object, exp.target), seed, key, ids)
 
@@ -73,7 +79,7 @@ def label_states(config: LabelConfig, size: str | float, states: np.ndarray,
 
     ``states`` are in the experiment's frame (``sbaes.model.frame``), converted to world
     poses just before the engine; ``world=True`` says they are world poses already."""
-    setup, post, frame = _context(config.simulation, config.end_atoms)
+    setup, post, frame = _context(config.simulation, config.end_atoms, config.object)
     exp = setup.experiment
     settings = config.engine
     if settings.skip_misses and not (post.mentions("on", exp.object, exp.target)

@@ -95,6 +95,14 @@ fits(Sz, A) :- target_frame, tan(A, T), inside_length(Sz, H), opening(W), inner_
                T * H * 1414 <= (W - 2 * R) * 1000 * 1000.
 fit_tilt(Sz, A) :- size(Sz), fits(Sz, _), A = #max { X : fits(Sz, X) }.
 
+% Onto a surface, an object that must end standing tips over once released
+% tilted past its tipping angle, where its centre of mass passes over the edge
+% it stands on: tan(tilt) = r / l for a cylinder of radius r and half length l.
+stands_within(Sz, A) :- tan(A, T), target(S), surface(S), symmetry(cylinder),
+                        inner_radius(Sz, R), length(Sz, L), T * L <= 2 * R * 1000.
+fit_tilt(Sz, A) :- size(Sz), target(S), surface(S), stands_within(Sz, _),
+                   A = #max { X : stands_within(Sz, X) }.
+
 % Orientation: around the example's when the grasp fixes it; else a full turn
 % about each axis, unless the experiment asks for the paper's symmetry
 % reduction (its experiment 3).
