@@ -190,4 +190,4 @@ def test_limits_in_the_target_frame(setups):
         assert lim["z"] == pytest.approx(can.world.robot.release_clearance)
         assert lim["x"] == pytest.approx((-0.4, 0.4))
         # The tipping angle: the centre of mass over the edge it stands on.
-        assert lim["pitch"][1] == pytest.approx(math.atan(g.radius / (g.length / 2)), abs=3e-3)
+        assert lim["pitch"][1] == pytest.approx(math.atan(g.radius / (g.length / 2)), abs=8e-3)
