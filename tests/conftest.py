@@ -8,7 +8,8 @@ import pytest
 
 from sbaes.io.experiments import PROJECT_ROOT, load_setup
 
-EXPERIMENTS = ("die_on_table", "die_on_inclined_table", "pencil_into_box", "can_on_table")
+EXPERIMENTS = ("die_on_table", "die_on_inclined_table", "pencil_into_box", "can_on_table",
+               "pencil_into_full_box")
 
 
 @pytest.fixture(scope="session")

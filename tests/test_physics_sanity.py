@@ -12,6 +12,8 @@ EXPECTED_END = {
     "die_on_inclined_table": {"on(die,inclined_table)", "at_rest(die)"},
     "pencil_into_box": {"inside(pencil,box)", "at_rest(pencil)", "upright(pencil)"},
     "can_on_table": {"on(crisp_can,table)", "at_rest(crisp_can)", "upright(crisp_can)"},
+    "pencil_into_full_box": {"inside(pencil,box)", "at_rest(pencil)", "upright(pencil)",
+                             "stays(pencil_a)", "stays(pencil_b)", "stays(pencil_c)"},
 }
 
 

@@ -121,7 +121,7 @@ def _max_time(f: Fields, world: World) -> float:
 def _clutter(f: Fields, world: World, scene: list[str], released: str) -> tuple[Clutter, ...]:
     raw = f.raw("clutter", [])
     if not isinstance(raw, list):
-        raise f.error("clutter", "expected a list of {object, surface, position}")
+        raise f.error("clutter", "expected a list of {object, surface or container, position}")
     out, names = [], {released, "floor", *scene}
     for i in range(len(raw)):
         key = f"clutter.{i}"
@@ -129,19 +129,33 @@ def _clutter(f: Fields, world: World, scene: list[str], released: str) -> tuple[
         obj = f.identifier(f"{key}.object")
         if obj not in world.objects:
             raise f.error(f"{key}.object", f"unknown object {obj!r}; known: {', '.join(world.objects)}")
-        on = f.identifier(f"{key}.surface")
-        if on not in world.surfaces or on not in scene:
-            raise f.error(f"{key}.surface", f"expected a surface of the scene {scene}, got {on!r}")
-        if world.surfaces[on].tilted:
-            raise f.error(f"{key}.surface", f"clutter must stand on a level surface; {on!r} is tilted")
+        if f.raw(f"{key}.container", None) is not None:
+            on = f.identifier(f"{key}.container")
+            if on not in world.containers or on not in scene:
+                raise f.error(f"{key}.container", f"expected a container of the scene {scene}, got {on!r}")
+        else:
+            on = f.identifier(f"{key}.surface")
+            if on not in world.surfaces or on not in scene:
+                raise f.error(f"{key}.surface", f"expected a surface of the scene {scene}, got {on!r}")
+            if world.surfaces[on].tilted:
+                raise f.error(f"{key}.surface", f"clutter must stand on a level surface; {on!r} is tilted")
         name = f.identifier(f"{key}.name", obj)
         if name in names:
             raise f.error(f"{key}.name", f"expected a new name, got {name!r} (already used)")
         names.add(name)
-        out.append(Clutter(name=name, object=obj, on=on,
-                           position=f.vector(f"{key}.position", 2, minimum=-MAX_COORDINATE,
-                                             maximum=MAX_COORDINATE),
-                           yaw=f.number(f"{key}.yaw", 0.0, minimum=-MAX_ANGLE, maximum=MAX_ANGLE)))
+        position = f.vector(f"{key}.position", 2, minimum=-MAX_COORDINATE, maximum=MAX_COORDINATE)
+        angles = {}
+        if on in world.containers:
+            (x1, x2), (y1, y2), _ = world.containers[on].cavity
+            if not (x1 < position[0] < x2 and y1 < position[1] < y2):
+                raise f.error(f"{key}.position", f"expected a point inside {on}'s opening, "
+                                                 f"x in ({x1:g}, {x2:g}), y in ({y1:g}, {y2:g})")
+            # Put in tilted, then settled once (sbaes.sim.clutter).
+            angles = {a: f.number(f"{key}.{a}", 0.0, minimum=-MAX_ANGLE, maximum=MAX_ANGLE)
+                      for a in ("roll", "pitch")}
+        out.append(Clutter(name=name, object=obj, on=on, position=position,
+                           yaw=f.number(f"{key}.yaw", 0.0, minimum=-MAX_ANGLE, maximum=MAX_ANGLE),
+                           **angles))
     return tuple(out)
 
 

@@ -47,15 +47,20 @@ class Release:
 
 @dataclass(frozen=True, slots=True)
 class Clutter:
-    """Another object already standing on a surface (the world has changed).
+    """Another object already standing on a surface or inside a container (the world
+    has changed).
 
-    It is a free body: a release may knock it over, which ``stays/1`` notices."""
+    It is a free body: a release may knock it over, which ``stays/1`` notices.  In a
+    container it is put in tilted by ``roll``, ``pitch`` and settled once before the
+    releases (``sbaes.sim.clutter``)."""
 
     name: str
     object: str
     on: str
     position: tuple[float, float]
     yaw: float = 0.0
+    roll: float = 0.0
+    pitch: float = 0.0
 
 
 @dataclass(frozen=True, slots=True)

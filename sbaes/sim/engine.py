@@ -33,6 +33,7 @@ from sbaes.errors import SbaesValueError
 from sbaes.model.uncertainty import ANGULAR_VELOCITY, LINEAR_VELOCITY, PERTURBATION, POSE_ERROR
 from sbaes.model.world import Geometry, World
 from sbaes.model.world import Physics as WorldPhysics
+from sbaes.sim.clutter import clutter_pose as _clutter_pose
 from sbaes.sim._bullet import pybullet as bullet
 from sbaes.sim.physics import Physics, quaternion, tilt
 from sbaes.sim.settle import WINDOW_PARTS
@@ -156,7 +157,7 @@ class BatchEngine:
                     self.static_boxes.append((name, np.asarray(lo), np.asarray(hi)))
             for item in clutter:
                 other = world.objects[item.object]
-                position, rpy = world.clutter_pose(item)
+                position, rpy = _clutter_pose(world, scene, clutter, item)
                 orn = quaternion(rpy)
                 body = ph.add_object(other.geometry, position, orn, mass=other.mass(),
                                      material=other.material,

@@ -7,6 +7,7 @@ import numpy as np
 
 from sbaes.model.experiment import Release
 from sbaes.model.world import Geometry, ObjectSpec, World
+from sbaes.sim.clutter import clutter_pose as _clutter_pose
 from sbaes.sim.physics import Physics, quaternion, tilt
 from sbaes.sim.state import BodyState, Contact, SimState
 
@@ -86,7 +87,7 @@ def build_scene(world: World, scene: tuple[str, ...], object_name: str, size: st
             sc._register(name, "container", physics.add_compound(c.parts(), material=c.material))
     for c in clutter:
         other = world.objects[c.object]
-        position, rpy = world.clutter_pose(c)
+        position, rpy = _clutter_pose(world, scene, clutter, c)
         cid = physics.add_object(other.geometry, position, quaternion(rpy),
                                  mass=other.mass(), material=other.material,
                                  margin=phys.collision_margin)

@@ -17,6 +17,7 @@ from typing import Any
 from sbaes.model.frame import frame_of
 from sbaes.model.uncertainty import PERTURBATION_STREAM, VALIDATION_PERTURBATION_STREAM, Nominal
 from sbaes.model.world import Geometry, Material, World
+from sbaes.sim.clutter import clutter_pose as _clutter_pose
 from sbaes.sim.engine import (DIVERGED_SPEED, FALL_MARGIN, EngineSettings, check_steps_for,
                               rest_checks_for, time_step_for)
 from sbaes.sim.physics import ANGULAR_DAMPING, LINEAR_DAMPING, engine_parameters, material_dynamics
@@ -151,7 +152,7 @@ def _bodies(world: World, scene: tuple[str, ...], clutter: tuple, keep_others: b
                            "dynamics": _dynamics(c.material, None, False)})
     for item in clutter:
         other = world.objects[item.object]
-        position, rpy = world.clutter_pose(item)
+        position, rpy = _clutter_pose(world, scene, clutter, item)
         bodies.append({"name": item.name, "kind": "obstacle", "object": item.object,
                        "shape": other.geometry.shape, **_geometry(other.geometry),
                        "standing_on": item.on, "position": list(position),
