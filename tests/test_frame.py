@@ -189,5 +189,6 @@ def test_limits_in_the_target_frame(setups):
         lim = limits[size]
         assert lim["z"] == pytest.approx(can.world.robot.release_clearance)
         assert lim["x"] == pytest.approx((-0.4, 0.4))
-        # The tipping angle: the centre of mass over the edge it stands on.
-        assert lim["pitch"][1] == pytest.approx(math.atan(g.radius / (g.length / 2)), abs=8e-3)
+        # The tipping angle (the centre of mass over the edge it stands on), / sqrt 2 per axis.
+        tipping = math.atan(g.radius / (g.length / 2) / math.sqrt(2))
+        assert lim["pitch"][1] == pytest.approx(tipping, abs=8e-3)

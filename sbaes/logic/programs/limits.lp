@@ -97,9 +97,10 @@ fit_tilt(Sz, A) :- size(Sz), fits(Sz, _), A = #max { X : fits(Sz, X) }.
 
 % Onto a surface, an object that must end standing tips over once released
 % tilted past its tipping angle, where its centre of mass passes over the edge
-% it stands on: tan(tilt) = r / l for a cylinder of radius r and half length l.
+% it stands on: tan(tilt) = r / l for a cylinder of radius r and half length l;
+% again divided by sqrt 2 for roll and pitch together.
 stands_within(Sz, A) :- tan(A, T), target(S), surface(S), symmetry(cylinder),
-                        inner_radius(Sz, R), length(Sz, L), T * L <= 2 * R * 1000.
+                        inner_radius(Sz, R), length(Sz, L), T * L * 1414 <= 2 * R * 1000 * 1000.
 fit_tilt(Sz, A) :- size(Sz), target(S), surface(S), stands_within(Sz, _),
                    A = #max { X : stands_within(Sz, X) }.
 
