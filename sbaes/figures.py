@@ -25,6 +25,7 @@ from matplotlib.patches import Patch, Rectangle  # noqa: E402
 
 from sbaes.errors import InputError  # noqa: E402
 from sbaes.io.safe_region import SafeRegionDocument, load_safe_region  # noqa: E402
+from sbaes.model.frame import frame_of  # noqa: E402
 from sbaes.model.constants import PARAMETERS, REGION_NAMES, SIZES  # noqa: E402
 from sbaes.model.region import Region  # noqa: E402
 from sbaes.model.setup import Setup  # noqa: E402
@@ -122,6 +123,14 @@ def _target_outline(ax, setup: Setup, h: str, v: str) -> list[tuple[float, float
 
     world = setup.world
     j = ("x", "y", "z").index
+    # Outlines are world geometry; a target-frame region is drawn relative to the origin.
+    origin = np.asarray(_origin(setup))
+    shift = {"x": origin[0], "y": origin[1], "z": origin[2]}
+    plain_draw = draw
+
+    def draw(hs, vs):  # noqa: F811  (the same, in the region's frame)
+        plain_draw([a - shift[h] for a in hs], [b - shift[v] for b in vs])
+
     for name in setup.experiment.scene:
         if name in world.surfaces:
             s = world.surfaces[name]
@@ -140,7 +149,8 @@ def _target_outline(ax, setup: Setup, h: str, v: str) -> list[tuple[float, float
         draw(list(corners[:, j(h)]), list(corners[:, j(v)]))
     for item in setup.experiment.clutter:
         # Other objects on the surface: their footprint (a cylinder's circle) or side view.
-        (cx, cy, cz), _ = world.clutter_pose(item)
+        from sbaes.sim.clutter import clutter_pose
+        (cx, cy, cz), _ = clutter_pose(world, setup.experiment.scene, setup.experiment.clutter, item)
         g = world.objects[item.object].geometry
         centre = {"x": cx, "y": cy, "z": cz}
         if "z" in (h, v):
@@ -163,6 +173,11 @@ def _target_outline(ax, setup: Setup, h: str, v: str) -> list[tuple[float, float
 
 def _unit(d: str) -> str:
     return "rad" if d in ANGLES else "m"
+
+
+def _origin(setup: Setup) -> tuple[float, float, float]:
+    exp = setup.experiment
+    return frame_of(setup.world, exp.target, exp.frame).origin
 
 
 def _panel(ax, setup: Setup, region: Region, h: str, v: str, fixed: Mapping[str, float],
@@ -197,8 +212,10 @@ def _panel(ax, setup: Setup, region: Region, h: str, v: str, fixed: Mapping[str,
     ax.set_ylim(c - pad_v, d + pad_v)
     if {h, v} <= {"x", "y"}:
         ax.set_aspect("equal")
-    ax.set_xlabel(f"{h} ({_unit(h)})")
-    ax.set_ylabel(f"{v} ({_unit(v)})")
+    clearance = setup.experiment.frame == "target"
+    name = {d: ("z, clearance" if d == "z" and clearance else d) for d in (h, v)}
+    ax.set_xlabel(f"{name[h]} ({_unit(h)})")
+    ax.set_ylabel(f"{name[v]} ({_unit(v)})")
     share = region.fraction()
     ax.set_title(f"{title}\n{len(region.boxes)} boxes over ({', '.join(region.dims) or '-'}), "
                  f"{share:.0%} of the limits", fontsize=9)
@@ -289,7 +306,8 @@ def scene_figure(setup: Setup, file: SafeRegionDocument, path: Path) -> Path:
     """The rendered scene from a corner and from above, the intersection painted in red."""
     from sbaes.sim.render import default_cameras, render
 
-    rects = footprint(file.all)
+    ox, oy, _ = _origin(setup)
+    rects = [((a + ox, b + ox), (c + oy, d + oy)) for (a, b), (c, d) in footprint(file.all)]
     cameras = default_cameras(setup)
     fig, axes = plt.subplots(1, 2, figsize=(13, 6.2), gridspec_kw={"width_ratios": [4, 3]})
     axes[0].imshow(render(setup, rects, cameras["perspective"]))
