@@ -136,11 +136,12 @@ class RegionCheck:
     membership: dict[str, bool]      # inside each of small, middle, large, all
     distance: float                  # normalised by the limit spans; 0 inside
     violations: tuple[Violation, ...]
+    frame: str = "world"             # the violations' values are in this frame
     box: int = -1                    # the box the violations are measured against (0-based)
 
     def to_json(self) -> dict[str, Any]:
         return {"path": str(self.path), "name": self.name, "inside": self.inside,
-                "membership": self.membership, "distance": self.distance,
+                "membership": self.membership, "distance": self.distance, "frame": self.frame,
                 "box": self.box + 1 if self.box >= 0 else None}
 
 
