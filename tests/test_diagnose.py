@@ -193,3 +193,23 @@ def test_learn_makes_a_region_first(tmp_path, capsys):
     assert (run / "safe_region.json").exists() and "learning one" in err
     assert result["region"]["path"] == str(run / "safe_region.json")
     assert code == 1 and result["reproduced"] is True
+
+
+def test_predict_inside_the_table_says_overlap_as_the_labeller_does(run, capsys):
+    """A release starting inside the table top is not simulated: it fails as 'overlap'."""
+    code, out, _ = run_cli(capsys, "predict", SIMULATION, "--release", "x=0,y=0,z=0.72",
+                           "--json", "--run", str(run))
+    result = json.loads(out)
+    assert code == 1
+    assert result["status"] == "overlap" and result["postcondition_holds"] is False
+    code, out, _ = run_cli(capsys, "predict", SIMULATION, "--release", "x=0,y=0,z=0.72",
+                           "--run", str(run))
+    assert "starts inside another body" in out
+
+
+def test_a_size_outside_the_graspable_range_is_refused(run, capsys):
+    code, _, err = run_cli(capsys, "predict", SIMULATION, "--release", CENTRE, "--size", "0.03",
+                           "--run", str(run))
+    assert code == 2
+    assert "--size" in err and "graspable range [0.005, 0.015]" in err
+    assert len(err.strip().splitlines()) == 1

@@ -53,7 +53,21 @@ def _context(args: argparse.Namespace):
     release = parse_release(args.release)
     size = parse_size(args.size)
     setup = load_setup(args.simulation)
+    if not isinstance(size, str):
+        _check_graspable(setup, size)
     return setup, release, size, run_dir_for(setup, args.run)
+
+
+def _check_graspable(setup, extent: float) -> None:
+    """Regions speak for the graspable sizes only: refuse an extent outside them."""
+    from sbaes.errors import InputError
+
+    sizes = setup.world.sizes(setup.experiment.object)
+    lo, hi = sizes["small"].largest_extent, sizes["large"].largest_extent
+    if not lo - 1e-9 <= extent <= hi + 1e-9:
+        raise InputError(f"{extent:g} m is outside the graspable range [{lo:g}, {hi:g}] m of "
+                         f"the {setup.experiment.object}, for which the region was learned",
+                         key="--size")
 
 
 def _learn_first(setup, run_dir, args: argparse.Namespace) -> None:

@@ -28,7 +28,7 @@ class Outcome:
 
     release: Release
     size: str | float
-    status: str                              # at_rest or timeout
+    status: str                              # at_rest, timeout or overlap (not simulated)
     settle_time: float
     final_position: tuple[float, float, float]
     final_rpy: tuple[float, float, float]

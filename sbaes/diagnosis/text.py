@@ -33,6 +33,9 @@ def _unit(p: str) -> str:
 def _outcome_lines(o: Outcome) -> list[str]:
     pos = " ".join(f"{k}={_num(v)}" for k, v in zip("xyz", o.final_position))
     rpy = " ".join(f"{k}={_num(v, 2)}" for k, v in zip(ANGLES, o.final_rpy))
+    if o.status == "overlap":
+        return ["  simulated: not at all: the object starts inside another body (overlap, "
+                "a failure, as the labeller counts it)"]
     return [f"  simulated: {o.status.replace('_', ' ')} after {o.settle_time:.2f} s, "
             f"final pose {pos} {rpy}",
             "  end:       " + ", ".join(o.end)]

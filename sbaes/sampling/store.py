@@ -209,7 +209,7 @@ def _atomic_write(path: Path, data: bytes) -> None:
     try:
         atomic_write(path, data)
     except InputError as exc:
-        raise StoreError(f"could not write {path}: {exc.message}") from None
+        raise StoreError(f"{path}: {exc.message}") from None
 
 
 class SampleStore:

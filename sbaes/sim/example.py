@@ -10,7 +10,9 @@ from sbaes.sim.state import Trajectory
 
 def simulate_release(setup: Setup, release: Release | None = None, size: str | float | None = None,
                      *, record_every: float | None = None) -> Trajectory:
-    """Simulate one release (the experiment's example by default) in a fresh world."""
+    """Simulate one release (the experiment's example by default) in a fresh world.
+
+    A release that starts inside a body ends at once with status ``overlap``."""
     exp = setup.experiment
     phys = setup.world.physics
     scene = build_scene(setup.world, exp.scene, exp.object, exp.size if size is None else size,
@@ -18,6 +20,10 @@ def simulate_release(setup: Setup, release: Release | None = None, size: str | f
     try:
         scene.release(release or exp.release)
         start = scene.state(held=True)
+        if scene.overlapping():
+            # As the labeller: a release that starts inside a body is not simulated.
+            return Trajectory(start=start, end=start, status="overlap", settle_time=0.0,
+                              frames=())
         result = settle(scene, rest_speed=phys.rest_speed, window=phys.rest_window,
                         max_time=exp.max_time, record_every=record_every)
         end = scene.state(window_speeds=result.window_speeds)

@@ -33,6 +33,11 @@ class Scene:
         """Place the object at the releasing state with zero velocity."""
         self.physics.reset_pose(self.object_id, release.position, quaternion(release.rpy))
 
+    def overlapping(self) -> tuple[str, ...]:
+        """The bodies the object interpenetrates where it is now (the engine's ``overlap``)."""
+        return tuple(name for name, body in self.ids.items()
+                     if body != self.object_id and self.physics.overlaps(self.object_id, body))
+
     def state(self, *, held: bool = False, window_speeds: tuple[float, ...] = ()) -> SimState:
         ph = self.physics
         bodies = []

@@ -57,6 +57,9 @@ def sentences(states: dict[str, SimState], physics,
 
 def describe(setup: Setup) -> Description:
     trajectory = simulate_release(setup)
+    if trajectory.status == "overlap":
+        raise InputError("the example release starts inside another body; move it clear",
+                         path=setup.experiment.source, key="release")
     atoms = sentences({"start": trajectory.start, "end": trajectory.end}, setup.world.physics)
     return Description(setup.experiment.name, tuple(atoms["start"]), tuple(atoms["end"]), trajectory)
 
