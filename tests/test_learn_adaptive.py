@@ -57,9 +57,12 @@ def test_a_mixed_cell_is_split_not_thrown_away():
     positive = (U[:, 0] < 0.5) & (U[:, 1] < 0.6)   # a safe corner: 30 % of the cube
     leaves = partition(U, positive, OPTIONS)
     assert any(c.status == SAFE for c in leaves)
-    # Below unsafe_share of the cube the corner is not worth splitting for.
+    # A 9 % corner is kept too (the root gives up only below min_safe_volume of the box) ...
     small = (U[:, 0] < 0.3) & (U[:, 1] < 0.3)
-    assert [c.status for c in partition(U, small, OPTIONS)] == [UNSAFE]
+    assert any(c.status == SAFE for c in partition(U, small, OPTIONS))
+    # ... a 0.25 % corner is not worth splitting for.
+    tiny = (U[:, 0] < 0.05) & (U[:, 1] < 0.05)
+    assert [c.status for c in partition(U, tiny, OPTIONS)] == [UNSAFE]
 
 
 def test_few_releases_leave_a_cell_open():

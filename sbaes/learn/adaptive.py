@@ -10,7 +10,8 @@ states, labelling them and keeping them in the store is ``sbaes/sampling/rounds.
    A cell with enough releases is *safe* when the Wilson lower bound of its success rate
    reaches the threshold and none of its slices is shown to fall below it; *unsafe* when
    its upper bound is below the threshold and no cut shows a better part (or it is too
-   narrow to cut), or below ``unsafe_share`` times the threshold; *open* otherwise. An
+   narrow to cut), or below ``unsafe_share`` times the threshold (``min_safe_volume`` of
+   the whole box over the cell's volume, if smaller); *open* otherwise. An
    open cell is cut along its most informative parameter (the largest drop of the
    binomial entropy over cuts at ``k / splits`` of its width) when that cut has the
    evidence ``split_evidence`` (likelihood-ratio G); otherwise it gets fresh releases.
@@ -63,6 +64,7 @@ class AdaptiveOptions:
     bins: int = 8                     # slices per parameter of the homogeneity check
     slice_z: float = 1.0              # Wilson bound of a slice: a weak hint of failure suffices to split
     unsafe_share: float = 0.25        # a splittable cell is unsafe if even this share of it cannot be safe
+    min_safe_volume: float = 1 / 64   # ... or this share of the whole box, if smaller
     split_evidence: float = 9.0       # likelihood-ratio G a cut needs; a cell without one is resampled
     unsafe_margin: float = 0.1        # an uncut cell this far below the threshold is given up
     z: float = 1.96                   # Wilson bound of the in-round decisions
@@ -73,7 +75,8 @@ class AdaptiveOptions:
                 raise SbaesValueError(f"The adaptive option '{name}' must be {what}. "
                                       f"Got {getattr(self, name)!r} instead.")
         for name in ("threshold", "confidence", "initial_fraction", "round_fraction",
-                     "confirm_fraction", "min_width", "unsafe_share", "unsafe_margin"):
+                     "confirm_fraction", "min_width", "unsafe_share", "unsafe_margin",
+                     "min_safe_volume"):
             v = getattr(self, name)
             check(name, isinstance(v, (int, float)) and 0 < v < 1, "a number in (0, 1)")
         check("initial_fraction", self.initial_fraction + self.confirm_fraction < 1,
@@ -176,7 +179,10 @@ def partition(U: np.ndarray, positive: np.ndarray, options: AdaptiveOptions,
                 # good cut yet: only a clearly low or well-sampled one is given up.
                 hopeless = narrow or (split is not None and not informative and (
                     whi < t - options.unsafe_margin or n >= options.max_cell_samples))
-                if whi < options.unsafe_share * t or (whi < t and hopeless):
+                # Not even a safe part of unsafe_share of the cell (or of min_safe_volume of
+                # the whole box, if smaller: a rare success is not given up at the root).
+                share = min(options.unsafe_share, options.min_safe_volume / float(np.prod(hi - lo)))
+                if whi < share * t or (whi < t and hopeless):
                     status = UNSAFE
                 elif wlo >= t and not np.any(_slice_upper(U[idx], positive[idx], lo, hi, options) < t):
                     status = SAFE
