@@ -1,10 +1,16 @@
 """The releasing-state frame: world <-> target conversions against Bullet's own geometry."""
 from __future__ import annotations
 
+import json
+import sys
+from pathlib import Path
+
 import numpy as np
 import pytest
 
-from sbaes.errors import SbaesValueError
+from sbaes.errors import InputError, SbaesValueError
+from sbaes.io.safe_region import load_safe_region
+from sbaes.model.constants import PARAMETERS
 from sbaes.model.frame import WORLD, Frame, centre_height, frame_of, target_origin
 from sbaes.model.world import Geometry, Material
 from sbaes.sim.physics import Physics, quaternion
@@ -104,3 +110,85 @@ def test_origins_of_a_surface_and_a_container(setups):
     box = world.containers["box"]
     assert target_origin(world, "box") == (box.position[0], box.position[1], box.floor_top)
     assert frame_of(world, "box", "world") == WORLD
+
+
+def _doc(**kw):
+    sys.path.insert(0, str(Path(__file__).parent))
+    from support.documents import region_document
+    return region_document(**kw)
+
+
+def test_safe_region_format_2_carries_the_frame_and_format_1_still_loads(tmp_path):
+    doc = _doc()
+    assert doc["format"] == "sbaes.safe_region/2"
+    assert doc["frame"] == {"name": "world", "origin": [0.0, 0.0, 0.0], "height": "centre"}
+    old = {k: v for k, v in doc.items() if k != "frame"} | {"format": "sbaes.safe_region/1"}
+    path = tmp_path / "safe_region.json"
+    path.write_text(json.dumps(old))
+    assert load_safe_region(path).frame == WORLD
+    target = dict(doc, frame={"name": "target", "origin": [0.1, 0.0, 0.74], "height": "clearance"})
+    path.write_text(json.dumps(target))
+    assert load_safe_region(path).frame == Frame("target", (0.1, 0.0, 0.74))
+    assert load_safe_region(path).to_json()["frame"] == target["frame"]
+
+
+@pytest.mark.parametrize("frame", [None, {"name": "target", "origin": [0, 0], "height": "clearance"},
+                                   {"name": "target", "origin": [0, 0, 0], "height": "centre"}])
+def test_a_format_2_document_without_a_good_frame_is_refused(tmp_path, frame):
+    doc = _doc()
+    if frame is None:
+        del doc["frame"]
+    else:
+        doc["frame"] = frame
+    path = tmp_path / "safe_region.json"
+    path.write_text(json.dumps(doc))
+    with pytest.raises(InputError) as err:
+        load_safe_region(path)
+    assert "frame" in str(err.value) and str(path) in str(err.value)
+
+
+def test_world_form_of_a_target_region_lies_inside_it_for_the_concrete_size():
+    from sbaes.model.region import Box, Region
+    from sbaes.planning.world_form import world_region
+    limits = {"x": (-0.02, 0.02), "y": (-0.02, 0.02), "z": (0.0, 0.19),
+              "roll": (0.0, 0.2), "pitch": (0.0, 0.2), "yaw": (0.0, 1.5708)}
+    region = Region(("x", "z", "roll"), (Box({"x": (0.0, 0.02), "z": (0.0, 0.08),
+                                              "roll": (0.0, 0.1)}),), limits)
+    frame = Frame("target", ORIGIN)
+    for geometry in (CYLINDER, Geometry("cylinder", (0.005, 0.005, 0.125)), BOX):
+        world = world_region(region, frame, geometry)
+        assert world.dims == ("x", "z", "roll") and len(world.boxes) == 1
+        poses = world.sample(2000, np.random.default_rng(6), PARAMETERS)
+        back = frame.from_world(poses, geometry)
+        assert region.contains(back, PARAMETERS).all()
+        # Not much smaller: the world box's z band loses only the spread of h over the tilts.
+        lo, hi = world.boxes[0]["z"]
+        assert hi - lo > 0.08 - 0.01
+
+
+def test_limits_in_the_target_frame(setups):
+    from sbaes.logic.limits import derive_limits
+    import math
+    pencil = setups["pencil_into_box"]
+    end = ("inside(pencil,box)", "at_rest(pencil)", "upright(pencil)")
+    limits = derive_limits(pencil, end)
+    box = pencil.world.containers["box"]
+    for size, g in pencil.world.sizes("pencil").items():
+        lim = limits[size]
+        # Within the opening less the radius (nearer, every orientation starts in a wall).
+        assert lim["x"][1] == pytest.approx(box.inner[0] / 2 - g.radius, abs=1e-3)
+        assert lim["z"] == pytest.approx((0.0, box.inner[2] + pencil.world.limits.container_clearance))
+        # Roll and pitch each up to the tilt whose combination with the other fits the opening.
+        fit = math.atan((min(box.inner[:2]) - 2 * g.radius) / min(g.length, box.inner[2])
+                        / math.sqrt(2))
+        # (facts are whole mm: the small radius 2.4 mm counts as 2 mm)
+        assert lim["roll"][1] == pytest.approx(fit, abs=6e-3) and lim["roll"] == lim["pitch"]
+    can = setups["can_on_table"]
+    limits = derive_limits(can, ("on(crisp_can,table)", "upright(crisp_can)"))
+    for size, g in can.world.sizes("crisp_can").items():
+        lim = limits[size]
+        assert lim["z"] == pytest.approx(can.world.robot.release_clearance)
+        assert lim["x"] == pytest.approx((-0.4, 0.4))
+        # The tipping angle (the centre of mass over the edge it stands on), / sqrt 2 per axis.
+        tipping = math.atan(g.radius / (g.length / 2) / math.sqrt(2))
+        assert lim["pitch"][1] == pytest.approx(tipping, abs=8e-3)

@@ -20,6 +20,7 @@ from sbaes.learn.findhist import FindHist
 from sbaes.learn.safe_space import find_safe_state_space
 from sbaes.learn.validation import pooled
 from sbaes.model.constants import PARAMETERS, SIZES
+from sbaes.model.frame import frame_of
 from sbaes.model.setup import Setup
 from sbaes.sampling.executors import make_executor
 from sbaes.model.region import intersect_all
@@ -147,6 +148,7 @@ def learn_step(setup: Setup, run_dir: Path, options: LearnOptions = LearnOptions
         limits_by_size={s: dict(limits[s]) for s in SIZES},
         weights=weights["middle"], weights_by_size=weights, learning=learning,
         recall=recall, samples=counts, validation=validation,
+        frame=frame_of(setup.world, exp.target, exp.frame),
         scene=scene_block(setup, {"required": list(post.required),
                                   "forbidden": list(post.forbidden),
                                   "vocabulary": "sbaes/logic/programs/vocabulary.lp "
