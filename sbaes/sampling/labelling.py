@@ -85,6 +85,24 @@ def _check_int(name: str, value: Any, minimum: int) -> int:
     return value
 
 
+def write_results(store: SampleStore, executor: Executor, labeller, todo: list,
+                  bar, new: dict) -> None:
+    """Run the chunks ``todo`` on ``executor`` and store each result the moment it arrives;
+    on Ctrl-C the workers are stopped and what was stored is kept."""
+    results = executor.map_unordered(labeller, todo)
+    try:
+        for task, table in results:
+            record = store.write_chunk(task, table)
+            new[task.size] = new[task.size] + SizeTally.of_records([record])
+            bar.update(record.rows, record.successes)
+    except KeyboardInterrupt:
+        results.close()
+        executor.terminate()
+        raise
+    finally:
+        results.close()
+
+
 def label_run(run_dir: str | Path, *, run_id: str, experiment: str,
               limits_by_size: Mapping[str, Mapping[str, tuple[float, float]]], samples_per_size: int,
               seed: int, chunk_size: int, labeller: Labeller, labeller_config: Any,
@@ -153,19 +171,8 @@ def label_run(run_dir: str | Path, *, run_id: str, experiment: str,
                     todo.append(task)
         new = {size: SizeTally() for size in sizes}
         if todo:
-            results = executor.map_unordered(labeller, todo)
-            try:
-                with Progress(sum(t.count for t in todo), enabled=progress) as bar:
-                    for task, table in results:
-                        record = store.write_chunk(task, table)
-                        new[task.size] = new[task.size] + SizeTally.of_records([record])
-                        bar.update(record.rows, record.successes)
-            except KeyboardInterrupt:
-                results.close()
-                executor.terminate()
-                raise
-            finally:
-                results.close()
+            with Progress(sum(t.count for t in todo), enabled=progress) as bar:
+                write_results(store, executor, labeller, todo, bar, new)
         return LabelSummary(run_dir=str(run_dir), sizes={size: store.tally(size) for size in sizes},
                             new=new, chunks_labelled=len(todo), wall_time=time.perf_counter() - start,
                             nothing_to_do=not todo)

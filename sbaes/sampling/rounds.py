@@ -28,7 +28,7 @@ import numpy as np
 from sbaes.errors import SbaesValueError, StoreError
 from sbaes.learn.adaptive import AdaptiveOptions, Block, Refinement
 from sbaes.sampling.executors import Executor
-from sbaes.sampling.labelling import Labeller, LabelSummary, run_config
+from sbaes.sampling.labelling import Labeller, LabelSummary, run_config, write_results
 from sbaes.sampling.progress import Progress
 from sbaes.model.constants import PARAMETERS, SIZES
 from sbaes.sampling.sampler import ChunkTask, normalize_limits, sample_uniform, size_index
@@ -127,18 +127,7 @@ def _rounds(store: SampleStore, refinements: dict[str, Refinement], *, run_id: s
                 if executor is None:
                     raise StoreError(f"run directory {store.run_dir} holds an unfinished adaptive run "
                                      f"({todo[0].name} is missing); label again to resume it")
-                results = executor.map_unordered(labeller, todo)
-                try:
-                    for task, table in results:
-                        record = store.write_chunk(task, table)
-                        new[task.size] = new[task.size] + SizeTally.of_records([record])
-                        bar.update(record.rows, record.successes)
-                except KeyboardInterrupt:
-                    results.close()
-                    executor.terminate()
-                    raise
-                finally:
-                    results.close()
+                write_results(store, executor, labeller, todo, bar, new)
                 labelled += len(todo)
             for size, ts in tasks.items():
                 tables = [store.read_chunk(size, t.chunk_index, columns) for t in ts]

@@ -205,6 +205,19 @@ def _sha256(data: bytes) -> str:
     return hashlib.sha256(data).hexdigest()
 
 
+def _checked_bytes(path: Path, record) -> bytes:
+    """A listed chunk's bytes, refused unless they match the manifest's sha256."""
+    try:
+        data = path.read_bytes()
+    except OSError as exc:
+        raise StoreError(f"chunk file {path} is listed in the manifest but cannot be read "
+                         f"({exc.strerror or exc}); label again to recompute it") from exc
+    if _sha256(data) != record.sha256:
+        raise StoreError(f"chunk file {path} does not match its checksum in the manifest; "
+                         f"label again to recompute it")
+    return data
+
+
 def _atomic_write(path: Path, data: bytes) -> None:
     try:
         atomic_write(path, data)
@@ -461,15 +474,7 @@ class SampleStore:
             if unknown:
                 raise SbaesValueError(f"The columns must be among {list(COLUMNS)}. Got {unknown} instead.")
         for record in self.records(size):
-            path = self.root / record.file
-            try:
-                data = path.read_bytes()
-            except OSError as exc:
-                raise StoreError(f"chunk file {path} is listed in the manifest but cannot be read "
-                                 f"({exc.strerror or exc}); label again to recompute it") from exc
-            if _sha256(data) != record.sha256:
-                raise StoreError(f"chunk file {path} does not match its checksum in the manifest; "
-                                 f"label again to recompute it")
+            data = _checked_bytes(self.root / record.file, record)
             yield pq.read_table(pa.BufferReader(data), columns=columns)
 
     def read_chunk(self, size: str, index: int, columns: Sequence[str] | None = None) -> pa.Table:
@@ -478,14 +483,7 @@ class SampleStore:
         path = self.chunk_path(size, index)
         if record is None:
             raise StoreError(f"chunk file {path} is not listed in the manifest; label again to compute it")
-        try:
-            data = path.read_bytes()
-        except OSError as exc:
-            raise StoreError(f"chunk file {path} is listed in the manifest but cannot be read "
-                             f"({exc.strerror or exc}); label again to recompute it") from exc
-        if _sha256(data) != record.sha256:
-            raise StoreError(f"chunk file {path} does not match its checksum in the manifest; "
-                             f"label again to recompute it")
+        data = _checked_bytes(path, record)
         return pq.read_table(pa.BufferReader(data), columns=None if columns is None else list(columns))
 
     def read(self, size: str, columns: Sequence[str] | None = None) -> pa.Table:
