@@ -1,15 +1,11 @@
 """Resume after the hardest stop: SIGKILL of the labelling process at an arbitrary moment."""
 from __future__ import annotations
 
-import os
 import signal
-import subprocess
-import sys
-import time
 
 import numpy as np
 import pytest
-from support.sampling import LIMITS_BY_SIZE, all_rows, run
+from support.sampling import LIMITS_BY_SIZE, all_rows, count_chunks, kill_after_chunks, run
 
 from sbaes.model.constants import SIZES
 from sbaes.sampling import SampleStore
@@ -28,26 +24,11 @@ label_run(sys.argv[1], run_id="run-1", experiment="die_on_table", limits_by_size
 """
 
 
-def count_chunks(run_dir) -> int:
-    return len(list((run_dir / "samples").glob("*/chunk-*.parquet")))
-
-
 @pytest.mark.parametrize("kill_after", [5, 23])
 def test_sigkill_mid_run_then_resume(tmp_path, kill_after):
     run_dir = tmp_path / "killed"
     code = CHILD.format(limits=LIMITS_BY_SIZE, samples=SAMPLES, chunk=CHUNK)
-    child = subprocess.Popen([sys.executable, "-c", code, str(run_dir)],
-                             stdout=subprocess.PIPE, stderr=subprocess.PIPE)
-    deadline = time.monotonic() + 30
-    try:
-        while count_chunks(run_dir) < kill_after:
-            assert child.poll() is None, child.communicate()
-            assert time.monotonic() < deadline, "the child wrote no chunks"
-            time.sleep(0.002)
-        os.kill(child.pid, signal.SIGKILL)
-    finally:
-        child.wait()
-    assert child.returncode == -signal.SIGKILL
+    assert kill_after_chunks(code, run_dir, kill_after, 30) == -signal.SIGKILL
     written = count_chunks(run_dir)
     assert kill_after <= written < 3 * SAMPLES // CHUNK
 

@@ -1,22 +1,17 @@
 """Adaptive rounds over the store: the same result for any executor, resume after SIGKILL, replay."""
 from __future__ import annotations
 
-import os
 import signal
-import subprocess
-import sys
-import time
 
 import numpy as np
 import pytest
 
 from sbaes.errors import SbaesValueError, StoreError
-from sbaes.learn.adaptive import AdaptiveOptions
 from sbaes.model.constants import SIZES
 from sbaes.sampling import LocalExecutor, RayExecutor, SampleStore
 from sbaes.sampling.analytic import AnalyticConfig, analytic_labeller
 from sbaes.sampling.rounds import adaptive_learners, label_adaptive, replay, strategy_of
-from support.sampling import LIMITS_BY_SIZE, all_rows, run
+from support.sampling import LIMITS_BY_SIZE, all_rows, count_chunks, kill_after_chunks, run
 
 BUDGET, CHUNK = 1500, 100
 
@@ -112,26 +107,11 @@ label_adaptive(sys.argv[1], run_id="run-1", experiment="die_on_table", limits_by
 """
 
 
-def count_chunks(run_dir) -> int:
-    return len(list((run_dir / "samples").glob("*/chunk-*.parquet")))
-
-
 @pytest.mark.parametrize("kill_after", [4, 20])
 def test_sigkill_mid_round_then_resume(tmp_path, reference, kill_after):
     run_dir = tmp_path / "killed"
     code = CHILD.format(limits=LIMITS_BY_SIZE, budget=BUDGET, chunk=CHUNK)
-    child = subprocess.Popen([sys.executable, "-c", code, str(run_dir)],
-                             stdout=subprocess.PIPE, stderr=subprocess.PIPE)
-    deadline = time.monotonic() + 60
-    try:
-        while count_chunks(run_dir) < kill_after:
-            assert child.poll() is None, child.communicate()
-            assert time.monotonic() < deadline, "the child wrote no chunks"
-            time.sleep(0.002)
-        os.kill(child.pid, signal.SIGKILL)
-    finally:
-        child.wait()
-    assert child.returncode == -signal.SIGKILL
+    assert kill_after_chunks(code, run_dir, kill_after, 60) == -signal.SIGKILL
     written = count_chunks(run_dir)
     summary, refinements = adaptive(run_dir)
     total = count_chunks(reference[0])

@@ -65,3 +65,31 @@ def wrong_type_labeller(task: ChunkTask) -> pa.Table:
     table = analytic_labeller(task)
     return table.set_column(table.schema.get_field_index("label"), "label",
                             table.column("label").cast(pa.int64()))
+
+
+def count_chunks(run_dir) -> int:
+    """Chunk files written under ``run_dir/samples`` so far."""
+    return len(list((run_dir / "samples").glob("*/chunk-*.parquet")))
+
+
+def kill_after_chunks(code: str, run_dir, kill_after: int, timeout: float) -> int:
+    """Run ``python -c code run_dir``, SIGKILL it once it wrote ``kill_after`` chunks;
+    returns its exit status (``-SIGKILL`` when the kill landed)."""
+    import os
+    import signal
+    import subprocess
+    import sys
+    import time
+
+    child = subprocess.Popen([sys.executable, "-c", code, str(run_dir)],
+                             stdout=subprocess.PIPE, stderr=subprocess.PIPE)
+    deadline = time.monotonic() + timeout
+    try:
+        while count_chunks(run_dir) < kill_after:
+            assert child.poll() is None, child.communicate()
+            assert time.monotonic() < deadline, "the child wrote no chunks"
+            time.sleep(0.002)
+        os.kill(child.pid, signal.SIGKILL)
+    finally:
+        child.wait()
+    return child.returncode
