@@ -7,8 +7,8 @@ import numpy as np
 import pytest
 
 from sbaes.errors import SbaesValueError
-from sbaes.learn.adaptive import (OPEN, SAFE, UNSAFE, AdaptiveOptions, Refinement, clopper_pearson_lower,
-                                  confirmation_plan, merge_boxes, partition)
+from sbaes.learn.adaptive import (OPEN, SAFE, UNSAFE, AdaptiveOptions, Cuts, Refinement, clopper_pearson_lower,
+                                  confirmation_plan, merge_boxes, partition, pass_counts)
 from sbaes.model.region import Box
 from sbaes.learn.synthetic import SyntheticTask
 from sbaes.sampling.rounds import part_states
@@ -137,16 +137,62 @@ def test_the_confirmation_round_drops_boxes_the_rounds_were_wrong_about():
     assert kept[0.85] <= 2 and kept[0.97] >= 18
 
 
-def test_clopper_pearson_and_the_bonferroni_floor():
+def test_clopper_pearson_and_the_power_aware_confirmation_plan():
     assert clopper_pearson_lower(50, 50, 0.05) == pytest.approx(0.05 ** (1 / 50))
     assert clopper_pearson_lower(0, 50, 0.05) == 0.0
-    counts = confirmation_plan([4.0, 1.0, 1.0], 600, OPTIONS)
-    floor = math.ceil(3 * math.log(0.05 / 3) / math.log(0.9))
-    assert min(counts) >= floor and sum(counts) <= 600 and counts == [200, 200, 200]
-    # Too small a budget: the smallest boxes are left out, the correction counts only the rest.
-    assert confirmation_plan([4.0, 1.0, 0.5], 250, OPTIONS)[2] == 0
-    assert confirmation_plan([4.0, 1.0, 0.5], 150, OPTIONS) == [150, 0, 0]
-    assert confirmation_plan([4.0], 10, OPTIONS) == [0]
+    ns = [1, 10, 29, 30, 100, 235, 1000]
+    brute = [next((s for s in range(1, n + 1) if clopper_pearson_lower(s, n, 0.005) >= 0.9), n + 1) for n in ns]
+    assert pass_counts(ns, 0.005, 0.9).tolist() == brute
+    # A box deep inside passes with few releases, a close call needs many: the plan gives
+    # the close call more, spends the whole budget and leaves out a box below the threshold.
+    counts = confirmation_plan([4.0, 1.0, 1.0], [0.995, 0.95, 0.85], 2000, OPTIONS)
+    assert sum(counts) == 2000 and counts[2] == 0 and 0 < counts[0] < counts[1]
+    # Too small a budget for the close call: it is not tested (and not counted by Bonferroni);
+    # with enough, it gets most of it.
+    assert confirmation_plan([4.0, 1.0], [0.995, 0.93], 60, OPTIONS) == [60, 0]
+    deep, close = confirmation_plan([4.0, 1.0], [0.995, 0.93], 3000, OPTIONS)
+    assert deep + close == 3000 and close > 10 * deep
+    assert confirmation_plan([4.0], [0.995], 10, OPTIONS) == [0]      # 10 can never pass at 0.9
+    assert confirmation_plan([1.0], [0.9], 5000, OPTIONS) == [0]      # no margin, no test
+
+
+def test_a_parameter_that_matters_only_at_the_edge_is_added_from_the_undecided_cells():
+    # The height matters in a strip 2 cm wide at the table's edge only: the initial round's
+    # WEIGHT-INDEXES (all successes against all failures, mostly off the table) can miss
+    # it; the test on the undecided cells finds it.
+    task = SyntheticTask(noise=0.02, coupling=True, inner=0.28)
+    widened = 0
+    for seed in range(3):
+        refinement = drive(Refinement(task.limits, 6000), task.label, seed=seed)
+        assert "z" in refinement.dims
+        assert not set(refinement.dims) & {"roll", "pitch", "yaw"}
+        widened += any(w["parameter"] == "z" for w in refinement.widened)
+    assert widened >= 1
+
+
+def test_sizes_share_one_partition_and_a_cell_one_size_fails_is_not_safe():
+    limits = SyntheticTask().limits
+    other = {**limits, "z": (limits["z"][0] + 0.01, limits["z"][1] + 0.01)}   # a larger object
+    cuts = Cuts.union({"a": limits, "b": other})
+    a, b = Refinement(limits, 4000, cuts=cuts), Refinement(other, 4000, cuts=cuts)
+    rng = np.random.default_rng(0)
+    truth = {id(a): lambda X: np.abs(X[:, 0]) < 0.3,
+             id(b): lambda X: (np.abs(X[:, 0]) < 0.3) & ~((X[:, 0] > 0.1) & (X[:, 1] > 0.1))}
+    while plans := {id(r): (r, r.plan()) for r in (a, b) if r.plan()}:
+        for key, (r, blocks) in plans.items():
+            X = np.concatenate([part_states(0, 1 + (r is b), (bl.round, bl.key, 0, bl.count, bl.box))
+                                for bl in blocks])
+            r.add(X, np.where(truth[key](X) ^ (rng.random(len(X)) < 0.01), 1, -1))
+    assert a.dims == b.dims
+    ra, rb = a.region(), b.region()
+    assert not ra.is_empty()
+    # One partition: both sizes' boxes are unions of the same cells (x, y agree exactly).
+    xy = lambda r: sorted((bx["x"], bx["y"]) for bx in r.boxes)  # noqa: E731
+    assert xy(ra) == xy(rb)
+    # Where size b fails, neither size keeps anything (the cells are judged on both).
+    probe = np.array([[0.2, 0.2, 0.9, 0, 0, 0]])
+    assert not ra.contains(probe, tuple(limits)).any() and not rb.contains(probe, tuple(limits)).any()
+    assert ra.contains(np.array([[-0.1, -0.1, 0.9, 0, 0, 0]]), tuple(limits)).all()
 
 
 def test_boxes_sharing_a_face_merge_and_the_union_is_kept():

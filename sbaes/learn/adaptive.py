@@ -67,7 +67,9 @@ class AdaptiveOptions:
     min_safe_volume: float = 1 / 64   # ... or this share of the whole box, if smaller
     split_evidence: float = 9.0       # likelihood-ratio G a cut needs; a cell without one is resampled
     unsafe_margin: float = 0.1        # an uncut cell this far below the threshold is given up
-    z: float = 1.96                   # Wilson bound of the in-round decisions
+    z: float = 2.5                    # Wilson bound of the in-round "safe" (stricter than 95 %: the
+                                      # confirmation must pass too, and a close call rarely does)
+    widen_alpha: float = 1e-4         # KS level at which an undecided band adds a parameter
 
     def __post_init__(self) -> None:
         def check(name: str, ok: bool, what: str) -> None:
@@ -76,7 +78,7 @@ class AdaptiveOptions:
                                       f"Got {getattr(self, name)!r} instead.")
         for name in ("threshold", "confidence", "initial_fraction", "round_fraction",
                      "confirm_fraction", "min_width", "unsafe_share", "unsafe_margin",
-                     "min_safe_volume"):
+                     "min_safe_volume", "widen_alpha"):
             v = getattr(self, name)
             check(name, isinstance(v, (int, float)) and 0 < v < 1, "a number in (0, 1)")
         check("initial_fraction", self.initial_fraction + self.confirm_fraction < 1,
@@ -144,14 +146,18 @@ def _entropy(s: np.ndarray, n: np.ndarray) -> np.ndarray:
 
 
 def partition(U: np.ndarray, positive: np.ndarray, options: AdaptiveOptions,
-              splits: dict[tuple, tuple[int, int]] | None = None) -> list[Cell]:
+              splits: dict[tuple, tuple[int, int]] | None = None,
+              groups: np.ndarray | None = None) -> list[Cell]:
     """The leaves of the partition of the unit cube over ``U``'s columns, in depth-first order.
 
     ``U`` holds the releases in unit coordinates of the split parameters (columns in the
     order of preference for ties), ``positive`` their success. ``splits`` (path -> split
     parameter) is the partition of the earlier rounds and is extended in place: a cell once
     split stays split, so no cell is ever judged on releases that are not uniform in it
-    (an ancestor's later rounds sample only some of its descendants). Deterministic.
+    (an ancestor's later rounds sample only some of its descendants). ``groups`` (an int
+    per release, e.g. its size) pools releases of several kinds: a cell is then safe only
+    if no group's releases in it are shown below the threshold (Wilson upper bound at
+    ``slice_z``). Deterministic.
     """
     U = np.asarray(U, dtype=np.float64)
     positive = np.asarray(positive, dtype=bool)
@@ -184,11 +190,16 @@ def partition(U: np.ndarray, positive: np.ndarray, options: AdaptiveOptions,
                 share = min(options.unsafe_share, options.min_safe_volume / float(np.prod(hi - lo)))
                 if whi < share * t or (whi < t and hopeless):
                     status = UNSAFE
-                elif wlo >= t and not np.any(_slice_upper(U[idx], positive[idx], lo, hi, options) < t):
+                elif (wlo >= t and not np.any(_slice_upper(U[idx], positive[idx], lo, hi, options) < t)
+                      and (groups is None or not np.any(_group_upper(groups[idx], positive[idx], options) < t))):
                     status = SAFE
             if status != OPEN or not informative:
                 if status == OPEN and n >= options.max_cell_samples:
-                    status = EXHAUSTED
+                    # A slice that looked low but, after this many releases, no cut that
+                    # separates it: the hint was noise and the whole cell's bound decides.
+                    wlo = wilson(s, n, options.z)[0]
+                    grouped = groups is None or not np.any(_group_upper(groups[idx], positive[idx], options) < t)
+                    status = SAFE if wlo >= t and grouped else EXHAUSTED
                 leaves.append(Cell(path, tuple(lo.tolist()), tuple(hi.tolist()), n, s, status))
                 continue
             (d, k), left = split
@@ -240,6 +251,14 @@ def _best_split(U: np.ndarray, positive: np.ndarray, lo: np.ndarray, hi: np.ndar
     d, k = best
     left = U[:, d] < lo[d] + (hi[d] - lo[d]) * k / m
     return (best, left), 2 * best_score[0]   # the likelihood-ratio statistic G
+
+
+def _group_upper(groups: np.ndarray, positive: np.ndarray, options: AdaptiveOptions) -> np.ndarray:
+    """Wilson upper bounds (at ``slice_z``) of each group's success rate in a cell."""
+    ids, inverse = np.unique(groups, return_inverse=True)
+    n = np.bincount(inverse, minlength=len(ids))
+    s = np.bincount(inverse, weights=positive.astype(np.float64), minlength=len(ids))
+    return np.atleast_1d(wilson(s, n, options.slice_z)[1])
 
 
 def _splittable(lo: np.ndarray, hi: np.ndarray, options: AdaptiveOptions) -> bool:
@@ -326,30 +345,130 @@ def clopper_pearson_lower(successes: int, n: int, alpha: float) -> float:
     return float(stats.beta.ppf(alpha, successes, n - successes + 1))
 
 
-def confirmation_plan(volumes: Sequence[float], budget: int, options: AdaptiveOptions) -> list[int]:
-    """Releases per box (0: not tested, dropped): the budget in equal shares.
+def pass_counts(ns: Sequence[int], alpha: float, threshold: float) -> np.ndarray:
+    """For each ``n``: the fewest successes whose Clopper-Pearson lower bound reaches
+    ``threshold`` (``n + 1`` if none does). A bisection over all ``n`` at once (the bound
+    grows with the successes)."""
+    n = np.asarray(ns, dtype=np.int64)
+    lo, hi = np.ones_like(n), n + 1          # hi passes or is n + 1; lo - 1 does not pass
+    while np.any(lo < hi):
+        mid = (lo + hi) // 2
+        ok = (mid <= n) & (stats.beta.ppf(alpha, np.maximum(mid, 1), np.maximum(n - mid + 1, 1)) >= threshold)
+        hi = np.where((lo < hi) & ok, mid, hi)
+        lo = np.where((lo < hi) & ~ok, mid + 1, lo)
+    return hi
 
-    Every tested box gets at least three times the releases at which a box with no
-    failure at all would just pass at the Bonferroni level, so a box that is truly safe
-    with some margin can pass; when the budget cannot give every box that floor the
-    smallest boxes are left out (and no longer count in the correction).
+
+def confirmation_plan(volumes: Sequence[float], rates: Sequence[float], budget: int,
+                      options: AdaptiveOptions) -> list[int]:
+    """Releases per box (0: not tested, dropped), chosen to keep the most success mass.
+
+    ``rates`` are the rounds' (conservative) estimates of each box's success rate. The
+    plan maximises the expected kept mass, sum of volume x rate x P(the box passes), over
+    the boxes tested and their shares of the budget (a knapsack over steps of 1/200 of the
+    budget), for each possible number M of boxes tested (the Bonferroni level alpha / M).
+    A box deep inside needs few releases to pass, a box close to the threshold many; one
+    too close to be worth its releases is not tested and no longer counts in M. The plan
+    uses the rounds' labels only, never the confirmation's, so the test keeps its level.
     """
-    order = sorted(range(len(volumes)), key=lambda i: (-volumes[i], i))
-    tested = len(order)
-    alpha = 1 - options.confidence
-    while tested:
-        floor = math.ceil(3 * math.log(alpha / tested) / math.log(options.threshold))
-        if floor * tested <= budget:
-            break
-        tested -= 1
-    counts = [0] * len(volumes)
-    if not tested:
+    k = len(volumes)
+    counts = [0] * k
+    if not k or budget <= 0:
         return counts
-    # Equal shares: a large box deep inside passes with few releases, the small ones
-    # along the boundary are the close calls.
-    for i in order[:tested]:
-        counts[i] = budget // tested
-    return counts
+    alpha, t = 1 - options.confidence, options.threshold
+    steps = min(200, budget)
+    unit = budget / steps
+    grid = [int(round(j * unit)) for j in range(steps + 1)]
+    best_plan, best_value = counts, 0.0
+    rate = np.asarray(rates, dtype=np.float64)
+    worth = np.asarray(volumes, dtype=np.float64) * rate * (rate > t)
+    n = np.array(grid)
+    rest = np.arange(steps + 1)[:, None] - np.arange(steps + 1)[None, :]
+    for m in range(1, int((worth > 0).sum()) + 1):
+        need = pass_counts(grid, alpha / m, t)
+        # value[i, j]: the expected mass box i keeps with grid[j] releases
+        value = worth[:, None] * np.where(need <= n, stats.binom.sf(need - 1, n, rate[:, None]), 0.0)
+        # knapsack over boxes: total[b] the best value with b steps, choice[i][b] the steps of box i
+        total = np.zeros(steps + 1)
+        choice = np.zeros((k, steps + 1), dtype=np.int64)
+        for i in range(k):
+            # cand[b, j]: b steps in all, j of them to box i
+            cand = np.where(rest >= 0, total[np.maximum(rest, 0)] + value[i][None, :], -np.inf)
+            choice[i] = np.argmax(cand, axis=1)
+            total = cand[np.arange(steps + 1), choice[i]]
+        b, plan = steps, [0] * k
+        for i in reversed(range(k)):
+            j = int(choice[i, b])
+            plan[i] = grid[j] if j else 0
+            b -= j
+        tested = sum(n > 0 for n in plan)
+        if tested > m:
+            continue          # planned at a level looser than its own count allows
+        if total[steps] > best_value * (1 + 1e-12):
+            best_plan, best_value = plan, float(total[steps])
+    # The leftover of the grid's rounding goes to the largest tested box.
+    spent = sum(best_plan)
+    if spent and spent < budget:
+        i = max(range(k), key=lambda i: (best_plan[i] > 0, volumes[i], -i))
+        best_plan[i] += budget - spent
+    return best_plan
+
+
+@dataclass(slots=True)
+class Cuts:
+    """The partition the sizes of a run share: the split parameters and the cuts.
+
+    Cells are in unit coordinates of ``frame``, the union of the sizes' limits, so every
+    size's region is a union of the same cells (each clipped to the size's own limits)
+    and their intersection loses nothing at faces that would otherwise not line up. A
+    cut made on one size's labels splits the cell for every size; each size still judges
+    every cell on its own releases, which stay uniform in every cell (see ``partition``).
+    """
+
+    frame: dict[str, tuple[float, float]]
+    dims: tuple[str, ...] = ()
+    splits: dict = field(default_factory=dict)
+    members: list = field(default_factory=list, repr=False, compare=False)
+    leaves: list = field(default_factory=list, repr=False, compare=False)
+    _judged: tuple = ()
+
+    def join(self, member: "Refinement") -> int:
+        """A new member size; its index."""
+        self.members.append(member)
+        return len(self.members) - 1
+
+    def judge(self, options: AdaptiveOptions) -> list[Cell]:
+        """The cells, judged on the releases of every member size together.
+
+        Pooling the sizes triples the evidence each in-round decision rests on; a cell is
+        safe only if no size's own releases in it are shown below the threshold (see
+        ``partition``'s ``groups``). The cells only steer the sampling and propose the
+        boxes: each size then confirms the boxes on fresh releases of its own. Recomputed
+        only when some member has new releases or the split parameters changed, so every
+        member planning a round sees the same cells.
+        """
+        state = (self.dims, tuple(0 if m.y is None else len(m.y) for m in self.members))
+        if state != self._judged:
+            held = [(i, m) for i, m in enumerate(self.members) if m.X is not None]
+            U = np.concatenate([m._unit(m.X) for _, m in held])
+            y = np.concatenate([m.y for _, m in held])
+            groups = np.concatenate([np.full(len(m.y), i) for i, m in held]) if len(held) > 1 else None
+            self.leaves = partition(U, y, options, self.splits, groups)
+            self._judged = state
+        return self.leaves
+
+    def add(self, names: Sequence[str]) -> tuple[str, ...]:
+        """Append the parameters not yet split (the earlier cuts keep their columns)."""
+        new = tuple(p for p in names if p not in self.dims)
+        self.dims += new
+        return new
+
+    @staticmethod
+    def union(limits_by_size: Mapping[str, Mapping[str, tuple[float, float]]]) -> "Cuts":
+        """Shared cuts over the union of the sizes' limits."""
+        names = list(next(iter(limits_by_size.values())))
+        return Cuts({p: (min(float(l[p][0]) for l in limits_by_size.values()),
+                         max(float(l[p][1]) for l in limits_by_size.values())) for p in names})
 
 
 @dataclass(slots=True)
@@ -357,7 +476,8 @@ class Refinement:
     """The rounds of one size category: ``plan()`` the next blocks, ``add()`` their labels.
 
     ``limits`` covers every parameter (SI units), in the order of the state vectors.
-    The whole procedure is a pure function of the labels it is given: replaying a
+    ``cuts``: the partition shared with the other sizes of the run (:class:`Cuts`); by
+    default one of its own over its limits. The whole procedure is a pure function of the labels it is given: replaying a
     finished run's labels gives the same plans and the same region.
     """
 
@@ -371,12 +491,12 @@ class Refinement:
     X: np.ndarray | None = None
     y: np.ndarray | None = None
     weights: WeightIndexes | None = None
-    dims: tuple[str, ...] = ()
+    cuts: Cuts | None = None
     leaves: list[Cell] = field(default_factory=list)
-    splits: dict = field(default_factory=dict)
     boxes: list[Box] = field(default_factory=list)
     confirmation: list[dict] = field(default_factory=list)
     history: list[dict] = field(default_factory=list)
+    widened: list[dict] = field(default_factory=list)
     uniform_rows: int = 0
     _pending: list = field(default_factory=list)
     _tested: list = field(default_factory=list)
@@ -386,6 +506,22 @@ class Refinement:
         self.limits = {p: (float(lo), float(hi)) for p, (lo, hi) in self.limits.items()}
         if not isinstance(self.budget, int) or self.budget < 1:
             raise SbaesValueError(f"The adaptive budget must be an int >= 1. Got {self.budget!r} instead.")
+        if self.cuts is None:
+            self.cuts = Cuts(dict(self.limits))
+        elif set(self.cuts.frame) != set(self.parameters) or any(
+                not (self.cuts.frame[p][0] <= lo and hi <= self.cuts.frame[p][1])
+                for p, (lo, hi) in self.limits.items()):
+            raise SbaesValueError("The shared cuts' frame must cover the limits of every size.")
+        self.cuts.join(self)
+
+    @property
+    def dims(self) -> tuple[str, ...]:
+        """The split parameters (shared with the other sizes)."""
+        return self.cuts.dims
+
+    @property
+    def splits(self) -> dict:
+        return self.cuts.splits
 
     # -- the sizes of the phases ----------------------------------------------------------
     @property
@@ -401,16 +537,22 @@ class Refinement:
         return self.phase == "done"
 
     def _box(self, cell_lo: Sequence[float], cell_hi: Sequence[float]) -> tuple:
+        """A cell in SI units, clipped to this size's limits (every parameter)."""
         out = []
         for p in self.parameters:
             lo, hi = self.limits[p]
             if p in self.dims:
                 j = self.dims.index(p)
+                flo, fhi = self.cuts.frame[p]
                 # Rounded so that a cut at a round number (the table's edge) is that number.
-                lo, hi = (round(lo + (hi - lo) * cell_lo[j], 12),
-                          round(lo + (hi - lo) * cell_hi[j], 12))
+                lo = max(lo, round(flo + (fhi - flo) * cell_lo[j], 12))
+                hi = min(hi, round(flo + (fhi - flo) * cell_hi[j], 12))
             out.append((p, float(lo), float(hi)))
         return tuple(out)
+
+    def _reachable(self, cell: Cell) -> bool:
+        """Whether the cell overlaps this size's limits (with some width in every split parameter)."""
+        return all(hi > lo for p, lo, hi in self._box(cell.lo, cell.hi) if p in self.dims)
 
     def _cell_box(self, cell: Cell) -> Box:
         """A cell in SI units over the split parameters."""
@@ -418,8 +560,8 @@ class Refinement:
 
     def _unit(self, X: np.ndarray) -> np.ndarray:
         cols = [self.parameters.index(d) for d in self.dims]
-        lo = np.array([self.limits[d][0] for d in self.dims])
-        span = np.array([self.limits[d][1] - self.limits[d][0] for d in self.dims])
+        lo = np.array([self.cuts.frame[d][0] for d in self.dims])
+        span = np.array([self.cuts.frame[d][1] - self.cuts.frame[d][0] for d in self.dims])
         with np.errstate(invalid="ignore", divide="ignore"):
             return np.where(span > 0, (X[:, cols] - lo) / np.where(span > 0, span, 1), 0.5)
 
@@ -434,7 +576,11 @@ class Refinement:
         elif self.phase == "refine":
             left = self.budget - self.confirm_budget - self.used
             step = max(1, round(self.options.round_fraction * self.budget))
-            plan = plan_cells(self.leaves, min(left, step), self.options)
+            self.leaves = self.cuts.judge(self.options)
+            if self._widen():
+                self.leaves = self.cuts.judge(self.options)
+            self.history.append(self._tally())
+            plan = plan_cells([c for c in self.leaves if self._reachable(c)], min(left, step), self.options)
             if plan:
                 self._pending = [Block(self.round, c.key, n, self._box(c.lo, c.hi)) for c, n in plan]
             else:
@@ -461,12 +607,42 @@ class Refinement:
             if self.phase == "initial":
                 self.uniform_rows = len(X)
                 self.weights = weight_indexes(X, positive, self.limits, self.parameters)
-                self.dims = tuple(p for p in self.weights.order() if self.weights.weights[p] > 0)
+                self.cuts.add(p for p in self.weights.order() if self.weights.weights[p] > 0)
                 self.phase = "refine"
-            self.leaves = partition(self._unit(self.X), self.y, self.options, self.splits)
-            self.history.append(self._tally())
         self._pending = []
         self.round += 1
+
+    def _widen(self) -> bool:
+        """Add the parameters that matter where the rounds are undecided; True if any was added.
+
+        WEIGHT-INDEXES on the initial round compares all successes with all failures; a
+        parameter that matters only near the boundary (the release height at the table's
+        edge) can hide among failures that do not depend on it (releases off the table).
+        Here the test is repeated on the releases of the undecided cells: open, exhausted
+        and near misses (unsafe, rate at least half the threshold). A parameter not yet
+        split is uniform over its whole range in every cell, so under "it does not matter"
+        it is independent of the label in this mix too and the KS test keeps its level.
+        New parameters are appended, so the cuts made so far keep their meaning.
+        """
+        free = [p for p in self.parameters if p not in self.dims]
+        if not free or not self.leaves:
+            return False
+        U = self._unit(self.X)
+        mask = np.zeros(len(self.X), dtype=bool)
+        for c in self.leaves:
+            if c.status in (OPEN, EXHAUSTED) or (c.status == UNSAFE and c.rate >= self.options.threshold / 2):
+                lo, hi = np.asarray(c.lo), np.asarray(c.hi)
+                inside = np.all((U >= lo) & ((U < hi) | (hi >= 1)), axis=1) if len(lo) else np.ones(len(U), bool)
+                mask |= inside
+        if mask.sum() < 2 * self.options.min_samples:
+            return False
+        cols = [self.parameters.index(p) for p in free]
+        found = weight_indexes(self.X[mask][:, cols], self.y[mask], self.limits, free,
+                               alpha=self.options.widen_alpha)
+        added = self.cuts.add([p for p in found.order() if found.weights[p] > 0])
+        self.widened.extend({"round": self.round, "parameter": p, "releases": int(mask.sum()),
+                             "ks_pvalue": found.ks_pvalue[p]} for p in added)
+        return bool(added)
 
     def _tally(self) -> dict:
         count = {s: 0 for s in (SAFE, UNSAFE, OPEN, EXHAUSTED)}
@@ -475,7 +651,7 @@ class Refinement:
         return {"round": self.round, "releases": int(self.used), "cells": count}
 
     def _start_confirmation(self) -> None:
-        safe = [c for c in self.leaves if c.status == SAFE]
+        safe = [c for c in self.leaves if c.status == SAFE and self._reachable(c)]
         self.phase = "confirm"
         if not self.dims:
             self.boxes = [Box({})] if safe else []
@@ -485,7 +661,7 @@ class Refinement:
     def _plan_confirmation(self) -> None:
         budget = self.budget - self.used   # at least the confirmation's share; all if refinement ended early
         volumes = [b.volume() for b in self.boxes]
-        counts = confirmation_plan(volumes, budget, self.options)
+        counts = confirmation_plan(volumes, self._box_rates(), budget, self.options)
         self._tested = [i for i, n in enumerate(counts) if n > 0]
         self._pending = [Block(self.round, stable_key("confirm:" + repr(sorted(self.boxes[i].bounds.items()))),
                                counts[i], self._full_box(self.boxes[i])) for i in self._tested]
@@ -493,6 +669,24 @@ class Refinement:
             self.confirmation = [{"box": b.to_dict(), "n": 0, "successes": 0, "lower": 0.0,
                                   "passed": False} for b in self.boxes]
             self.phase = "done"
+
+    def _box_rates(self) -> list[float]:
+        """Each box's success rate as the rounds saw it, conservatively (for the plan only).
+
+        The safe cells a box is made of, each at the Wilson lower bound (z = 1) of its
+        rate, weighted by volume: the cells were sampled at different densities, so the
+        releases in a box are not uniform in it and their pooled rate would be biased.
+        """
+        rates = []
+        for box in self.boxes:
+            mass = vol = 0.0
+            for c in self.leaves:
+                if c.status == SAFE and self._reachable(c) and all(box[d][0] - 1e-12 <= lo and hi <= box[d][1] + 1e-12
+                                            for d, (lo, hi) in self._cell_box(c).bounds.items()):
+                    mass += c.volume * wilson(c.successes, c.n, 1.0)[0]
+                    vol += c.volume
+            rates.append(mass / vol if vol else 0.0)
+        return rates
 
     def _full_box(self, box: Box) -> tuple:
         return tuple((p, *(box[p] if p in box.bounds else self.limits[p])) for p in self.parameters)
@@ -525,7 +719,7 @@ class Refinement:
     def summary(self) -> dict:
         """What safe_region.json records of the rounds."""
         return {"budget": self.budget, "used": int(self.used), "rounds": self.round,
-                "uniform": int(self.uniform_rows), "dims": list(self.dims),
+                "uniform": int(self.uniform_rows), "dims": list(self.dims), "widened": self.widened,
                 "history": self.history, "confirmation": self.confirmation,
                 "alpha_per_box": ((1 - self.options.confidence) / max(1, sum(c["n"] > 0 for c in self.confirmation))),
                 "options": self.options.to_config()}

@@ -26,7 +26,7 @@ from typing import Any
 import numpy as np
 
 from sbaes.errors import SbaesValueError, StoreError
-from sbaes.learn.adaptive import AdaptiveOptions, Block, Refinement
+from sbaes.learn.adaptive import AdaptiveOptions, Block, Cuts, Refinement
 from sbaes.sampling.executors import Executor
 from sbaes.sampling.labelling import Labeller, LabelSummary, run_config, write_results
 from sbaes.sampling.progress import Progress
@@ -34,7 +34,7 @@ from sbaes.model.constants import PARAMETERS, SIZES
 from sbaes.sampling.sampler import ChunkTask, normalize_limits, sample_uniform, size_index
 from sbaes.sampling.store import SampleStore, SizeTally
 
-ROUNDS_VERSION = "sbaes.rounds/1"
+ROUNDS_VERSION = "sbaes.rounds/2"   # 2: the sizes share one partition, judged on all their labels
 ROUND_STREAM = 5_000_000   # spawn-key word: round draws never meet the uniform chunks' streams
 
 Part = tuple[int, int, int, int, tuple]   # round, key, part, count, box ((name, lo, hi), ...)
@@ -138,6 +138,14 @@ def _rounds(store: SampleStore, refinements: dict[str, Refinement], *, run_id: s
     return new, labelled
 
 
+def _refinements(limits: Mapping[str, tuple], sizes: list[str], budget: int,
+                 options: AdaptiveOptions) -> dict[str, Refinement]:
+    """One refinement per size, all on one shared partition (``Cuts``), in size order."""
+    per_size = {size: {n: (lo, hi) for n, lo, hi in limits[size]} for size in sizes}
+    cuts = Cuts.union(per_size)
+    return {size: Refinement(per_size[size], budget, options, cuts=cuts) for size in sizes}
+
+
 def label_adaptive(run_dir: str | Path, *, run_id: str, experiment: str,
                    limits_by_size: Mapping[str, Mapping[str, tuple[float, float]]], budget: int,
                    seed: int, chunk_size: int, labeller: Labeller, labeller_config: Any,
@@ -168,8 +176,7 @@ def label_adaptive(run_dir: str | Path, *, run_id: str, experiment: str,
     with store.lock():
         store.prepare(config, seed=seed, chunk_size=chunk_size,
                       samples_per_size={size: budget for size in sizes})
-        refinements = {size: Refinement({n: (lo, hi) for n, lo, hi in limits[size]}, budget, options)
-                       for size in sizes}
+        refinements = _refinements(limits, sizes, budget, options)
         new, labelled = _rounds(store, refinements, run_id=run_id, experiment=experiment, seed=seed,
                                 chunk_size=chunk_size, limits=limits, labeller=labeller,
                                 labeller_config=labeller_config, executor=executor, progress=progress)
@@ -194,8 +201,7 @@ def replay(run_dir: str | Path) -> dict[str, Refinement]:
     options = AdaptiveOptions(**settings)
     limits = {size: normalize_limits({p: tuple(v) for p, v in per.items()})
               for size, per in config["limits"].items()}
-    refinements = {size: Refinement({n: (lo, hi) for n, lo, hi in limits[size]}, budget, options)
-                   for size in SIZES if size in limits}
+    refinements = _refinements(limits, [size for size in SIZES if size in limits], budget, options)
     _rounds(store, refinements, run_id=config["run_id"], experiment=config["experiment"],
             seed=store.seed, chunk_size=store.chunk_size, limits=limits, labeller=None,
             labeller_config=None, executor=None, progress=False)
