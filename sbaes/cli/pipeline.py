@@ -88,6 +88,13 @@ def _label_options(parser: argparse.ArgumentParser) -> None:
                         help="'uniform': the paper's uniform releases, learnt by FIND-HIST (default); "
                              "'adaptive': rounds concentrated where the answer is undecided, "
                              "certified cell by cell (docs/learning.md)")
+    parser.add_argument("--sizes", choices=("categories", "continuous"), default="categories",
+                        help="'categories': the paper's three sets (smallest graspable, actual, "
+                             "largest graspable size) and their intersection (default); "
+                             "'continuous': one set in which every release draws its own size "
+                             "uniformly in the graspable range, so the region is certified for "
+                             "every size in it; --samples is then the size of that set "
+                             "(docs/sampling.md)")
     parser.add_argument("--seed", type=seed, default=0, help="the run's seed (default 0)")
     workers_option(parser)
     parser.add_argument("--executor", choices=("local", "ray"), default="local",
@@ -111,7 +118,8 @@ def _label_into(setup, run_dir: Path, args: argparse.Namespace) -> None:
 
     summary = label_step(setup, run_dir, samples=args.samples, seed=args.seed,
                          workers=args.workers, executor=args.executor, address=args.address,
-                         strategy=args.strategy, adaptive=AdaptiveOptions(threshold=args.threshold))
+                         strategy=args.strategy, adaptive=AdaptiveOptions(threshold=args.threshold),
+                         size_mode=args.sizes)
     print(summary.line())
     if summary.legend():
         print(f"  {summary.legend()}")

@@ -19,7 +19,7 @@ from typing import Any
 from sbaes.errors import InputError, SbaesValueError
 from sbaes.io.fields import identifier_problem
 from sbaes.io.files import write_json
-from sbaes.model.constants import PARAMETERS, REGION_NAMES
+from sbaes.model.constants import PARAMETERS, RANGE, REGION_NAMES
 from sbaes.model.frame import WORLD, Frame
 from sbaes.model.region import Region
 
@@ -184,7 +184,7 @@ class SafeRegionDocument:
                    for s, v in _mapping(doc.get("limits_by_size", {}), path, "limits_by_size").items()}
         raw_regions = _mapping(doc["regions"], path, "regions")
         regions = {}
-        for name in REGION_NAMES:
+        for name in (*REGION_NAMES, *([RANGE] if RANGE in raw_regions else [])):
             if name not in raw_regions:
                 raise _fail(path, f"regions.{name}", "missing region")
             try:
@@ -205,8 +205,8 @@ class SafeRegionDocument:
             if isinstance(n, bool) or not isinstance(n, int) or n < 0:
                 raise _fail(path, f"samples.{s}", "expected a count")
             samples[str(s)] = n
-        learning = {k: doc[k] for k in ("certified", "grid", "samples_per_bin", "min_count",
-                                        "strategy", "adaptive") if k in doc}
+        learning = {k: doc[k] for k in ("size_mode", "certified", "grid", "samples_per_bin",
+                                        "min_count", "strategy", "adaptive") if k in doc}
         recall = {str(s): (math.nan if r is None else _number(r, path, f"recall.{s}"))
                   for s, r in _mapping(doc.get("recall", {}), path, "recall").items()}
         return cls(

@@ -8,3 +8,8 @@ ANGLES: tuple[str, ...] = ("roll", "pitch", "yaw")
 SIZES: tuple[str, ...] = ("small", "middle", "large")
 #: The learned regions: one per size and their intersection, the one planners get.
 REGION_NAMES: tuple[str, ...] = (*SIZES, "all")
+#: The one sample set of a continuous-size run: every release draws its own size in the
+#: graspable range (``sbaes.model.size_range``).
+RANGE: str = "range"
+#: Every sample set a store may hold: the size categories, or the range.
+SAMPLE_SETS: tuple[str, ...] = (*SIZES, RANGE)

@@ -35,19 +35,24 @@ def world_z_row(rpy: np.ndarray) -> np.ndarray:
     return np.stack([-np.sin(pitch), cp * np.sin(roll), cp * np.cos(roll)], axis=-1)
 
 
-def centre_height(geometry: Geometry, rpy: np.ndarray) -> np.ndarray:
+def centre_height(geometry: Geometry, rpy: np.ndarray, extents: np.ndarray | None = None) -> np.ndarray:
     """Height h of the centre above the object's lowest point, per orientation.
 
     Box of half extents a: h = sum_i |R_2i| a_i.  Cylinder of radius r and half
-    length l along its local z: h = l |R_22| + r sqrt(1 - R_22^2)."""
+    length l along its local z: h = l |R_22| + r sqrt(1 - R_22^2).  ``extents``:
+    per row the object's largest extent, ``geometry`` scaled to it (h scales alike)."""
     row = world_z_row(rpy)
     a = np.asarray(geometry.half_extents, dtype=np.float64)
+    factor = 1.0 if extents is None else \
+        np.asarray(extents, dtype=np.float64) / geometry.largest_extent
     if geometry.shape == "cylinder":
         c = np.abs(row[..., 2])
-        return a[2] * c + geometry.radius * np.sqrt(np.clip(1.0 - c * c, 0.0, 1.0))
-    if geometry.shape == "box":
-        return np.abs(row) @ a
-    raise SbaesValueError(f"no centre height for shape {geometry.shape!r}")
+        h = a[2] * c + geometry.radius * np.sqrt(np.clip(1.0 - c * c, 0.0, 1.0))
+    elif geometry.shape == "box":
+        h = np.abs(row) @ a
+    else:
+        raise SbaesValueError(f"no centre height for shape {geometry.shape!r}")
+    return h if extents is None else h * factor
 
 
 @dataclass(frozen=True, slots=True)
@@ -76,8 +81,12 @@ class Frame:
     def is_world(self) -> bool:
         return self.name == "world"
 
-    def to_world(self, params: np.ndarray, geometry: Geometry) -> np.ndarray:
-        """Releasing states (n, 6) in this frame -> world poses (x y z roll pitch yaw) of the centre."""
+    def to_world(self, params: np.ndarray, geometry: Geometry,
+                 extents: np.ndarray | None = None) -> np.ndarray:
+        """Releasing states (n, 6) in this frame -> world poses (x y z roll pitch yaw) of the centre.
+
+        ``extents``: per release the object's largest extent, when each has its own size
+        (a continuous-size run): the clearance is then that of the release's own size."""
         params = np.asarray(params, dtype=np.float64)
         if self.is_world:
             return params.copy()
@@ -85,11 +94,13 @@ class Frame:
         ox, oy, oz = self.origin
         out[..., 0] += ox
         out[..., 1] += oy
-        out[..., 2] = oz + params[..., 2] + centre_height(geometry, params[..., 3:6])
+        out[..., 2] = oz + params[..., 2] + centre_height(geometry, params[..., 3:6], extents)
         return out
 
-    def from_world(self, poses: np.ndarray, geometry: Geometry) -> np.ndarray:
-        """World poses (n, 6) of the centre -> releasing states in this frame."""
+    def from_world(self, poses: np.ndarray, geometry: Geometry,
+                   extents: np.ndarray | None = None) -> np.ndarray:
+        """World poses (n, 6) of the centre -> releasing states in this frame (``extents``
+        as in ``to_world``)."""
         poses = np.asarray(poses, dtype=np.float64)
         if self.is_world:
             return poses.copy()
@@ -97,7 +108,7 @@ class Frame:
         ox, oy, oz = self.origin
         out[..., 0] -= ox
         out[..., 1] -= oy
-        out[..., 2] = poses[..., 2] - oz - centre_height(geometry, poses[..., 3:6])
+        out[..., 2] = poses[..., 2] - oz - centre_height(geometry, poses[..., 3:6], extents)
         return out
 
     def to_dict(self) -> dict:

@@ -17,7 +17,7 @@ from typing import Any
 import pyarrow as pa
 
 from sbaes.errors import SbaesValueError
-from sbaes.model.constants import SIZES
+from sbaes.model.constants import SAMPLE_SETS
 from sbaes.sampling.executors import Executor
 from sbaes.sampling.progress import Progress, endings_legend, summary_line
 from sbaes.sampling.sampler import ChunkTask, chunk_layout, normalize_limits, size_index
@@ -68,7 +68,7 @@ def run_config(*, run_id: str, experiment: str, limits_by_size: Mapping[str, Any
     fixed = canonical_config({
         "run_id": run_id, "experiment": experiment, "seed": seed, "chunk_size": chunk_size,
         "limits": {size: {name: [lo, hi] for name, lo, hi in normalize_limits(limits_by_size[size])}
-                   for size in SIZES if size in limits_by_size}})
+                   for size in SAMPLE_SETS if size in limits_by_size}})
     config = canonical_config(config_for_hash)
     for key, value in fixed.items():
         if key in config and config[key] != value:
@@ -118,7 +118,8 @@ def label_run(run_dir: str | Path, *, run_id: str, experiment: str,
         Written into every task (``run_id`` into every row); both are part of the config hash,
         so ``run_id`` must stay the same when a run is resumed or extended.
     limits_by_size:
-        ``{size: {parameter: (lo, hi)}}`` for sizes among ``small``, ``middle``, ``large``.
+        ``{size: {parameter: (lo, hi)}}`` for sizes among ``small``, ``middle``, ``large``
+        (or the one set ``range`` of a continuous-size run).
     samples_per_size:
         Releases per size. Not hashed: a later call may ask for more and only new chunks run.
     seed, chunk_size:
@@ -155,7 +156,7 @@ def label_run(run_dir: str | Path, *, run_id: str, experiment: str,
 
     config = run_config(run_id=run_id, experiment=experiment, limits_by_size=limits_by_size, seed=seed,
                         chunk_size=chunk_size, config_for_hash=config_for_hash)
-    sizes = [size for size in SIZES if size in limits_by_size]
+    sizes = [size for size in SAMPLE_SETS if size in limits_by_size]
     limits = {size: normalize_limits(limits_by_size[size]) for size in sizes}
     store = SampleStore(run_dir)
     with store.lock():

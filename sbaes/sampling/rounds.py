@@ -30,7 +30,7 @@ from sbaes.learn.adaptive import AdaptiveOptions, Block, Refinement
 from sbaes.sampling.executors import Executor
 from sbaes.sampling.labelling import Labeller, LabelSummary, run_config, write_results
 from sbaes.sampling.progress import Progress
-from sbaes.model.constants import PARAMETERS, SIZES
+from sbaes.model.constants import PARAMETERS, SAMPLE_SETS
 from sbaes.sampling.sampler import ChunkTask, normalize_limits, sample_uniform, size_index
 from sbaes.sampling.store import SampleStore, SizeTally
 
@@ -157,7 +157,7 @@ def label_adaptive(run_dir: str | Path, *, run_id: str, experiment: str,
                                   f"{0 if name == 'seed' else 1}. Got {value!r} instead.")
     if not limits_by_size:
         raise SbaesValueError("The 'limits_by_size' parameter of label_adaptive must name at least one size.")
-    sizes = [size for size in SIZES if size in limits_by_size]
+    sizes = [size for size in SAMPLE_SETS if size in limits_by_size]
     for size in limits_by_size:
         size_index(size)
     config = run_config(run_id=run_id, experiment=experiment, limits_by_size=limits_by_size, seed=seed,
@@ -195,7 +195,7 @@ def replay(run_dir: str | Path) -> dict[str, Refinement]:
     limits = {size: normalize_limits({p: tuple(v) for p, v in per.items()})
               for size, per in config["limits"].items()}
     refinements = {size: Refinement({n: (lo, hi) for n, lo, hi in limits[size]}, budget, options)
-                   for size in SIZES if size in limits}
+                   for size in SAMPLE_SETS if size in limits}
     _rounds(store, refinements, run_id=config["run_id"], experiment=config["experiment"],
             seed=store.seed, chunk_size=store.chunk_size, limits=limits, labeller=None,
             labeller_config=None, executor=None, progress=False)

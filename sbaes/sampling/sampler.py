@@ -15,7 +15,7 @@ from typing import Any
 import numpy as np
 
 from sbaes.errors import SbaesValueError
-from sbaes.model.constants import PARAMETERS, SIZES
+from sbaes.model.constants import PARAMETERS, SAMPLE_SETS
 
 Limits = tuple[tuple[str, float, float], ...]
 
@@ -102,11 +102,12 @@ def chunk_layout(n_samples: int, chunk_size: int) -> list[tuple[int, int, int]]:
 
 
 def size_index(size: str) -> int:
-    """The fixed position of a size category, used in the chunk's spawn key."""
+    """The fixed position of a sample set (a size category, or the range), used in the
+    chunk's spawn key."""
     try:
-        return SIZES.index(size)
+        return SAMPLE_SETS.index(size)
     except ValueError:
-        raise SbaesValueError(f"The size must be one of {list(SIZES)}. Got {size!r} instead.") from None
+        raise SbaesValueError(f"The size must be one of {list(SAMPLE_SETS)}. Got {size!r} instead.") from None
 
 
 @dataclass(frozen=True, slots=True)

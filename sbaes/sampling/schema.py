@@ -2,9 +2,11 @@
 
 One row per release: the run and size it belongs to, its sample id, the
 releasing state, the label, the final pose, how long it took to settle, and
-how the simulation ended (``STATUSES``).  A run under physical uncertainty
-adds the perturbation each release ran with (``PERTURBATION_FIELDS``, the
-applied values of ``sbaes.model.uncertainty.PERTURBATION``) after those.
+how the simulation ended (``STATUSES``).  A continuous-size run adds the
+object's largest extent each release ran with (``extent``, m; see
+``sbaes.model.size_range``), and a run under physical uncertainty the
+perturbation each release ran with (``PERTURBATION_FIELDS``, the applied
+values of ``sbaes.model.uncertainty.PERTURBATION``), in that order, after those.
 """
 from __future__ import annotations
 
@@ -35,7 +37,16 @@ RESULT_SCHEMA = pa.schema(
 
 PERTURBATION_FIELDS = tuple(pa.field(name, pa.float64(), nullable=False) for name in PERTURBATION)
 PERTURBED_SCHEMA = pa.schema(list(RESULT_SCHEMA) + list(PERTURBATION_FIELDS))
-COLUMNS = PERTURBED_SCHEMA.names        # every column a chunk may hold
+EXTENT = "extent"
+EXTENT_FIELD = pa.field(EXTENT, pa.float64(), nullable=False)
+COLUMNS = pa.schema(list(RESULT_SCHEMA) + [EXTENT_FIELD]
+                    + list(PERTURBATION_FIELDS)).names   # every column a chunk may hold
+
+
+def schema_for(sized: bool, perturbed: bool) -> pa.Schema:
+    """The result schema of a chunk with per-release sizes and/or perturbations."""
+    return pa.schema(list(RESULT_SCHEMA) + ([EXTENT_FIELD] if sized else [])
+                     + (list(PERTURBATION_FIELDS) if perturbed else []))
 
 _STATUS_DICTIONARY = pa.array(STATUSES, pa.string())
 
@@ -54,7 +65,8 @@ def status_array(statuses: Sequence[str] | np.ndarray | pa.Array) -> pa.Dictiona
 
 def result_table(task: ChunkTask, states: np.ndarray, labels: np.ndarray, final_pose: np.ndarray,
                  settle_time: np.ndarray, status: Sequence[str] | np.ndarray,
-                 perturbation: np.ndarray | None = None) -> pa.Table:
+                 perturbation: np.ndarray | None = None,
+                 extents: np.ndarray | None = None) -> pa.Table:
     """Build a chunk's result table in ``RESULT_SCHEMA`` from numpy arrays.
 
     Parameters
@@ -73,6 +85,8 @@ def result_table(task: ChunkTask, states: np.ndarray, labels: np.ndarray, final_
         (count,) one of ``STATUSES`` per release.
     perturbation:
         (count, len(PERTURBATION)) applied perturbation per release, or None (nominal).
+    extents:
+        (count,) the object's largest extent (m) per release, or None (the size category's).
     """
     n = task.count
     states = np.asarray(states, dtype=np.float64).reshape(n, len(PARAMETERS))
@@ -85,11 +99,13 @@ def result_table(task: ChunkTask, states: np.ndarray, labels: np.ndarray, final_
     columns.update({name: pa.array(final_pose[:, i]) for i, name in enumerate(FINAL_POSE)})
     columns["settle_time"] = pa.array(np.asarray(settle_time, dtype=np.float32).reshape(n))
     columns["status"] = status_array(list(status) if isinstance(status, np.ndarray) else status)
-    if perturbation is None:
-        return pa.Table.from_pydict(columns, schema=RESULT_SCHEMA)
-    perturbation = np.asarray(perturbation, dtype=np.float64).reshape(n, len(PERTURBATION))
-    columns.update({name: pa.array(perturbation[:, i]) for i, name in enumerate(PERTURBATION)})
-    return pa.Table.from_pydict(columns, schema=PERTURBED_SCHEMA)
+    if extents is not None:
+        columns[EXTENT] = pa.array(np.asarray(extents, dtype=np.float64).reshape(n))
+    if perturbation is not None:
+        perturbation = np.asarray(perturbation, dtype=np.float64).reshape(n, len(PERTURBATION))
+        columns.update({name: pa.array(perturbation[:, i]) for i, name in enumerate(PERTURBATION)})
+    return pa.Table.from_pydict(columns, schema=schema_for(extents is not None,
+                                                           perturbation is not None))
 
 
 def validate_result(table: pa.Table, where: str, task: ChunkTask | None = None) -> pa.Table:
@@ -118,7 +134,10 @@ def validate_result(table: pa.Table, where: str, task: ChunkTask | None = None) 
     if len(set(names)) != len(names):
         raise fail(next(n for n in names if names.count(n) > 1), "appears more than once")
     perturbed = any(name in PERTURBATION for name in names)
-    schema = PERTURBED_SCHEMA if perturbed else RESULT_SCHEMA
+    sized = EXTENT in names
+    schema = schema_for(sized, perturbed)
+    if sized and table.schema.field(EXTENT).type != EXTENT_FIELD.type:
+        raise fail(EXTENT, f"has type {table.schema.field(EXTENT).type}, expected {EXTENT_FIELD.type}")
     for f in PERTURBATION_FIELDS if perturbed else ():
         if f.name not in names:
             raise fail(f.name, "is missing (a perturbed chunk holds every perturbation column)")
@@ -153,6 +172,10 @@ def validate_result(table: pa.Table, where: str, task: ChunkTask | None = None) 
             if not np.array_equal(table.column(name).to_numpy(), states[:, i]):
                 raise fail(name, f"does not match the sampled states of {task.name}")
 
+    if sized:
+        extents = table.column(EXTENT).to_numpy()
+        if not (np.isfinite(extents) & (extents > 0)).all():
+            raise fail(EXTENT, "must hold finite extents > 0 (m)")
     if perturbed:
         values = np.column_stack([table.column(n).to_numpy() for n in PERTURBATION])
         if not np.isfinite(values).all():

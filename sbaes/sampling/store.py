@@ -35,9 +35,9 @@ import pyarrow.parquet as pq
 
 from sbaes.errors import InputError, SbaesValueError, StoreError
 from sbaes.io.files import TEMPORARY_PREFIX, atomic_write
-from sbaes.model.constants import SIZES
+from sbaes.model.constants import SAMPLE_SETS
 from sbaes.sampling.sampler import ChunkTask, size_index
-from sbaes.sampling.schema import COLUMNS, PERTURBED_SCHEMA, RESULT_SCHEMA, STATUSES, validate_result
+from sbaes.sampling.schema import COLUMNS, RESULT_SCHEMA, STATUSES, schema_for, validate_result
 
 try:
     import fcntl
@@ -344,10 +344,10 @@ class SampleStore:
         if "samples_per_size" in config:
             raise SbaesValueError("The configuration must not contain 'samples_per_size': a run may "
                                   "grow, so the number of samples is kept out of the config hash.")
-        unknown = sorted(set(samples_per_size) - set(SIZES))
+        unknown = sorted(set(samples_per_size) - set(SAMPLE_SETS))
         if unknown:
-            raise SbaesValueError(f"The sizes must be among {list(SIZES)}. Got {unknown} instead.")
-        targets = {s: int(samples_per_size[s]) for s in SIZES if s in samples_per_size}
+            raise SbaesValueError(f"The sizes must be among {list(SAMPLE_SETS)}. Got {unknown} instead.")
+        targets = {s: int(samples_per_size[s]) for s in SAMPLE_SETS if s in samples_per_size}
         digest = config_hash(config)
         if self._header is not None:
             if self._header["config_hash"] != digest:
@@ -379,7 +379,7 @@ class SampleStore:
         self._remove_stale_temporaries()
         self._header = {"format": FORMAT, "config_hash": digest, "config": config, "seed": seed,
                         "chunk_size": chunk_size,
-                        "samples_per_size": {s: targets[s] for s in SIZES if s in targets}}
+                        "samples_per_size": {s: targets[s] for s in SAMPLE_SETS if s in targets}}
         self._save()
 
     def _remove_stale_temporaries(self) -> None:
@@ -490,7 +490,8 @@ class SampleStore:
         """All chunks of one size as one table (sample ids ascending)."""
         tables = list(self.iter_chunks(size, columns))
         if not tables:
-            schema = RESULT_SCHEMA if columns is None else pa.schema([PERTURBED_SCHEMA.field(c) for c in columns])
+            schema = RESULT_SCHEMA if columns is None else \
+                pa.schema([schema_for(True, True).field(c) for c in columns])
             return schema.empty_table()
         return pa.concat_tables(tables)
 

@@ -3,7 +3,8 @@
 ``label_chunk`` is the labeller the sample store's orchestration calls for each
 chunk (in-process, in a process pool or on Ray).  It reloads the experiment
 once per process, draws the chunk's states from its seed (and, under an
-uncertainty model, each release's perturbation from its own stream), runs them
+uncertainty model, each release's perturbation from its own stream; in a
+continuous-size run, each release's size from its own stream), runs them
 through a fresh batched engine, and labels the end states with one clingo solve.
 """
 from __future__ import annotations
@@ -16,10 +17,13 @@ from functools import lru_cache
 import numpy as np
 import pyarrow as pa
 
+from sbaes.errors import SbaesValueError
 from sbaes.io.experiments import load_setup
 from sbaes.logic.postconditions import Postcondition
+from sbaes.model.constants import RANGE
 from sbaes.model.frame import Frame, frame_of
 from sbaes.model.setup import Setup
+from sbaes.model.size_range import SIZE_STREAM, SizeRange
 from sbaes.model.uncertainty import PERTURBATION_STREAM, Nominal, Uncertainty, draw
 from sbaes.sampling.sampler import ChunkTask
 from sbaes.sampling.schema import result_table
@@ -35,6 +39,7 @@ class LabelConfig:
     engine: EngineSettings = field(default_factory=EngineSettings)
     uncertainty: Uncertainty | None = None   # None: the nominal world
     object: str | None = None             # release this object instead (a shape transfer)
+    sizes: SizeRange | None = None        # the range a continuous-size run's releases draw from
 
 
 @lru_cache(maxsize=8)
@@ -71,14 +76,22 @@ def perturbations_for(config: LabelConfig, seed: int, key: tuple[int, ...],
     return draw(config.uncertainty, Nominal.of(setup.world, exp.object, exp.target), seed, key, ids)
 
 
+def extents_for(config: LabelConfig, seed: int, key: tuple[int, ...], ids: np.ndarray) -> np.ndarray:
+    """The largest extents of releases ``ids`` of stream ``(seed, key)`` in the run's range."""
+    if config.sizes is None:
+        raise SbaesValueError("a release of the range needs a configuration with a size range")
+    return config.sizes.draw(seed, key, ids)
+
+
 def label_states(config: LabelConfig, size: str | float, states: np.ndarray,
                  ids: np.ndarray | None = None, perturbation: np.ndarray | None = None,
-                 *, world: bool = False) -> Labelled:
+                 *, world: bool = False, extents: np.ndarray | None = None) -> Labelled:
     """Simulate releasing states in the batched engine (each with its perturbation, if
     given) and label their end states.
 
     ``states`` are in the experiment's frame (``sbaes.model.frame``), converted to world
-    poses just before the engine; ``world=True`` says they are world poses already."""
+    poses just before the engine; ``world=True`` says they are world poses already.
+    ``extents``: each release's own size (largest extent, m); ``size`` is then ignored."""
     setup, post, frame = _context(config.simulation, config.end_atoms, config.object)
     exp = setup.experiment
     settings = config.engine
@@ -87,10 +100,12 @@ def label_states(config: LabelConfig, size: str | float, states: np.ndarray,
         # Skipping releases that miss every body is sound only if success needs the target.
         settings = EngineSettings(**{**_asdict(settings), "skip_misses": False})
     t0 = time.perf_counter()
+    if extents is not None:
+        size = "middle"        # the object's own geometry, which every size scales
     with BatchEngine(setup.world, exp.scene, exp.object, size, settings,
                      max_time=exp.max_time, target=exp.target, clutter=exp.clutter) as engine:
-        result = engine.run(states if world else frame.to_world(states, engine.geometry),
-                            perturbation)
+        result = engine.run(states if world else frame.to_world(states, engine.geometry, extents),
+                            perturbation, extents)
         scene = engine.scene_state()
     t1 = time.perf_counter()
     labels, failures = post.check(result.end_states, scene,
@@ -110,7 +125,9 @@ def label_chunk(task: ChunkTask) -> pa.Table:
     states = task.states()
     ids = task.sample_ids()
     perturbation = perturbations_for(config, task.seed, (PERTURBATION_STREAM, task.size_index), ids)
-    out = label_states(config, task.size, states, ids, perturbation)
+    extents = extents_for(config, task.seed, (SIZE_STREAM, task.size_index), ids) \
+        if task.size == RANGE else None
+    out = label_states(config, task.size, states, ids, perturbation, extents=extents)
     r = out.result
     return result_table(task, states, out.labels, r.final, r.settle_time, r.status,
-                        perturbation)
+                        perturbation, extents)

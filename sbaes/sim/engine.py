@@ -20,6 +20,13 @@ computed ahead (each axis by the same update Bullet makes); a spinning release
 is simulated from the gripper on, as Bullet's angular damping and gyroscopic
 term are not worth repeating bit for bit.  Without a perturbation nothing of
 this runs and the labels are those of the nominal world.
+
+A release may also carry its own size (the object's largest extent, for a run
+over the continuous graspable range).  Its geometry, mass and time step are
+then those of that size: the releases are run in groups of one time step (the
+world's tier for their size), and a cell's object body is replaced by one of
+the release's size only when the size differs from the last one the cell ran.
+A release keeps the outcome it has in an engine built for its size alone.
 """
 from __future__ import annotations
 
@@ -92,6 +99,10 @@ class _Slot:
     index: int = -1
     body: int = -1
     group: int = 0
+    geometry: Geometry | None = None     # the size of the cell's object body
+    radius: float = 0.0         # the running release's half diagonal
+    mass: float = 0.0           # ... its nominal mass
+    floor: float = 0.0          # ... the height below which its centre has plainly failed
     start_step: int = 0         # world step at which this release began (free fall included)
     speeds: deque = field(default_factory=deque)
     quiet: int = 0              # consecutive checks at or below the rest speed
@@ -114,8 +125,7 @@ class BatchEngine:
         self.physics = Physics(self.time_step, settings.solver_iterations or phys.solver_iterations,
                                phys.gravity)
         self.gravity_z = phys.gravity[2]
-        self.check_steps = check_steps_for(settings, self.time_step)
-        self.window_checks = rest_checks_for(phys, self.check_steps, self.time_step)
+        self._use_time_step(self.time_step)
         self.radius = self.geometry.half_diagonal
         self.mass = self.spec.mass(self.geometry)
         self.target = target
@@ -174,7 +184,7 @@ class BatchEngine:
                                 margin=world.physics.collision_margin)
             ph.filter_collisions(obj, group, group | FLOOR_GROUP)
             self.names[obj] = self.spec.name
-            self.slots.append(_Slot(body=obj, group=group))
+            self.slots.append(_Slot(body=obj, group=group, geometry=self.geometry))
         self.kinds = {"floor": "floor", self.spec.name: "object"}
         for name in scene:
             self.kinds[name] = "container" if name in world.containers else "surface"
@@ -185,12 +195,32 @@ class BatchEngine:
         self._rest_speed = world.physics.rest_speed
 
     def _target_low(self) -> float:
-        """Height below which the object's centre has plainly fallen past the target."""
+        """Height below which the centre of an object of half diagonal 0 has plainly fallen
+        past the target (an object's own: this minus its half diagonal)."""
         if self.target in self.cavities:
-            return self.cavities[self.target][2][0] - self.radius
+            return self.cavities[self.target][2][0]
         boxes = [lo[2] for name, lo, _ in self.static_boxes if name == self.target] or \
                 [lo[2] for _, lo, _ in self.static_boxes] or [0.0]
-        return min(boxes) - self.radius
+        return min(boxes)
+
+    def _use_time_step(self, time_step: float) -> None:
+        """Step at ``time_step``, with the check interval and rest window it implies."""
+        phys = self.world.physics
+        self.time_step = time_step
+        self.physics.set_time_step(time_step)
+        self.check_steps = check_steps_for(self.settings, time_step)
+        self.window_checks = rest_checks_for(phys, self.check_steps, time_step)
+
+    def _replace_object(self, slot: _Slot, cell: int, geometry: Geometry, mass: float) -> None:
+        """Give ``cell`` an object body of another size (parked, like the one it replaces)."""
+        ph = self.physics
+        del self.names[slot.body]
+        ph.remove_object(slot.body)
+        obj = ph.add_object(geometry, (0, 0, PARK_HEIGHT + cell), (0, 0, 0, 1), mass=mass,
+                            material=self.spec.material, margin=self.world.physics.collision_margin)
+        ph.filter_collisions(obj, slot.group, slot.group | FLOOR_GROUP)
+        self.names[obj] = self.spec.name
+        slot.body, slot.geometry = obj, geometry
 
     def scene_state(self) -> SimState:
         """A state carrying the scene's kinds and cavities (for the static facts)."""
@@ -209,20 +239,21 @@ class BatchEngine:
             ground = np.where(over, np.maximum(ground, hi[2]), ground)
         return ground
 
-    def _reach(self, z0: np.ndarray, velocity: np.ndarray) -> np.ndarray:
+    def _reach(self, z0: np.ndarray, velocity: np.ndarray, radius: np.ndarray) -> np.ndarray:
         """Bounding radius of each release's whole fall to the floor: drifting sideways
         at its initial horizontal speed, the object stays within this of its start."""
         drift = np.hypot(velocity[:, 0], velocity[:, 1])
         if not drift.any():
-            return np.full(len(z0), self.radius)
+            return radius.copy()
         g = -self.gravity_z
         vz = velocity[:, 2]
-        height = np.maximum(z0 - self.radius, 0.0)
+        height = np.maximum(z0 - radius, 0.0)
         # The continuous fall lasts longest; Bullet's semi-implicit steps land sooner.
         t = (vz + np.sqrt(vz * vz + 2.0 * g * height)) / g if g > 0 else np.full(len(z0), self.max_time)
-        return self.radius + drift * np.minimum(t, self.max_time) + 1e-6
+        return radius + drift * np.minimum(t, self.max_time) + 1e-6
 
-    def _free_fall(self, xy0: np.ndarray, z0: np.ndarray, velocity: np.ndarray, ground: np.ndarray):
+    def _free_fall(self, xy0: np.ndarray, z0: np.ndarray, velocity: np.ndarray, ground: np.ndarray,
+                   radius: np.ndarray | None = None):
         """Steps of unobstructed fall, and the position and vertical speed after them.
 
         The loop repeats Bullet's update (v += g dt; p += v dt, the horizontal
@@ -232,7 +263,7 @@ class BatchEngine:
         xy, z, v = xy0.copy(), z0.copy(), velocity[:, 2].copy()
         vxy = velocity[:, :2]
         steps = np.zeros(len(z0), dtype=np.int64)
-        stop = ground + self.radius + FALL_MARGIN
+        stop = ground + (self.radius if radius is None else radius) + FALL_MARGIN
         active = z > stop
         while active.any():
             v_next = v + g * dt
@@ -246,38 +277,75 @@ class BatchEngine:
         return steps, xy, z, v
 
     # -- running ------------------------------------------------------------------
-    def run(self, states: np.ndarray, perturbation: np.ndarray | None = None) -> BatchResult:
+    def run(self, states: np.ndarray, perturbation: np.ndarray | None = None,
+            sizes: np.ndarray | None = None) -> BatchResult:
         """Simulate each releasing state (rows x y z roll pitch yaw) to its end.
 
         ``perturbation``: per release the applied values in ``PERTURBATION`` order
-        (pose offset, initial velocity, materials); ``None`` is the nominal world."""
+        (pose offset, initial velocity, materials); ``None`` is the nominal world.
+        ``sizes``: per release the object's largest extent (m); ``None`` is the
+        engine's own size for every release."""
         states = np.asarray(states, dtype=np.float64)
         n = len(states)
-        linear = angular = np.zeros((n, 3))
         if perturbation is not None:
             perturbation = np.asarray(perturbation, dtype=np.float64)
             if perturbation.shape != (n, len(PERTURBATION)) or not np.isfinite(perturbation).all():
                 raise SbaesValueError(f"a perturbation must be a finite ({n}, {len(PERTURBATION)}) "
                                       f"array; got shape {perturbation.shape}")
+        if sizes is None:
+            return self._run(states, perturbation, [self.geometry] * n)
+        sizes = np.asarray(sizes, dtype=np.float64)
+        if sizes.shape != (n,) or not np.isfinite(sizes).all() or not (sizes > 0).all():
+            raise SbaesValueError(f"sizes must be ({n},) finite largest extents > 0 (m); "
+                                  f"got shape {sizes.shape}")
+        shape = {float(e): self.world.geometry(self.spec.name, float(e)) for e in np.unique(sizes)}
+        geometries = [shape[float(e)] for e in sizes]
+        steps = np.array([time_step_for(self.world.physics, g, self.settings) for g in geometries])
+        out = BatchResult(np.zeros((n, 7)), np.zeros(n), ["ok"] * n, [None] * n)
+        own = self.time_step
+        try:
+            for dt in sorted(set(steps.tolist())):
+                idx = np.flatnonzero(steps == dt)
+                self._use_time_step(dt)
+                part = self._run(states[idx], None if perturbation is None else perturbation[idx],
+                                 [geometries[i] for i in idx])
+                out.final[idx], out.settle_time[idx] = part.final, part.settle_time
+                for k, i in enumerate(idx):
+                    out.status[i], out.end_states[i] = part.status[k], part.end_states[k]
+        finally:
+            self._use_time_step(own)
+        return out
+
+    def _run(self, states: np.ndarray, perturbation: np.ndarray | None,
+             geometries: list[Geometry]) -> BatchResult:
+        """``run`` for releases of one time step, each of its own geometry."""
+        n = len(states)
+        same = all(g is self.geometry for g in geometries)
+        radius = np.full(n, self.radius) if same else np.array([g.half_diagonal for g in geometries])
+        mass = [self.mass if g is self.geometry else self.spec.mass(g) for g in geometries]
+        low = self._target_floor
+        linear = angular = np.zeros((n, 3))
+        if perturbation is not None:
             states = states + perturbation[:, POSE_ERROR]
             linear, angular = perturbation[:, LINEAR_VELOCITY], perturbation[:, ANGULAR_VELOCITY]
         final = np.zeros((n, 7))
         settle_time = np.zeros(n)
         status = ["ok"] * n
         end_states: list[SimState | None] = [None] * n
-        ground = self._ground(states[:, :2], self._reach(states[:, 2], linear))
+        ground = self._ground(states[:, :2], self._reach(states[:, 2], linear, radius))
         start = states[:, :3].copy()
         v_start = linear.copy()
         steps = np.zeros(n, np.int64)
         if self.settings.free_fall:
             ahead = ~np.any(angular != 0.0, axis=1)    # a spinning release is simulated throughout
-            k, xy, z, vz = self._free_fall(start[ahead, :2], start[ahead, 2], linear[ahead], ground[ahead])
+            k, xy, z, vz = self._free_fall(start[ahead, :2], start[ahead, 2], linear[ahead],
+                                           ground[ahead], radius[ahead])
             steps[ahead], start[ahead, :2], start[ahead, 2], v_start[ahead, 2] = k, xy, z, vz
         queue = deque()
         for i in range(n):
             if self.settings.skip_misses and ground[i] == 0.0:
                 status[i] = "skipped"
-                final[i, :3] = (states[i, 0], states[i, 1], self.geometry.half_extents[2])
+                final[i, :3] = (states[i, 0], states[i, 1], geometries[i].half_extents[2])
                 final[i, 3:] = (0, 0, 0, 1)
                 continue
             queue.append(i)
@@ -289,6 +357,10 @@ class BatchEngine:
             while queue:
                 i = queue.popleft()
                 slot = self.slots[cell]
+                if geometries[i] != slot.geometry:
+                    self._replace_object(slot, cell, geometries[i], mass[i])
+                slot.radius, slot.mass = float(radius[i]), mass[i]
+                slot.floor = low - slot.radius
                 x, y = states[i, 0], states[i, 1]
                 orn = quaternion(states[i, 3:6])
                 for _, body, position, rest in self.cell_clutter[cell]:
@@ -299,7 +371,7 @@ class BatchEngine:
                     final[i] = (x, y, states[i, 2], *orn)
                     continue
                 if perturbation is not None:
-                    self._set_materials(cell, perturbation[i])
+                    self._set_materials(cell, perturbation[i], slot.mass)
                 ph.reset_pose(slot.body, tuple(start[i]), orn, tuple(v_start[i]), tuple(angular[i]))
                 slot.index = i
                 slot.start_step = ph.steps - int(steps[i])
@@ -333,12 +405,13 @@ class BatchEngine:
                     still.append(cell)
             busy = still
         if perturbation is not None:
-            for cell in range(len(self.slots)):
-                self._set_materials(cell, None)
+            for cell, slot in enumerate(self.slots):
+                self._set_materials(cell, None, slot.mass)
         return BatchResult(final, settle_time, status, end_states)
 
-    def _set_materials(self, cell: int, values: np.ndarray | None) -> None:
-        """A release's target and object materials and mass in ``cell`` (None: nominal)."""
+    def _set_materials(self, cell: int, values: np.ndarray | None, mass: float) -> None:
+        """A release's target and object materials and mass in ``cell`` (None: nominal);
+        ``mass`` is the nominal mass of the cell's object."""
         ph, spec = self.physics, self.spec
         target = self.cell_target[cell]
         if values is None:
@@ -346,18 +419,18 @@ class BatchEngine:
                 m = self.world.body(self.target).material
                 ph.set_material(target, m.lateral_friction, m.restitution)
             ph.set_material(self.slots[cell].body, spec.material.lateral_friction,
-                            spec.material.restitution, mass=self.mass)
+                            spec.material.restitution, mass=mass)
             return
         if target is not None:
             ph.set_material(target, float(values[0]), float(values[1]))
         ph.set_material(self.slots[cell].body, float(values[2]), float(values[3]),
-                        mass=self.mass * float(values[4]) / spec.density)
+                        mass=mass * float(values[4]) / spec.density)
 
     def _check(self, slot: _Slot) -> str | None:
         # The hot loop: pybullet is called directly to spare the wrapper's checks.
         client = self.physics.client
         lin, ang = bullet.getBaseVelocity(slot.body, physicsClientId=client)
-        speed = math.hypot(*lin) + math.hypot(*ang) * self.radius
+        speed = math.hypot(*lin) + math.hypot(*ang) * slot.radius
         if not speed <= DIVERGED_SPEED:     # also catches NaN
             return "diverged"
         pos = bullet.getBasePositionAndOrientation(slot.body, physicsClientId=client)[0]
@@ -365,17 +438,16 @@ class BatchEngine:
         slot.quiet = slot.quiet + 1 if speed <= self._rest_speed else 0
         if slot.quiet >= self.window_checks:
             return "ok"
-        if pos[2] < self._target_floor or (self._container and self._beside_container(pos)):
+        if pos[2] < slot.floor or (self._container and self._beside_container(pos, slot.radius)):
             return "ok"            # plainly failed; the check sees it still moving
         if (self.physics.steps - slot.start_step) * self.time_step >= self.max_time:
             return "timeout"
         return None
 
-    def _beside_container(self, pos) -> bool:
+    def _beside_container(self, pos, r: float) -> bool:
         if self.target not in self.cavities:
             return False
         (x1, x2), (y1, y2), (_, rim) = self.cavities[self.target]
-        r = self.radius
         return pos[2] < rim and not (x1 - r <= pos[0] <= x2 + r and y1 - r <= pos[1] <= y2 + r)
 
     def _end_state(self, slot: _Slot) -> SimState:
@@ -394,7 +466,7 @@ class BatchEngine:
         hit = ph.ray_down(pos, mask=slot.group | FLOOR_GROUP)
         if hit is not None and hit[0] in self.names and hit[0] != slot.body:
             name = self.names[hit[0]]
-            gap = 0.0 if name in best else max(0.0, pos[2] - self.radius - hit[1])
+            gap = 0.0 if name in best else max(0.0, pos[2] - slot.radius - hit[1])
             support = (name, gap)
         speeds = list(slot.speeds)
         part = max(1, len(speeds) // WINDOW_PARTS)

@@ -44,11 +44,19 @@ class Physics:
         if self.client < 0:
             raise PhysicsError("could not start a pybullet DIRECT client")
         self.time_step = time_step
+        self.solver_iterations = solver_iterations
         self.time = 0.0
         self.steps = 0  # integer step count: exact elapsed times, whatever the history
         p.setGravity(*gravity, physicsClientId=self.client)
         p.setPhysicsEngineParameter(**engine_parameters(time_step, solver_iterations),
                                     physicsClientId=self.client)
+
+    def set_time_step(self, time_step: float) -> None:
+        """Step the world at ``time_step`` from now on (between releases, not during one)."""
+        if time_step != self.time_step:
+            p.setPhysicsEngineParameter(**engine_parameters(time_step, self.solver_iterations),
+                                        physicsClientId=self.client)
+            self.time_step = time_step
 
     # -- building -----------------------------------------------------------------
     def _body(self, collision: int, mass: float, position, orientation, material: Material,
@@ -88,6 +96,11 @@ class Physics:
                          activationState=p.ACTIVATION_STATE_DISABLE_SLEEPING,
                          physicsClientId=self.client)
         return body
+
+    def remove_object(self, body: int) -> None:
+        """Remove a free object.  Its collision shape stays with the client (Bullet refuses
+        to free a shape a removed maximal-coordinate body held); it goes with the world."""
+        p.removeBody(body, physicsClientId=self.client)
 
     def add_compound(self, parts, *, material: Material) -> int:
         """A static body made of boxes given as (half extents, world centre)."""

@@ -168,9 +168,41 @@ def _bodies(world: World, scene: tuple[str, ...], clutter: tuple, keep_others: b
     return bodies
 
 
+def size_range_block(world: World, object_name: str, engine: EngineSettings,
+                     size_range) -> dict[str, Any]:
+    """How a continuous-size run's release gets its size, and everything that depends on it."""
+    phys = world.physics
+    tiers = [[None, engine.time_step]] if engine.time_step else \
+        [[None if math.isinf(up_to) else up_to, step] for up_to, step in phys.time_steps]
+    iterations = engine.solver_iterations or phys.solver_iterations
+    per_step = {}
+    for _, dt in tiers:
+        checks = check_steps_for(engine, dt)
+        per_step[repr(dt)] = {"physics_engine_parameters": engine_parameters(dt, iterations),
+                              "check_every_steps": checks,
+                              "rest_checks": rest_checks_for(phys, checks, dt)}
+    return {
+        **size_range.to_dict(),
+        "geometry": "the object's 'middle' geometry (object.sizes.middle) with every length "
+                    "multiplied by extent / the middle's largest extent",
+        "mass": "object.density * the volume of that geometry",
+        "half_diagonal": "of that geometry (the distance from its centre to its farthest point)",
+        "time_step": {"tiers": tiers,
+                      "rule": "a release of extent e runs at the step of the first tier whose "
+                              "bound is >= e (null: no bound)",
+                      "per_step": per_step},
+        "recipe": "per release: create the object at its own size (collisionShape as "
+                  "object.collision_shape, createMultiBody(baseMass=mass, ...), changeDynamics "
+                  "as object.dynamics), set physics_engine_parameters of its time step, then "
+                  "the release steps with half_diagonal, check_every_steps and rest_checks of "
+                  "its size; the extent of each stored release is its 'extent' column",
+    }
+
+
 def scene_block(setup, success: dict, engine: EngineSettings,
-                extra_sizes: dict[str, Geometry]) -> dict[str, Any]:
-    """The ``scene`` block for ``setup``'s object at its three sizes and ``extra_sizes``.
+                extra_sizes: dict[str, Geometry], size_range=None) -> dict[str, Any]:
+    """The ``scene`` block for ``setup``'s object at its three sizes and ``extra_sizes``
+    (and, for a continuous-size run, ``size_range``: how each release's size is drawn).
 
     ``success`` (what the postcondition requires and forbids, built by the
     document's owner) goes in unchanged; ``predicates`` defines its atoms."""
@@ -256,6 +288,8 @@ def scene_block(setup, success: dict, engine: EngineSettings,
             "nominal": dataclasses.asdict(Nominal.of(world, exp.object, exp.target)),
             "streams": {"training": [PERTURBATION_STREAM, "size index (small 0, middle 1, large 2)"],
                         "validation": [VALIDATION_PERTURBATION_STREAM, "validated size's position"]}},
+        "size_range": None if size_range is None else
+        size_range_block(world, exp.object, engine, size_range),
         "success": success,
         "predicates": {**PREDICATES,
                        "thresholds": {"contact_tolerance": phys.contact_tolerance,

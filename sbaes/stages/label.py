@@ -6,9 +6,11 @@ from pathlib import Path
 from sbaes.errors import StoreError
 from sbaes.io.files import plain
 from sbaes.logic.postconditions import Postcondition, required_end_atoms
-from sbaes.model.constants import SIZES
+from sbaes.errors import SbaesValueError
+from sbaes.model.constants import PARAMETERS, RANGE, SAMPLE_SETS, SIZES
 from sbaes.model.frame import frame_of
 from sbaes.model.setup import Setup
+from sbaes.model.size_range import SizeRange
 from sbaes.sampling.executors import make_executor
 from sbaes.learn.adaptive import AdaptiveOptions
 from sbaes.sampling.labelling import LabelSummary, label_run, run_config
@@ -24,21 +26,49 @@ from sbaes.stages.limits import limits_step, postcondition
 # whatever numbers a run grows through.
 DEFAULT_CHUNK = 2000
 LABELLER_VERSION = "sbaes.engine/1"
+SIZE_MODES = ("categories", "continuous")
+
+
+def size_mode_of(store: SampleStore) -> str:
+    """``continuous`` for a store whose releases each drew their size, else ``categories``."""
+    return "continuous" if store.exists and "size_range" in store.config else "categories"
+
+
+def size_range(setup: Setup, mode: str) -> SizeRange | None:
+    """The graspable range a continuous-size run draws from (None: the size categories)."""
+    if mode not in SIZE_MODES:
+        raise SbaesValueError(f"the size mode must be one of {list(SIZE_MODES)}; got {mode!r}")
+    return SizeRange.graspable(setup.world, setup.experiment.object) if mode == "continuous" else None
+
+
+def sample_limits(limits, mode: str, sizes: tuple[str, ...] = SIZES) -> dict:
+    """The sampling box of each sample set: a size category's own limits, or for the range
+    the hull of the three (every size's releases fall inside it)."""
+    if mode != "continuous":
+        return {s: limits[s] for s in sizes}
+    return {RANGE: {p: (min(limits[s][p][0] for s in SIZES), max(limits[s][p][1] for s in SIZES))
+                    for p in PARAMETERS}}
 
 
 def label_config(setup: Setup, description: Description,
-                 engine: EngineSettings = EngineSettings()) -> LabelConfig:
+                 engine: EngineSettings = EngineSettings(), mode: str = "categories") -> LabelConfig:
     """What a worker needs to simulate and label releases of this experiment."""
     return LabelConfig(simulation=str(Path(setup.experiment.source).resolve()),
                        end_atoms=required_end_atoms(setup.experiment, description.end),
-                       engine=engine, uncertainty=setup.experiment.uncertainty)
+                       engine=engine, uncertainty=setup.experiment.uncertainty,
+                       sizes=size_range(setup, mode))
 
 
-def label_config_hash(setup: Setup, post: Postcondition, engine: EngineSettings) -> dict:
+def label_config_hash(setup: Setup, post: Postcondition, engine: EngineSettings,
+                      mode: str = "categories") -> dict:
     """Everything besides limits and seed that changes a label (the uncertainty model
-    only when there is one, so nominal stores keep their hash)."""
+    only when there is one, the size range only in a continuous-size run, so older
+    stores keep their hash)."""
     world, exp = setup.world, setup.experiment
     extra = {} if exp.uncertainty is None else {"uncertainty": exp.uncertainty.to_dict()}
+    sized = size_range(setup, mode)
+    if sized is not None:
+        extra["size_range"] = sized.to_dict()
     return plain({
         **extra,
         "labeller": LABELLER_VERSION,
@@ -60,11 +90,16 @@ def check_store(store: SampleStore, setup: Setup, post: Postcondition, limits,
     """Refuse (``StoreError``, naming what changed) samples labelled under another
     experiment or configuration than the one at hand: learning from them would be
     learning another world."""
-    sizes = [s for s in SIZES if s in store.samples_per_size]
+    mode = size_mode_of(store)
+    per_set = sample_limits(limits, mode)
+    sizes = [s for s in SAMPLE_SETS if s in store.samples_per_size]
+    if any(s not in per_set for s in sizes):
+        raise StoreError(f"the samples in {store.root} hold sets {sizes}, not those of a "
+                         f"{mode} run; label again into a new --run")
     expected = run_config(run_id=setup.experiment.name, experiment=setup.experiment.name,
-                          limits_by_size={s: limits[s] for s in sizes}, seed=store.seed,
+                          limits_by_size={s: per_set[s] for s in sizes}, seed=store.seed,
                           chunk_size=store.chunk_size,
-                          config_for_hash=label_config_hash(setup, post, engine))
+                          config_for_hash=label_config_hash(setup, post, engine, mode))
     # Keys only the store has (an adaptive strategy's settings) are its own business.
     changed = [c for c in config_changes(store.config, expected) if c.split(".")[0] in expected]
     if changed:
@@ -77,10 +112,14 @@ def label_step(setup: Setup, run_dir: Path, *, samples: int, seed: int = 0, work
                executor: str = "local", address: str | None = None,
                chunk_size: int | None = None, engine: EngineSettings = EngineSettings(),
                progress: bool | None = None, sizes: tuple[str, ...] = SIZES,
-               strategy: str = "uniform", adaptive: AdaptiveOptions = AdaptiveOptions()) -> LabelSummary:
+               strategy: str = "uniform", adaptive: AdaptiveOptions = AdaptiveOptions(),
+               size_mode: str = "categories") -> LabelSummary:
     """Label ``samples`` releases per size into ``run_dir/samples``, resuming what exists.
 
     ``strategy="adaptive"``: in rounds (``sbaes.sampling.rounds``), ``samples`` the whole budget.
+    ``size_mode="continuous"``: one set, ``range``, of ``samples`` releases, each of its own
+    size drawn uniformly in the graspable range (``sbaes.model.size_range``); ``sizes`` is
+    then not used.
     ``chunk_size`` None keeps the store's own (a store made before it was fixed keeps
     growing in its chunks), else ``DEFAULT_CHUNK``.
     """
@@ -88,20 +127,19 @@ def label_step(setup: Setup, run_dir: Path, *, samples: int, seed: int = 0, work
         store = SampleStore(run_dir)
         chunk_size = store.chunk_size if store.exists else DEFAULT_CHUNK
     description = ensure_description(setup, run_dir)
-    limits = {size: per for size, per in limits_step(setup, run_dir).items() if size in sizes}
+    limits = sample_limits(limits_step(setup, run_dir), size_mode, sizes)
     post = postcondition(setup, description)
+    config = label_config(setup, description, engine, size_mode)
+    hashed = label_config_hash(setup, post, engine, size_mode)
     with make_executor(executor, workers, address) as pool:
         if strategy == "adaptive":
             return label_adaptive(run_dir, run_id=setup.experiment.name,
                                   experiment=setup.experiment.name, limits_by_size=limits,
                                   budget=samples, seed=seed, chunk_size=min(chunk_size, samples),
-                                  labeller=label_chunk,
-                                  labeller_config=label_config(setup, description, engine),
-                                  config_for_hash=label_config_hash(setup, post, engine),
+                                  labeller=label_chunk, labeller_config=config,
+                                  config_for_hash=hashed,
                                   executor=pool, options=adaptive, progress=progress)[0]
         return label_run(run_dir, run_id=setup.experiment.name, experiment=setup.experiment.name,
                          limits_by_size=limits, samples_per_size=samples, seed=seed,
-                         chunk_size=chunk_size, labeller=label_chunk,
-                         labeller_config=label_config(setup, description, engine),
-                         config_for_hash=label_config_hash(setup, post, engine),
-                         executor=pool, progress=progress)
+                         chunk_size=chunk_size, labeller=label_chunk, labeller_config=config,
+                         config_for_hash=hashed, executor=pool, progress=progress)

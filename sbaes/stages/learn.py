@@ -4,6 +4,8 @@ the intersection, validation.
 Reads the labelled samples of the run directory, runs Algorithm 1
 (:func:`sbaes.learn.safe_space.find_safe_state_space`) over them, validates
 every region on fresh releases, and writes ``safe_region.json`` and ``report.md``.
+A continuous-size run has one sample set, ``range``, over every size; its region
+is the one exported as ``all`` (and stands for each size category, all in the range).
 """
 from __future__ import annotations
 
@@ -19,7 +21,7 @@ from sbaes.learn.advice import GridFacts, advice, explain
 from sbaes.learn.findhist import FindHist
 from sbaes.learn.safe_space import find_safe_state_space
 from sbaes.learn.validation import pooled
-from sbaes.model.constants import PARAMETERS, SIZES
+from sbaes.model.constants import PARAMETERS, RANGE, SIZES
 from sbaes.model.frame import frame_of
 from sbaes.model.setup import Setup
 from sbaes.sampling.executors import make_executor
@@ -28,7 +30,7 @@ from sbaes.sampling.rounds import adaptive_learners, strategy_of
 from sbaes.sampling.store import SampleStore
 from sbaes.sim.engine import EngineSettings
 from sbaes.stages.describe import ensure_description
-from sbaes.stages.label import check_store, label_config
+from sbaes.stages.label import check_store, label_config, sample_limits, size_mode_of, size_range
 from sbaes.stages.limits import limits_step, postcondition
 from sbaes.stages.report import report
 from sbaes.sim.scene_spec import scene_block
@@ -70,13 +72,13 @@ def chunk_source(store: SampleStore, size: str):
     return source
 
 
-def _recall(store: SampleStore, region, adaptive=None) -> dict[str, float]:
+def _recall(store: SampleStore, region, adaptive=None, sets=SIZES) -> dict[str, float]:
     """Share of each size's successful training releases the region contains.
 
     Of an adaptive run only the initial round's releases count: the only uniform ones.
     """
     recall = {}
-    for size in SIZES:
+    for size in sets:
         inside = positives = 0
         chunks = adaptive[size].uniform_chunks() if adaptive else chunk_source(store, size)()
         for X, y in chunks:
@@ -99,8 +101,11 @@ def learn_step(setup: Setup, run_dir: Path, options: LearnOptions = LearnOptions
     limits = limits_step(setup, run_dir)
     post = postcondition(setup, description)
     check_store(store, setup, post, limits, engine)
+    mode = size_mode_of(store)
+    sets = (RANGE,) if mode == "continuous" else SIZES
+    set_limits = sample_limits(limits, mode)
     counts = store.counts()
-    for size in SIZES:
+    for size in sets:
         if not counts.get(size):
             raise InputError(f"holds no samples of the {size} size", path=run_dir / "samples")
     strategy = strategy_of(store)
@@ -108,44 +113,53 @@ def learn_step(setup: Setup, run_dir: Path, options: LearnOptions = LearnOptions
     if strategy == "adaptive":
         # The rounds decided the regions while labelling; replaying them reads it back.
         adaptive = adaptive_learners(store, options.threshold)
-        regions = {s: adaptive[s].region_ for s in SIZES}
-        regions["all"] = intersect_all(regions[s] for s in SIZES)
-        weights = {s: adaptive[s].weights_ for s in SIZES}
+        regions = {s: adaptive[s].region_ for s in sets}
+        regions["all"] = intersect_all(regions[s] for s in sets)
+        weights = {s: adaptive[s].weights_ for s in sets}
         history = {}
-        learning = {"strategy": strategy, "adaptive": {s: adaptive[s].summary() for s in SIZES}}
+        learning = {"strategy": strategy, "adaptive": {s: adaptive[s].summary() for s in sets}}
     else:
         learner = FindHist(threshold=options.threshold, certified=options.certified,
                            grid=options.grid, samples_per_bin=options.samples_per_bin,
                            min_count=options.min_count)
-        space = find_safe_state_space({s: chunk_source(store, s) for s in SIZES}, limits,
-                                      threshold=options.threshold, learner=learner, sizes=SIZES)
+        space = find_safe_state_space({s: chunk_source(store, s) for s in sets}, set_limits,
+                                      threshold=options.threshold, learner=learner, sizes=sets)
         regions, weights, history = space.regions, space.weights, space.history
         learning = {"certified": options.certified, "grid": options.grid,
                     "samples_per_bin": options.samples_per_bin, "min_count": options.min_count}
+    learning = {"size_mode": mode, **learning}
 
     geometries = world.sizes(exp.object)
     extents = held_out_extents(*(geometries[s].largest_extent for s in SIZES))
     config = label_config(setup, description, engine)
+    graspable = size_range(setup, "continuous")
     validation = {}
     with make_executor(options.executor, options.workers, options.address) as pool:
-        for size in SIZES:
+        for size in sets if mode == "categories" else ():
             validation[size] = pooled(validate(
                 regions[size], [size], config, n=options.validation_samples,
                 threshold=options.threshold, seed=options.seed, executor=pool,
                 desc=f"validating {size}"), options.threshold)
         validation["all"] = pooled(validate(
-            regions["all"], [*SIZES, *extents], config, n=options.validation_samples,
+            regions["all"], [*SIZES, *extents, RANGE], config, n=options.validation_samples,
             threshold=options.threshold, seed=options.seed + 1, executor=pool,
-            desc="validating the intersection"), options.threshold)
-    recall = _recall(store, regions["all"], adaptive)
+            desc="validating the intersection" if mode == "categories" else "validating the range",
+            size_range=graspable), options.threshold)
+    recall = _recall(store, regions["all"], adaptive, sets)
+    if mode == "continuous":
+        # The range's certificate covers every size in it, the three categories among them:
+        # consumers that read a region per size get the range's (docs/formats.md).
+        regions.update({s: regions[RANGE] for s in SIZES})
+        weights.update({s: weights[RANGE] for s in SIZES})
 
     common = {p: (max(limits[s][p][0] for s in SIZES), min(limits[s][p][1] for s in SIZES))
-              for p in PARAMETERS}
+              for p in PARAMETERS} if mode == "categories" else dict(set_limits[RANGE])
     extra = {size_key(e): world.geometry(exp.object, e) for e in extents}
     document = SafeRegionDocument(
         experiment=exp.name, operator=exp.operator, object=exp.object, target=exp.target,
         threshold=options.threshold, regions=regions, limits=common, parameters=PARAMETERS,
-        limits_by_size={s: dict(limits[s]) for s in SIZES},
+        limits_by_size={**{s: dict(limits[s]) for s in SIZES},
+                        **({RANGE: dict(set_limits[RANGE])} if mode == "continuous" else {})},
         weights=weights["middle"], weights_by_size=weights, learning=learning,
         recall=recall, samples=counts, validation=validation,
         frame=frame_of(setup.world, exp.target, exp.frame),
@@ -156,9 +170,10 @@ def learn_step(setup: Setup, run_dir: Path, options: LearnOptions = LearnOptions
                                   "contact_tolerance": world.physics.contact_tolerance,
                                   "upright_tolerance": world.physics.upright_tolerance,
                                   "support_normal": world.physics.support_normal},
-                          engine, extra))
-    facts = {} if adaptive else {s: GridFacts.of(s, space.learners[s]) for s in SIZES}
-    why = tuple(explain(regions, validation, facts, options.threshold, SIZES))
+                          engine, extra, graspable if mode == "continuous" else None))
+    facts = {} if adaptive else {s: GridFacts.of(s, space.learners[s]) for s in sets}
+    verdicts = {**validation, RANGE: validation["all"]} if mode == "continuous" else validation
+    why = tuple(explain(regions, verdicts, facts, options.threshold, sets))
     hint = advice(facts) if why else ""
     path = document.write(run_dir / "safe_region.json")
     pieces = {name: len(r.components()) for name, r in regions.items()}

@@ -3,7 +3,7 @@ from __future__ import annotations
 
 from collections.abc import Mapping, Sequence
 
-from sbaes.model.constants import SIZES
+from sbaes.model.constants import RANGE, SIZES
 
 ANGLES = frozenset({"roll", "pitch", "yaw"})
 SHOWN_BOXES = 12        # per region; every box is in safe_region.json
@@ -22,7 +22,12 @@ def _interval(parameter: str, lo: float, hi: float) -> str:
 
 
 def size_label(key: str, extents: Mapping[str, float]) -> str:
-    """``small (5 mm)`` for a size category, ``7.5 mm (held out)`` for a held-out size."""
+    """``small (5 mm)`` for a size category, ``7.5 mm (held out)`` for a held-out size,
+    ``random in 5-15 mm`` for releases each of its own size in the range."""
+    if key == RANGE:
+        lo, hi = extents.get("small"), extents.get("large")
+        return "random sizes" if lo is None or hi is None else \
+            f"random in {lo * 1000:g}-{hi * 1000:g} mm"
     if key in SIZES:
         extent = extents.get(key)
         return key if extent is None else f"{key} ({extent * 1000:g} mm)"

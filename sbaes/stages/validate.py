@@ -1,8 +1,10 @@
 """Validate a learned region on fresh releases simulated inside it, in the physics engine.
 
 Never the training samples: the states are drawn anew, uniformly inside the
-region, at each size category and at held-out sizes between small and large
-(the paper claims the intersection is safe for every graspable size).  Under an
+region, at each size category, at held-out sizes between small and large, and
+at random sizes (``range``: every release draws its own size uniformly in the
+graspable range; the paper claims the intersection is safe for every graspable
+size, and a continuous-size run claims it outright).  Under an
 uncertainty model every validation release draws a fresh perturbation, from a
 stream no training release uses.  The verdict statistics are
 :mod:`sbaes.learn.validation`'s.
@@ -14,8 +16,9 @@ from dataclasses import dataclass
 import numpy as np
 
 from sbaes.learn.validation import ValidationResult, from_counts
-from sbaes.model.constants import PARAMETERS
+from sbaes.model.constants import PARAMETERS, RANGE
 from sbaes.model.region import Region
+from sbaes.model.size_range import VALIDATION_SIZE_STREAM, SizeRange
 from sbaes.model.uncertainty import VALIDATION_PERTURBATION_STREAM
 from sbaes.sampling.executors import Executor
 from sbaes.sampling.progress import Progress
@@ -33,12 +36,14 @@ class _Job:
     seed: int = 0
     key: tuple[int, ...] = ()
     ids: np.ndarray | None = None     # the releases' ids in the perturbation stream
+    extents: np.ndarray | None = None  # each release's own size (the range), else None
 
 
 def _simulate(job: _Job) -> np.ndarray:
     perturbation = None if job.ids is None else \
         perturbations_for(job.config, job.seed, job.key, job.ids)
-    return label_states(job.config, job.size, job.states, perturbation=perturbation).labels
+    return label_states(job.config, job.size, job.states, perturbation=perturbation,
+                        extents=job.extents).labels
 
 
 def held_out_extents(small: float, middle: float, large: float) -> list[float]:
@@ -52,18 +57,25 @@ def size_key(size: str | float) -> str:
 
 def validate(region: Region, sizes: list[str | float], config: LabelConfig, *, n: int,
              threshold: float, seed: int, executor: Executor,
-             desc: str = "validating") -> dict[str, ValidationResult]:
-    """Success rate and Wilson interval of ``n`` fresh releases inside ``region`` per size."""
+             desc: str = "validating", size_range: SizeRange | None = None
+             ) -> dict[str, ValidationResult]:
+    """Success rate and Wilson interval of ``n`` fresh releases inside ``region`` per size.
+
+    A size ``range`` draws each release's size uniformly in ``size_range`` (from the
+    stream ``(VALIDATION_SIZE_STREAM, k)``, ``k`` its position in ``sizes``)."""
     if region.is_empty():
         return {size_key(s): from_counts(0, 0, threshold) for s in sizes}
     jobs = []
     for k, size in enumerate(sizes):
         rng = np.random.default_rng(np.random.SeedSequence(seed, spawn_key=(VALIDATION_STREAM, k)))
         states = region.sample(n, rng, PARAMETERS)
+        extents = size_range.draw(seed, (VALIDATION_SIZE_STREAM, k), np.arange(n)) \
+            if size == RANGE else None
         for start in range(0, n, CHUNK):
             ids = np.arange(start, min(n, start + CHUNK)) if config.uncertainty is not None else None
             jobs.append(_Job(config, size, states[start:start + CHUNK], seed,
-                             (VALIDATION_PERTURBATION_STREAM, k), ids))
+                             (VALIDATION_PERTURBATION_STREAM, k), ids,
+                             None if extents is None else extents[start:start + CHUNK]))
     successes = {size_key(s): 0 for s in sizes}
     with Progress(n * len(sizes), desc=desc) as bar:
         for job, labels in executor.map_unordered(_simulate, jobs):

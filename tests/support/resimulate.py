@@ -3,7 +3,9 @@
 What a third party would write after reading docs/formats.md ("The scene
 block"): plain pybullet and plain Python, nothing of sbaes.  It rebuilds the
 world, runs each release as the block's ``release.steps`` say and decides
-success by the block's ``success`` and ``predicates``.
+success by the block's ``success`` and ``predicates``.  A release of a
+continuous-size run carries its own extent: its size, mass and time step are
+then derived as the block's ``size_range`` says.
 """
 from __future__ import annotations
 
@@ -44,15 +46,39 @@ def _dynamics(spec: dict) -> dict:
     return out
 
 
-class World:
-    """The scene of one object size, reused release after release."""
+def sized(scene: dict, extent: float) -> dict:
+    """What the block says of an object of largest extent ``extent`` (its ``size_range``):
+    geometry, mass, half diagonal, time step and what follows from the step."""
+    obj, rule = scene["object"], scene["size_range"]
+    middle = obj["sizes"]["middle"]
+    if obj["shape"] == "cylinder":
+        factor = extent / max(2 * middle["radius"], middle["length"])
+        geometry = {"radius": middle["radius"] * factor, "length": middle["length"] * factor}
+        r, l = geometry["radius"], geometry["length"] / 2
+        volume, half_diagonal = math.pi * r * r * 2 * l, math.hypot(r, l)
+    else:
+        factor = extent / (2 * max(middle["half_extents"]))
+        geometry = {"half_extents": [h * factor for h in middle["half_extents"]]}
+        a = geometry["half_extents"]
+        volume, half_diagonal = 8 * a[0] * a[1] * a[2], math.sqrt(sum(h * h for h in a))
+    dt = next(step for bound, step in rule["time_step"]["tiers"] if bound is None or extent <= bound)
+    per = rule["time_step"]["per_step"][repr(dt)]
+    return {"geometry": geometry, "mass": obj["density"] * volume, "half_diagonal": half_diagonal,
+            "time_step": dt, **per}
 
-    def __init__(self, scene: dict, size: str) -> None:
+
+class World:
+    """The scene of one object size, reused release after release (``extent``: an object
+    of that largest extent, as a continuous-size run's ``size_range`` says)."""
+
+    def __init__(self, scene: dict, size: str, extent: float | None = None) -> None:
         self.scene, self.size = scene, size
+        own = None if extent is None else sized(scene, extent)
         self.client = c = p.connect(p.DIRECT)
         p.setGravity(*scene["gravity"], physicsClientId=c)
-        p.setPhysicsEngineParameter(**scene["physics_engine_parameters"][size], physicsClientId=c)
-        self.dt = scene["time_step"][size]
+        p.setPhysicsEngineParameter(**(scene["physics_engine_parameters"][size] if own is None
+                                       else own["physics_engine_parameters"]), physicsClientId=c)
+        self.dt = scene["time_step"][size] if own is None else own["time_step"]
         self.ids: dict[str, int] = {}
         self.kinds: dict[str, str] = {}
         self.free: list[tuple[int, list, tuple]] = []     # id, start position, orientation
@@ -67,8 +93,9 @@ class World:
                 self.free.append((bid, body["position"], orn))
         obj = scene["object"]
         self.name = obj["name"]
-        geometry = {"shape": obj["shape"], **obj["sizes"][size]}
-        self.body = p.createMultiBody(baseMass=obj["mass"][size],
+        self.geometry = obj["sizes"][size] if own is None else own["geometry"]
+        geometry = {"shape": obj["shape"], **self.geometry}
+        self.body = p.createMultiBody(baseMass=obj["mass"][size] if own is None else own["mass"],
                                       baseCollisionShapeIndex=_shape(c, geometry),
                                       basePosition=[0, 0, 100], useMaximalCoordinates=True,
                                       physicsClientId=c)
@@ -79,9 +106,13 @@ class World:
                       if self.kinds[name] not in ("floor", "object")]
         self.cavities = {b["name"]: b["cavity"] for b in scene["bodies"] if "cavity" in b}
         settle = scene["settle"]
-        self.radius = settle["half_diagonal"][size]
-        self.check_steps = settle["check_every_steps"][size]
-        self.rest_checks = settle["rest_checks"][size]
+        if own is None:
+            self.radius = settle["half_diagonal"][size]
+            self.check_steps = settle["check_every_steps"][size]
+            self.rest_checks = settle["rest_checks"][size]
+        else:
+            self.radius = own["half_diagonal"]
+            self.check_steps, self.rest_checks = own["check_every_steps"], own["rest_checks"]
 
     def close(self) -> None:
         p.disconnect(physicsClientId=self.client)
@@ -127,7 +158,7 @@ class World:
         orn = p.getQuaternionFromEuler([float(v) for v in state[3:6]])
         row = p.getMatrixFromQuaternion(orn)[6:9]
         obj = self.scene["object"]
-        size = obj["sizes"][self.size]
+        size = self.geometry
         if obj["shape"] == "cylinder":
             c = abs(row[2])
             h = size["length"] / 2 * c + size["radius"] * math.sqrt(max(0.0, 1 - c * c))
@@ -240,18 +271,29 @@ def holds(atom: str, end: dict, scene: dict, kinds: dict[str, str]) -> bool:
     raise ValueError(f"no definition of {name!r} in the scene block")
 
 
-def labels(scene: dict, size: str, states) -> list[int]:
-    """+1 / -1 per releasing state, decided from the block alone."""
-    world = World(scene, size)
+def _label(world: World, scene: dict, state) -> int:
     success = scene["success"]
-    out = []
+    status, end = world.release(state)
+    ok = (status == "at_rest"
+          and all(holds(a, end, scene, world.kinds) for a in success["required"])
+          and not any(holds(a, end, scene, world.kinds) for a in success["forbidden"]))
+    return 1 if ok else -1
+
+
+def labels(scene: dict, size: str, states, extents=None) -> list[int]:
+    """+1 / -1 per releasing state, decided from the block alone (``extents``: each
+    release's own size, a world of that size per release)."""
+    if extents is not None:
+        out = []
+        for state, extent in zip(states, extents):
+            world = World(scene, "middle", float(extent))
+            try:
+                out.append(_label(world, scene, state))
+            finally:
+                world.close()
+        return out
+    world = World(scene, size)
     try:
-        for state in states:
-            status, end = world.release(state)
-            ok = (status == "at_rest"
-                  and all(holds(a, end, scene, world.kinds) for a in success["required"])
-                  and not any(holds(a, end, scene, world.kinds) for a in success["forbidden"]))
-            out.append(1 if ok else -1)
+        return [_label(world, scene, state) for state in states]
     finally:
         world.close()
-    return out
