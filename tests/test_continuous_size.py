@@ -232,3 +232,21 @@ def test_a_continuous_run_learns_one_region_validated_at_random_sizes(die, tmp_p
     assert by_size[RANGE]["n"] == 150
     assert doc["scene"]["size_range"]["extent"] == [0.005, 0.015]
     assert "random in 5-15 mm" in result.report_path.read_text()
+
+
+@pytest.mark.slow
+def test_adaptive_rounds_learn_the_range_as_one_set(die, tmp_path):
+    setup, _, _ = die
+    label_step(setup, tmp_path, samples=800, seed=0, workers=2, progress=False,
+               strategy="adaptive", size_mode="continuous")
+    table = _table(tmp_path)
+    assert table.num_rows == 800
+    ids = table.column("sample_id").to_numpy()
+    assert np.array_equal(table.column("extent").to_numpy(),
+                          SizeRange(0.005, 0.015).draw(0, (SIZE_STREAM, 3), ids))
+    result = learn_step(setup, tmp_path, LearnOptions(validation_samples=60, workers=2))
+    doc = json.loads(result.path.read_text())
+    assert doc["strategy"] == "adaptive" and set(doc["adaptive"]) == {RANGE}
+    assert doc["samples"] == {RANGE: 800}
+    assert doc["regions"]["all"] == doc["regions"][RANGE]
+    assert RANGE in doc["validation"]["all"]["by_size"]

@@ -163,9 +163,11 @@ def _learn_args(parser: argparse.ArgumentParser) -> None:
 
 def _validation_line(doc, passed: bool) -> str:
     v = doc.validation["all"]
+    what = "the region over the size range" if doc.learning.get("size_mode") == "continuous" \
+        else "the intersection"
     if doc.all.is_empty():
-        return "  the intersection is empty: no release to validate: FAILED"
-    return (f"  validation inside the intersection: {v['success_rate']:.3f} "
+        return f"  {what} is empty: no release to validate: FAILED"
+    return (f"  validation inside {what}: {v['success_rate']:.3f} "
             f"(Wilson 95% [{v['wilson95'][0]:.3f}, {v['wilson95'][1]:.3f}]) over {v['n']} releases "
             f"at {len(v['by_size'])} sizes: {'passed' if passed else 'FAILED'}")
 

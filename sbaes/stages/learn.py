@@ -173,7 +173,9 @@ def learn_step(setup: Setup, run_dir: Path, options: LearnOptions = LearnOptions
                           engine, extra, graspable if mode == "continuous" else None))
     facts = {} if adaptive else {s: GridFacts.of(s, space.learners[s]) for s in sets}
     verdicts = {**validation, RANGE: validation["all"]} if mode == "continuous" else validation
-    why = tuple(explain(regions, verdicts, facts, options.threshold, sets))
+    why = tuple(line for line in explain(regions, verdicts, facts, options.threshold, sets)
+                # One region, nothing intersected: what explains the range explains all.
+                if mode == "categories" or not line.startswith("all (the intersection)"))
     hint = advice(facts) if why else ""
     path = document.write(run_dir / "safe_region.json")
     pieces = {name: len(r.components()) for name, r in regions.items()}
