@@ -172,15 +172,26 @@ def _region_line(doc) -> str:
             f"{n} {'box' if n == 1 else 'boxes'}, {shown} of the limits")
 
 
+def _size_warning(doc, failing) -> str:
+    rates = ", ".join(f"{s} {doc.validation[s]['success_rate']:.3f} (Wilson 95% lower bound "
+                      f"{doc.validation[s]['wilson95'][0]:.3f})" for s in failing)
+    return (f"sbaes: warning: the per-size regions of {', '.join(failing)} failed their own "
+            f"validation: {rates}; the exported intersection passed at every size")
+
+
 def _learn_report(result) -> int:
     doc = result.document
     print(_region_line(doc))
     print(_validation_line(doc, result.passed))
     print(f"  written to {result.path} and {result.report_path}")
+    failing = result.failing_sizes
     if not result.passed:
-        failing = [n for n, v in doc.validation.items() if not v["passed"]]
-        print(f"sbaes: regions failed validation: {', '.join(failing)}; see {result.report_path}",
+        names = ["the intersection", *failing]
+        print(f"sbaes: validation FAILED for {', '.join(names)}; see {result.report_path}",
               file=sys.stderr)
+    elif failing:
+        print(_size_warning(doc, failing), file=sys.stderr)
+    if not result.passed or failing:
         for line in result.why:
             print(f"  {line}", file=sys.stderr)
         if result.advice:
@@ -265,7 +276,7 @@ def _run(args: argparse.Namespace) -> int:
         code = _learn_report(learned["result"])
     else:
         doc = load_safe_region(run_dir / "safe_region.json")
-        passed = all(v.get("passed") for v in doc.validation.values())
+        passed = doc.passed
         print(_region_line(doc))
         print(f"  learn: samples and options unchanged, kept {run_dir / 'safe_region.json'} and "
               f"report.md ({'passed' if passed else 'FAILED, see report.md'})")

@@ -63,6 +63,9 @@ def facts(release: SafeRelease) -> list[Symbol]:
            Function("safe_region_status", [op, o, s, _c("passed" if release.passed else "failed")]),
            Function("safe_frame", [op, o, s, _c(release.frame.name),
                                    *(Number(to_fact(v)) for v in release.frame.origin)])]
+    for name, passed in release.size_passed.items():
+        out.append(Function("safe_region_size_status",
+                            [op, o, s, _c(name), _c("passed" if passed else "failed")]))
     for name, region in release.regions.items():
         out += [Function("safe_dim", [op, o, s, _c(name), _c(d)]) for d in region.dims]
         out += _limit_facts(release, name)

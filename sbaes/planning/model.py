@@ -167,6 +167,7 @@ class SafeRelease:
     passed: bool
     source: str = ""
     parameters: tuple[str, ...] = PARAMETERS
+    size_passed: Mapping[str, bool] = field(default_factory=dict)   # each size region's validation
     action: str = field(default="")
     frame: Frame = WORLD        # what the parameters of "all" and the size regions mean
 
@@ -203,6 +204,8 @@ class SafeRelease:
         return cls(experiment=sr.experiment, operator=operator, object=sr.object,
                    target=sr.target, regions=regions, reference=ref, threshold=sr.threshold,
                    passed=sr.passed, source="" if sr.path is None else str(sr.path),
+                   size_passed={size: bool(sr.validation.get(size, {}).get("passed", False))
+                                for size in SIZES if size in sr.regions},
                    parameters=tuple(sr.parameters), frame=sr.frame)
 
     @property

@@ -54,9 +54,14 @@ class LearnResult:
     path: Path
     report_path: Path
     document: SafeRegionDocument
-    passed: bool            # every region passed its validation, not only the intersection
+    passed: bool            # the exported intersection passed at every size, held-out included
     why: tuple[str, ...] = ()   # why each empty or failing region is so (sbaes.learn.advice)
     advice: str = ""            # what to do about it ('' when every region passed)
+
+    @property
+    def failing_sizes(self) -> tuple[str, ...]:
+        """The per-size regions that failed their own validation."""
+        return tuple(s for s in SIZES if not self.document.validation[s]["passed"])
 
 
 def chunk_source(store: SampleStore, size: str):
@@ -166,6 +171,6 @@ def learn_step(setup: Setup, run_dir: Path, options: LearnOptions = LearnOptions
                   validation_seed=options.seed, why=why, advice=hint,
                   extents={s: geometries[s].largest_extent for s in SIZES})
     report_path = write_text(run_dir / "report.md", text)
-    # Every region, not just the exported intersection: a failing one is reported.
-    return LearnResult(path, report_path, document, all(v["passed"] for v in validation.values()),
-                       why, hint)
+    # The verdict is the exported intersection's (what planners assert); a failing per-size
+    # region is reported beside it (docs/learning.md, "The verdict").
+    return LearnResult(path, report_path, document, document.passed, why, hint)

@@ -31,11 +31,15 @@ def size_label(key: str, extents: Mapping[str, float]) -> str:
 
 def _verdict(doc: dict) -> str:
     failing = [name for name, v in doc["validation"].items() if not v.get("passed")]
+    if "all" in failing:
+        return (f"**Validation: FAILED** for {', '.join(failing)}; do not use the intersection "
+                "as a precondition.")
+    sizes = len(doc["validation"]["all"].get("by_size", {}))
+    verdict = f"**Validation: PASSED**: the exported intersection, at all {sizes} sizes"
     if not failing:
-        return "**Validation: PASSED**"
-    advice = ("do not use the intersection as a precondition" if "all" in failing
-              else "the exported intersection itself passed")
-    return f"**Validation: FAILED** for {', '.join(failing)}; {advice}."
+        return verdict + "."
+    return (f"{verdict}; the per-size regions of {', '.join(failing)} failed their own validation "
+            "(they only feed the intersection; see below).")
 
 
 def _limits(doc: dict) -> list[str]:

@@ -1,0 +1,51 @@
+"""The run's verdict is the exported intersection's; a failing per-size region is a warning."""
+from __future__ import annotations
+
+from support.export import die_document, release_from, write_run
+
+from sbaes.cli.pipeline import _learn_report
+from sbaes.io.safe_region import load_safe_region
+from sbaes.learn.validation import from_counts, pooled
+from sbaes.planning import write_asp
+from sbaes.stages.learn import LearnResult
+from sbaes.stages.report import _verdict
+
+# (successes, n) per size of each region's validation.
+GOOD, POOR = (1990, 2000), (1798, 2000)      # lower bounds 0.990 and 0.885 against 0.9
+
+
+def _run(tmp_path, small_region, intersection_small):
+    doc = die_document()
+    v = {size: pooled({size: from_counts(*small_region if size == "small" else GOOD, 0.9)}, 0.9)
+         for size in ("small", "middle", "large")}
+    sizes = {"small": intersection_small, "middle": GOOD, "large": GOOD,
+             "0.0075": GOOD, "0.0125": GOOD}
+    v["all"] = pooled({k: from_counts(*c, 0.9) for k, c in sizes.items()}, 0.9)
+    doc["validation"] = v
+    run = write_run(tmp_path, doc)
+    loaded = load_safe_region(run / "safe_region.json")
+    return run, loaded, LearnResult(run / "safe_region.json", run / "report.md", loaded,
+                                    loaded.passed)
+
+
+def test_a_failing_size_region_warns_but_the_passing_intersection_decides(tmp_path, capsys):
+    run, doc, result = _run(tmp_path, POOR, GOOD)
+    assert result.passed and result.failing_sizes == ("small",)
+    assert _learn_report(result) == 0
+    out, err = capsys.readouterr()
+    assert "passed" in out.splitlines()[1]
+    assert "warning: the per-size regions of small failed" in err and "0.885" in err
+    assert _verdict(doc.to_json()).startswith("**Validation: PASSED**: the exported intersection")
+    assert "small failed their own validation" in _verdict(doc.to_json())
+    text = write_asp([release_from(run, "die_on_table")], tmp_path / "f.lp").read_text()
+    assert "safe_region_size_status(release_on,die,table,small,failed)." in text
+    assert "safe_region_size_status(release_on,die,table,large,passed)." in text
+
+
+def test_an_intersection_failing_at_one_size_fails_the_run(tmp_path, capsys):
+    _, doc, result = _run(tmp_path, GOOD, POOR)
+    assert not result.passed and result.failing_sizes == ()
+    assert _learn_report(result) == 1
+    _, err = capsys.readouterr()
+    assert "validation FAILED for the intersection" in err
+    assert _verdict(doc.to_json()).startswith("**Validation: FAILED** for all")
