@@ -82,6 +82,7 @@ def start(run_dir: Path, args) -> subprocess.Popen:
 # -- processes of a run -------------------------------------------------------------------
 
 def session_members(sid: int) -> list[int]:
+    """Pids of the live (not zombie) processes in session ``sid``."""
     found = []
     for entry in Path("/proc").iterdir():
         if not entry.name.isdigit():

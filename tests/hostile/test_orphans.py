@@ -1,6 +1,7 @@
 """Family 7: when ``sbaes label`` is SIGKILLed, none of its processes outlive it."""
 from __future__ import annotations
 
+import importlib.util
 import os
 import signal
 import subprocess
@@ -11,20 +12,16 @@ from pathlib import Path
 import pytest
 
 
-def session_members(sid: int) -> list[int]:
-    """Pids of the live (not zombie) processes in session ``sid``."""
-    found = []
-    for entry in Path("/proc").iterdir():
-        if not entry.name.isdigit():
-            continue
-        try:
-            stat = (entry / "stat").read_text()
-        except OSError:
-            continue
-        fields = stat[stat.rindex(")") + 2:].split()
-        if int(fields[3]) == sid and fields[0] != "Z":
-            found.append(int(entry.name))
-    return found
+def _bench_faults():
+    """bench/faults.py, which owns listing a session's processes (bench/ is not a package)."""
+    path = Path(__file__).resolve().parents[2] / "bench" / "faults.py"
+    spec = importlib.util.spec_from_file_location("bench_faults", path)
+    module = importlib.util.module_from_spec(spec)
+    spec.loader.exec_module(module)
+    return module
+
+
+session_members = _bench_faults().session_members
 
 
 def wait_for(predicate, timeout: float, step: float = 0.1) -> bool:
