@@ -10,17 +10,20 @@ The moved parameter is the known cause.  Four kinds, a quarter of the cases
 each:
 
 - die_on_table, past the edge: x or y;
-- die_on_inclined_table, too high on the incline: z (the small die, against its
-  own region: the intersection is empty at the sample counts measured);
+- die_on_inclined_table, too high on the incline: z, moved up only (a
+  ``--region`` of one size holds the cases against that size's own region, with
+  the object at that size, where the intersection is empty);
 - pencil_into_box, tilted into the holder's wall: roll or pitch;
 - die_on_cluttered_table, onto the clutter: x or y, moved onto the can's top
   from a start already level with it on the other axis.
 
 Per case ``diagnose`` runs as the CLI runs it (default jittered trials).  Then:
 
-- ``cause_named``: the first violated parameter it names, repaired alone
-  (moved into its interval as the nearest repair moves it), makes the release
-  succeed in re-simulation;
+- ``cause_named``: the first violated parameter it names, repaired alone as
+  ``diagnose`` repairs it (a margin inside its interval; the middle of the
+  interval where ``diagnose`` found the margin not enough and proposed the
+  ``middle`` repair), makes the release succeed in re-simulation (one exact
+  release, no jitter);
 - ``repair_succeeds``: the suggested release succeeds at a rate >= the
   region's threshold over fresh jittered trials (``--check-trials``, another
   seed than the diagnosis used);
@@ -31,10 +34,13 @@ Per case ``diagnose`` runs as the CLI runs it (default jittered trials).  Then:
 ``--json`` prints only ``{"n", "cause_named", "repair_succeeds",
 "seconds_per_diagnosis"}``.  RUN DIR holds one run directory per experiment
 (``sbaes run`` writes ``runs/<experiment>``); ``--run NAME=DIR`` overrides one.
+``--dump FILE`` writes every case (JSON lines, as they come); ``--summarize
+FILE`` prints the figures of a dump (several dumps: concatenate them).
 """
 from __future__ import annotations
 
 import argparse
+import dataclasses
 import json
 import sys
 import time
@@ -44,21 +50,20 @@ from pathlib import Path
 import numpy as np
 
 from sbaes.diagnosis.core import diagnose, estimate, expected_end, label_config
-from sbaes.diagnosis.repair import MARGIN, ExportedRegions
+from sbaes.diagnosis.repair import ExportedRegions, repair_nearest
 from sbaes.errors import InputError
 from sbaes.io.experiments import load_setup
-from sbaes.model.constants import PARAMETERS
+from sbaes.model.constants import PARAMETERS, SIZES
 from sbaes.model.experiment import Release
 from sbaes.model.frame import frame_of
 from sbaes.sampling.worker import label_states
 
-# kind: what goes wrong, the parameters moved, the region held against and the size.
-# The inclined table's intersection is empty at the sample counts this machine
-# affords (docs/experiments.md): its cases use the small die's own region.
-KINDS = {"die_on_table": ("past the edge", ("x", "y"), "all", "middle"),
-         "die_on_inclined_table": ("too high on the incline", ("z",), "small", "small"),
-         "pencil_into_box": ("tilted into the holder's wall", ("roll", "pitch"), "all", "middle"),
-         "die_on_cluttered_table": ("onto the clutter", ("x", "y"), "all", "middle")}
+# kind: what goes wrong, the parameters moved, which side of the start they go
+# (+1: up only, 0: either), the region held against and the object's size.
+KINDS = {"die_on_table": ("past the edge", ("x", "y"), 0, "all", "middle"),
+         "die_on_inclined_table": ("too high on the incline", ("z",), +1, "all", "middle"),
+         "pencil_into_box": ("tilted into the holder's wall", ("roll", "pitch"), 0, "all", "middle"),
+         "die_on_cluttered_table": ("onto the clutter", ("x", "y"), 0, "all", "middle")}
 CASE_STREAM = 9_200_000
 
 
@@ -70,6 +75,7 @@ class Job:
     seed: int
     index: int
     check_trials: int
+    region: str = "all"          # the region the cases are held against
 
 
 def _free_part(region, start: np.ndarray, j: int) -> list[tuple[float, float]]:
@@ -95,7 +101,7 @@ def _free_part(region, start: np.ndarray, j: int) -> list[tuple[float, float]]:
 def _cases(setup, region, rng, count, config, size):
     """``count`` failing releases with their known cause, as (Release, parameter)."""
     name = setup.experiment.name
-    causes = KINDS[name][1]
+    causes, side = KINDS[name][1], KINDS[name][2]
     out = []
     while len(out) < count:
         want = 4 * (count - len(out)) + 8
@@ -115,6 +121,8 @@ def _cases(setup, region, rng, count, config, size):
                     continue                                    # the region says it is safe
             else:
                 parts = _free_part(region, s, j)
+                if side > 0:                                    # only above the start
+                    parts = [(max(a, s[j]), b) for a, b in parts if b > s[j]]
                 if not parts:
                     continue
                 widths = np.array([b - a for a, b in parts])
@@ -130,15 +138,12 @@ def _cases(setup, region, rng, count, config, size):
     return out[:count]
 
 
-def _repair_alone(d, release: Release, parameter: str) -> Release:
+def _repair_alone(d, region, params: Release, parameter: str, depth: float | None) -> Release:
     """The release (the frame's parameters) with only ``parameter`` moved into its
-    violated interval, as the nearest repair moves it."""
+    violated interval, as ``diagnose`` moves it (a margin inside, or to ``depth``)."""
     v = next(v for v in d.region.violations if v.parameter == parameter)
-    lo, hi = v.interval
-    margin = min(MARGIN[parameter], (hi - lo) / 2)
-    values = release.as_dict()
-    values[parameter] = lo + margin if v.shift > 0 else hi - margin
-    return Release.from_mapping(values)
+    alone = dataclasses.replace(d.region, violations=(v,))
+    return repair_nearest(region, params, alone, depth)[0]
 
 
 def run_job(job: Job) -> list[dict]:
@@ -149,7 +154,11 @@ def run_job(job: Job) -> list[dict]:
     rng = np.random.default_rng(np.random.SeedSequence(job.seed, spawn_key=(CASE_STREAM, job.index)))
     threshold = file.threshold
     exp = setup.experiment
-    _, _, region_name, size = KINDS[job.experiment]
+    region_name = job.region
+    size = region_name if region_name in SIZES else KINDS[job.experiment][4]
+    if file.regions[region_name].is_empty():
+        raise InputError(f"{run_dir / 'safe_region.json'}: region {region_name} is empty; "
+                         f"pass --region {job.experiment}=small|middle|large")
     frame = frame_of(setup.world, exp.target, exp.frame)
     geometry = setup.world.geometry(exp.object, size)
     records = []
@@ -161,19 +170,26 @@ def run_job(job: Job) -> list[dict]:
         d = diagnose(setup, release, size, run_dir, region_name=region_name, seed=job.seed + k)
         seconds, cpu = time.perf_counter() - t0, time.process_time() - c0
         named = d.region.violations[0].parameter if d.region and d.region.violations else None
-        cause_ok = False
+        deepened = any(x.kind == "middle" for x in d.suggestions)
+        cause_ok = margin_ok = False
         if named is not None:
-            labels = label_states(config, size,
-                                  np.array([_repair_alone(d, params, named).as_tuple()])).labels
-            cause_ok = bool(labels[0] == 1)
+            region = file.regions[region_name]
+            tries = [_repair_alone(d, region, params, named, None)]
+            if deepened:
+                tries.append(_repair_alone(d, region, params, named, 0.5))
+            labels = label_states(config, size, np.array([t.as_tuple() for t in tries])).labels
+            margin_ok, cause_ok = bool(labels[0] == 1), bool(labels[-1] == 1)
         s = d.suggestion
         repair_ok = False
         if s is not None:
             check = estimate(config, size, s.release, job.check_trials,
                              np.random.default_rng([job.seed, job.index, k, 1]))
             repair_ok = check.rate >= threshold
-        records.append({"experiment": job.experiment, "cause": cause, "named": named,
-                        "cause_named": cause_ok, "repair_succeeds": repair_ok,
+        records.append({"experiment": job.experiment, "region": region_name, "size": size,
+                        "cause": cause, "named": named,
+                        "cause_named": cause_ok, "cause_named_at_margin": margin_ok,
+                        "deepened": deepened, "chosen": None if s is None else s.kind,
+                        "repair_succeeds": repair_ok,
                         "seconds": seconds, "cpu_seconds": cpu, "release": release.as_dict(),
                         "suggestion": None if s is None else s.release.as_dict()})
     return records
@@ -184,6 +200,9 @@ def main() -> int:
     parser.add_argument("--n", type=int, default=500, help="cases (a quarter per experiment)")
     parser.add_argument("--runs", default="runs", help="folder with one run directory per experiment")
     parser.add_argument("--run", action="append", default=[], metavar="NAME=DIR")
+    parser.add_argument("--region", action="append", default=[], metavar="NAME=REGION",
+                        help="hold NAME's cases against REGION (a size: that size's own "
+                             "region, with the object at that size) instead of 'all'")
     parser.add_argument("--workers", type=int, default=2)
     parser.add_argument("--seed", type=int, default=0)
     parser.add_argument("--check-trials", type=int, default=200)
@@ -210,11 +229,19 @@ def main() -> int:
             print(f"error: {d}: no safe_region.json; make it with 'sbaes run {name} --samples "
                   f"10000 --out {d}'", file=sys.stderr)
             return 2
+    regions = {name: KINDS[name][3] for name in dirs}
+    for item in args.region:
+        name, sep, region = item.partition("=")
+        if not sep or name not in dirs or region not in ("all", *SIZES):
+            parser.error(f"--region expects NAME=REGION with NAME one of {', '.join(dirs)} "
+                         f"and REGION one of all, {', '.join(SIZES)}")
+        regions[name] = region
     per = [args.n // len(dirs) + (i < args.n % len(dirs)) for i in range(len(dirs))]
     jobs, index = [], 0
     for (name, d), count in zip(dirs.items(), per):
         for start in range(0, count, 5):
-            jobs.append(Job(name, str(d), min(5, count - start), args.seed, index, args.check_trials))
+            jobs.append(Job(name, str(d), min(5, count - start), args.seed, index,
+                            args.check_trials, regions[name]))
             index += 1
     # Interleaved, so that a run stopped early has measured every kind.
     first = {}
@@ -251,10 +278,13 @@ def _report(records: list[dict], as_json: bool) -> int:
     if not as_json:
         by = {}
         for r in records:
-            e = by.setdefault(r["experiment"], {"n": 0, "cause_named": 0, "repair_succeeds": 0,
-                                                "named_is_injected": 0})
+            e = by.setdefault(r["experiment"], {"n": 0, "cause_named": 0,
+                                                "cause_named_at_margin": 0, "deepened": 0,
+                                                "repair_succeeds": 0, "named_is_injected": 0})
             e["n"] += 1
             e["cause_named"] += r["cause_named"]
+            e["cause_named_at_margin"] += r.get("cause_named_at_margin", r["cause_named"])
+            e["deepened"] += r.get("deepened", False)
             e["repair_succeeds"] += r["repair_succeeds"]
             e["named_is_injected"] += r["named"] == r["cause"]
         print(json.dumps(by, indent=2), file=sys.stderr)

@@ -13,7 +13,7 @@ from sbaes.model.experiment import Release
 from sbaes.model.region import Region
 from sbaes.sim.engine import EngineSettings
 from sbaes.sim.scene_spec import scene_block
-from support.documents import region_document, write_run
+from support.documents import document, region_document, write_run
 
 INSIDE = Release(0.0, 0.0, 0.8)
 OUTSIDE = Release(0.35, 0.0, 0.8)
@@ -69,3 +69,40 @@ def test_the_box_named_is_the_one_fewest_parameters_reach():
         {"x": [-1.0, -0.8], "y": [-0.05, 0.05]}]}, limits)
     box, shift, _ = fewest_changes(region, np.array([-0.1, -0.03, 0, 0, 0, 0]))
     assert box == 1 and np.count_nonzero(shift) == 1 and shift[0] == pytest.approx(-0.7)
+
+
+INCLINED_LIMITS = {"x": [-0.312, 0.312], "y": [-0.4, 0.4], "z": [0.6, 1.256],
+                   "roll": [0.515, 0.715], "pitch": [0.424, 0.624], "yaw": [0.855, 1.055]}
+
+
+def test_a_margin_inside_a_box_on_the_slope_is_not_enough_the_middle_is(setups, tmp_path):
+    """The box (as FIND-HIST learns them on the 45 degree slope) reaches below the slope
+    at its low x: a die 1 cm above the box's floor there starts inside the incline.
+    The margin repair fails its copies, so z alone goes to the middle of the box."""
+    box = {"x": [-0.104, 0.104], "y": [-0.133, 0.133], "z": [0.819, 1.256]}
+    doc = document("die_on_inclined_table", "release_on", "die", "inclined_table",
+                   INCLINED_LIMITS, (("x", "y", "z"), [box]), passed=False, n=0,
+                   weights={"x": 0.16, "y": 0.06, "z": 0.23, "roll": 0.24, "pitch": 0.25,
+                            "yaw": 0.07})
+    run = write_run(tmp_path / "run", doc)
+    example = setups["die_on_inclined_table"].experiment.release
+    release = dataclasses.replace(example, x=-0.10, z=0.70)        # inside the slope
+    d = diagnose(setups["die_on_inclined_table"], release, "small", run, trials=40)
+    assert d.verdict == "outside_region" and d.reproduced
+    assert [v.parameter for v in d.region.violations] == ["z"]
+    kinds = [s.kind for s in d.suggestions]
+    assert kinds == ["nearest", "middle", "safest"]
+    nearest, middle = d.suggestions[0], d.suggestions[1]
+    assert nearest.release.z == pytest.approx(0.829)               # 1 cm above the floor
+    assert nearest.estimate.rate < d.threshold
+    assert middle.changed == ("z",) and middle.release.z == pytest.approx((0.819 + 1.256) / 2)
+    assert middle.estimate.rate >= d.threshold
+    assert d.suggestion is middle                 # the smallest change that is good enough
+    assert d.to_json()["suggestion"]["kind"] == "middle"
+    assert "middle" in diagnosis_text(d)
+
+
+def test_the_middle_is_not_tried_when_the_margin_is_enough(setups, run):
+    d = diagnose(setups["die_on_table"], OUTSIDE, "middle", run, trials=40)
+    assert [s.kind for s in d.suggestions] == ["nearest", "safest"]
+    assert d.suggestion.kind == "nearest"

@@ -180,11 +180,19 @@ def diagnose(setup: Setup, release: Release, size: str | float, run_dir: Path, *
         else:
             moved, box = repair_nearest(region, params, check)
             candidates.append(("nearest", to_world(moved), box))
+            # Near a box's face the region's promise is weakest (a box is kept when
+            # its releases succeed on average): if a margin inside is not enough,
+            # the same parameters go to the middle of the box, the others untouched.
+            moved, box = repair_nearest(region, params, check, depth=0.5)
+            candidates.append(("middle", to_world(moved), box))
         best = safest(region, params)
         if best is not None and best[1] >= 0:
             candidates.append(("safest", to_world(best[0]), best[1]))
-    suggestions = []
+    suggestions: list[Suggestion] = []
     for kind, moved, box in candidates:
+        if kind == "middle" and (suggestions[-1].estimate.rate >= threshold
+                                 or moved == suggestions[-1].release):
+            continue                          # the margin is enough, or already the middle
         changed = tuple(p for p in PARAMETERS if abs(getattr(moved, p) - getattr(release, p)) > _TOL)
         est = given if kind == "as_given" else estimate(config, size, moved, trials, rng)
         suggestions.append(Suggestion(kind, moved, box, changed, est))

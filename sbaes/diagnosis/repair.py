@@ -122,15 +122,18 @@ def containing_box(region: Region, release: Release) -> int:
     return -1
 
 
-def repair_nearest(region: Region, release: Release, check: RegionCheck) -> tuple[Release, int]:
-    """Move only the violated parameters, a margin inside the box they were measured against."""
+def repair_nearest(region: Region, release: Release, check: RegionCheck,
+                   depth: float | None = None) -> tuple[Release, int]:
+    """Move only the violated parameters inside the box they were measured against:
+    a margin inside (``depth`` None), or ``depth`` of the interval's width in from
+    the face they cross (0.5: its middle)."""
     index = check.box if check.box >= 0 else fewest_changes(region, release.as_tuple())[0]
     box = region.boxes[index]
     values = release.as_dict()
     for v in check.violations:
         lo, hi = _interval(region, box, v.parameter)
-        margin = min(MARGIN[v.parameter], (hi - lo) / 2)
-        values[v.parameter] = lo + margin if v.shift > 0 else hi - margin
+        step = min(MARGIN[v.parameter], (hi - lo) / 2) if depth is None else depth * (hi - lo)
+        values[v.parameter] = lo + step if v.shift > 0 else hi - step
     return Release.from_mapping(values), index
 
 

@@ -114,7 +114,7 @@ class Violation:
 class Suggestion:
     """A proposed release inside the region, the box it lies in, its estimated success."""
 
-    kind: str                        # nearest | safest | as_given
+    kind: str                        # nearest | middle | safest | as_given
     release: Release
     box: int                         # 0-based index into the region's boxes (JSON: 1-based)
     changed: tuple[str, ...]
@@ -230,12 +230,13 @@ class Diagnosis:
 
     @property
     def suggestion(self) -> Suggestion | None:
-        """The proposal to act on: the smallest change if it is good enough, else the best."""
+        """The proposal to act on: the smallest change that is good enough (the
+        proposals go from the smallest change to the largest), else the best."""
         if not self.suggestions:
             return None
-        first = self.suggestions[0]
-        if first.estimate.rate >= self.threshold:
-            return first
+        for s in self.suggestions:
+            if s.estimate.rate >= self.threshold:
+                return s
         return max(self.suggestions, key=lambda s: s.estimate.rate)
 
     @property
