@@ -87,7 +87,7 @@ def test_learned_document_follows_the_contract(learned):
     assert doc["regions"]["all"]["boxes"]
     assert doc["weights"]["roll"] == 0.0 and doc["weights"]["x"] > doc["weights"]["z"]
     assert set(doc["validation"]["all"]["by_size"]) == {"small", "middle", "large",
-                                                         "0.0075", "0.0125"}
+                                                         "0.0075", "0.0125", "range"}
     assert doc["validation"]["all"]["passed"] == result.passed
     scene = doc["scene"]
     assert {b["name"] for b in scene["bodies"]} == {"floor", "table"}
