@@ -88,6 +88,13 @@ def _label_options(parser: argparse.ArgumentParser) -> None:
                         help="'uniform': the paper's uniform releases, learnt by FIND-HIST (default); "
                              "'adaptive': rounds concentrated where the answer is undecided, "
                              "certified cell by cell (docs/learning.md)")
+    parser.add_argument("--sizes", choices=("categories", "continuous"), default="categories",
+                        help="'categories': the paper's three sets (smallest graspable, actual, "
+                             "largest graspable size) and their intersection (default); "
+                             "'continuous': one set in which every release draws its own size "
+                             "uniformly in the graspable range, so the region is certified for "
+                             "every size in it; --samples is then the size of that set "
+                             "(docs/sampling.md)")
     parser.add_argument("--seed", type=seed, default=0, help="the run's seed (default 0)")
     workers_option(parser)
     parser.add_argument("--executor", choices=("local", "ray"), default="local",
@@ -111,7 +118,8 @@ def _label_into(setup, run_dir: Path, args: argparse.Namespace) -> None:
 
     summary = label_step(setup, run_dir, samples=args.samples, seed=args.seed,
                          workers=args.workers, executor=args.executor, address=args.address,
-                         strategy=args.strategy, adaptive=AdaptiveOptions(threshold=args.threshold))
+                         strategy=args.strategy, adaptive=AdaptiveOptions(threshold=args.threshold),
+                         size_mode=args.sizes)
     print(summary.line())
     if summary.legend():
         print(f"  {summary.legend()}")
@@ -155,9 +163,11 @@ def _learn_args(parser: argparse.ArgumentParser) -> None:
 
 def _validation_line(doc, passed: bool) -> str:
     v = doc.validation["all"]
+    what = "the region over the size range" if doc.learning.get("size_mode") == "continuous" \
+        else "the intersection"
     if doc.all.is_empty():
-        return "  the intersection is empty: no release to validate: FAILED"
-    return (f"  validation inside the intersection: {v['success_rate']:.3f} "
+        return f"  {what} is empty: no release to validate: FAILED"
+    return (f"  validation inside {what}: {v['success_rate']:.3f} "
             f"(Wilson 95% [{v['wilson95'][0]:.3f}, {v['wilson95'][1]:.3f}]) over {v['n']} releases "
             f"at {len(v['by_size'])} sizes: {'passed' if passed else 'FAILED'}")
 
@@ -172,15 +182,26 @@ def _region_line(doc) -> str:
             f"{n} {'box' if n == 1 else 'boxes'}, {shown} of the limits")
 
 
+def _size_warning(doc, failing) -> str:
+    rates = ", ".join(f"{s} {doc.validation[s]['success_rate']:.3f} (Wilson 95% lower bound "
+                      f"{doc.validation[s]['wilson95'][0]:.3f})" for s in failing)
+    return (f"sbaes: warning: the per-size regions of {', '.join(failing)} failed their own "
+            f"validation: {rates}; the exported intersection passed at every size")
+
+
 def _learn_report(result) -> int:
     doc = result.document
     print(_region_line(doc))
     print(_validation_line(doc, result.passed))
     print(f"  written to {result.path} and {result.report_path}")
+    failing = result.failing_sizes
     if not result.passed:
-        failing = [n for n, v in doc.validation.items() if not v["passed"]]
-        print(f"sbaes: regions failed validation: {', '.join(failing)}; see {result.report_path}",
+        names = ["the intersection", *failing]
+        print(f"sbaes: validation FAILED for {', '.join(names)}; see {result.report_path}",
               file=sys.stderr)
+    elif failing:
+        print(_size_warning(doc, failing), file=sys.stderr)
+    if not result.passed or failing:
         for line in result.why:
             print(f"  {line}", file=sys.stderr)
         if result.advice:
@@ -265,7 +286,7 @@ def _run(args: argparse.Namespace) -> int:
         code = _learn_report(learned["result"])
     else:
         doc = load_safe_region(run_dir / "safe_region.json")
-        passed = all(v.get("passed") for v in doc.validation.values())
+        passed = doc.passed
         print(_region_line(doc))
         print(f"  learn: samples and options unchanged, kept {run_dir / 'safe_region.json'} and "
               f"report.md ({'passed' if passed else 'FAILED, see report.md'})")
