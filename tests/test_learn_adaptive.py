@@ -71,6 +71,20 @@ def test_few_releases_leave_a_cell_open():
     assert [c.status for c in leaves] == [OPEN]
 
 
+def test_a_well_sampled_cell_without_structure_is_judged_on_its_whole():
+    # At 0.96 everywhere some slice looks low by chance; with few releases the cell stays
+    # open, but once it has max_cell_samples and still no informative cut, its bound decides.
+    statuses = {}
+    for n in (300, OPTIONS.max_cell_samples + 50):
+        statuses[n] = []
+        for seed in range(20):
+            rng = np.random.default_rng(seed)
+            leaves = partition(rng.random((n, 2)), rng.random(n) < 0.96, OPTIONS)
+            statuses[n].append(tuple(c.status for c in leaves))
+    assert (OPEN,) in statuses[300]
+    assert all(s == (SAFE,) for s in statuses[OPTIONS.max_cell_samples + 50])
+
+
 def test_a_split_stays_split_when_one_child_gets_more_releases():
     rng = np.random.default_rng(5)
     U = rng.random((600, 2))
