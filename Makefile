@@ -5,7 +5,7 @@ BIN    := $(VENV)/bin
 EXTRAS ?= plot
 TEST_EXTRAS ?= dev,plot,ray,planning
 
-.PHONY: install demo test bench clean
+.PHONY: install demo test bench reference clean
 
 $(BIN)/activate:
 	$(PYTHON) -m venv $(VENV)
@@ -23,6 +23,12 @@ test: install
 
 bench: install
 	$(BIN)/python bench/throughput.py
+
+# The runs behind docs/figures/ and docs/experiments.md (an hour on two cores; resumable).
+RUNS ?= runs/reference
+reference: EXTRAS = plot
+reference: install
+	$(BIN)/python bench/reference_runs.py --runs $(RUNS)
 
 clean:
 	rm -rf $(VENV) runs build *.egg-info

@@ -95,6 +95,15 @@ def test_unknown_simulation_lists_the_known_ones(capsys):
     assert "unknown simulation 'no_such_experiment'" in err and "die_on_table" in err
 
 
+def test_an_installed_package_without_the_examples_says_where_they_are(monkeypatch, tmp_path, capsys):
+    import sbaes.io.experiments as experiments
+    monkeypatch.setattr(experiments, "PROJECT_ROOT", tmp_path / "site-packages")   # pip install .
+    monkeypatch.chdir(tmp_path)
+    code, _, err = _run(capsys, "describe", "die_on_table")
+    assert code == 2 and err.count("\n") == 1
+    assert "no simulations/ folder here" in err and "clone" in err and "known: \n" not in err
+
+
 def test_logic_file_running_a_script_is_refused(tmp_path):
     path = tmp_path / "evil.lp"
     path.write_text("a.\n#script (python)\nimport os\n#end.\n")

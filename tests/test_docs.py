@@ -7,7 +7,9 @@ of the ones shown (fewer samples); the docs say so where they show such a block.
 (which depend on the run) must be what the command prints now. Benchmarks are
 measurements of minutes: for them the test checks that the script takes the options
 shown. ``make`` and ``. .venv/bin/activate`` are shell set-up: the demo itself runs
-first (``sbaes.demo``, with few samples).
+first (``sbaes.demo``, with few samples). Every ```` ```python ```` block runs where it
+stands, in a fresh namespace, with the copy as working directory (``python certified``:
+tests/test_certified_region.py).
 """
 from __future__ import annotations
 
@@ -75,6 +77,10 @@ def commands():
             if info[:2] == ["lp", "file"]:
                 yield path, ("file", info[2], "\n".join(lines) + "\n"), [], []
                 continue
+            if info[:1] == ["python"]:
+                if len(info) == 1:          # ``python certified``: tests/test_certified_region.py
+                    yield path, ("python", path.name, "\n".join(lines) + "\n"), [], []
+                continue
             if info and info[0] not in ("sh", "console"):
                 continue
             options: list[str] = []
@@ -124,6 +130,11 @@ def test_every_command_in_the_docs_runs(project_copy, monkeypatch, capsys):
     ran, last_code = [], None
     for path, command, shown, options in commands():
         where = f"{path.name}: {command}"
+        if isinstance(command, tuple) and command[0] == "python":
+            _run_python(command[2], f"{command[1]}: the Python block at '{command[2].splitlines()[0]}'",
+                        capsys)
+            ran.append(command)
+            continue
         if isinstance(command, tuple):
             (project_copy / command[1]).write_text(command[2])
             continue
@@ -165,6 +176,17 @@ def test_every_command_in_the_docs_runs(project_copy, monkeypatch, capsys):
             _same_until_the_region(out, shown, where)
         ran.append(command)
     assert len(ran) >= 20
+    assert {c[1] for c in ran if isinstance(c, tuple)} >= {"learning.md", "sampling.md", "planning.md"}
+
+
+def _run_python(code: str, where: str, capsys) -> None:
+    """A Python block of the docs, run as a reader would paste it (fresh namespace, the
+    copy as the working directory)."""
+    try:
+        exec(compile(code, where, "exec"), {"__name__": "__docs__"})
+    except Exception as exc:  # noqa: BLE001 - the block's own failure, shown with its place
+        raise AssertionError(f"{where} fails: {type(exc).__name__}: {exc}") from exc
+    capsys.readouterr()
 
 
 def _same_until_the_region(out: str, shown: list[str], where: str) -> None:

@@ -31,7 +31,15 @@ def resolve_simulation(name_or_path: str | Path) -> Path:
             path = folder / f"{candidate}{suffix}"
             if path.is_file():
                 return path
-    known = sorted(p.stem for p in (PROJECT_ROOT / "simulations").glob("*.yaml"))
+    folders = list(dict.fromkeys(f for f in (Path.cwd() / "simulations", PROJECT_ROOT / "simulations")
+                                 if f.is_dir()))
+    known = sorted({p.stem for f in folders for p in f.glob("*.y*ml")})
+    if not known:
+        # An installed package holds no example worlds: they live in the project's folders.
+        raise InputError(f"unknown simulation {str(name_or_path)!r}: there is no simulations/ "
+                         f"folder here ({Path.cwd()}); run sbaes from a clone of the project "
+                         f"(it holds simulations/, domain/ and operators/) or give the path of "
+                         f"a simulation file")
     raise InputError(f"unknown simulation {str(name_or_path)!r}; known: {', '.join(known)}")
 
 
