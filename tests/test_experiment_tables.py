@@ -33,7 +33,7 @@ REGENERATE = ("regenerate it: .venv/bin/python bench/reference_runs.py EXPERIMEN
 def test_every_generated_section_is_what_its_record_renders():
     found = tables.sections(tables.DOC.read_text(encoding="utf-8"))
     records = tables.load_records()
-    assert "die_on_table" in found
+    assert {"die_on_table", "die_on_inclined_table"} <= set(found)
     assert set(found) == set(records), "a generated section without its record or the reverse"
     for name, body in found.items():
         assert body == tables.render(records[name]), \
