@@ -3,6 +3,7 @@
     python bench/continuous_size.py [--experiment die_on_table] [--categories 20000]
         [--continuous 20000] [--strategy uniform|adaptive] [--test 20000]
         [--validation 2000] [--workers 2] [--cache DIR] [--json]
+    python bench/continuous_size.py --throughput N [--json]
 
 Two runs of the same experiment, both learnt by the same strategy:
 
@@ -78,6 +79,35 @@ def _score(doc, X, ok, extents, lo, hi) -> dict:
     }
 
 
+def throughput(setup, n: int) -> dict:
+    """Engine releases per second (one process) at each fixed size and over the range.
+
+    The same ``n`` states each time. ``range`` draws every size in the whole range (its
+    releases run in the three fidelity tiers); ``middle tier`` draws them inside the
+    middle size's tier only (7.5-12.5 mm], so against ``middle`` it isolates the cost of
+    giving every release its own body."""
+    from sbaes.sampling.sampler import chunk_rng, sample_uniform
+    from sbaes.sim.engine import BatchEngine
+    from sbaes.stages.label import sample_limits
+    from sbaes.logic.limits import derive_limits
+    from sbaes.stages.describe import describe
+
+    exp = setup.experiment
+    limits = sample_limits(derive_limits(setup, describe(setup).end), "continuous")[RANGE]
+    states = sample_uniform(limits, n, chunk_rng(TEST_SEED, 3, 0))
+    rng = np.random.default_rng(TEST_SEED)
+    cases = {"small": None, "middle": None, "large": None,
+             "range": rng.uniform(0.005, 0.015, n), "middle tier": rng.uniform(0.0075001, 0.0125, n)}
+    out = {}
+    for name, sizes in cases.items():
+        with BatchEngine(setup.world, exp.scene, exp.object, name if sizes is None else "middle",
+                         max_time=exp.max_time, target=exp.target, clutter=exp.clutter) as engine:
+            t0 = time.perf_counter()
+            engine.run(states, sizes=sizes)
+            out[name] = round(n / (time.perf_counter() - t0), 1)
+    return out
+
+
 def main() -> int:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--experiment", default="die_on_table")
@@ -88,10 +118,17 @@ def main() -> int:
     ap.add_argument("--validation", type=int, default=2000, help="fresh releases per validated size")
     ap.add_argument("--workers", type=int, default=2)
     ap.add_argument("--cache", type=Path, default=Path("bench/.cache/continuous_size"))
+    ap.add_argument("--throughput", type=int, default=0, metavar="N",
+                    help="only time the engine: N releases at each fixed size and over the range")
     ap.add_argument("--json", action="store_true")
     args = ap.parse_args()
 
     setup = load_setup(args.experiment)
+    if args.throughput:
+        rates = throughput(setup, args.throughput)
+        print(json.dumps({"experiment": args.experiment, "releases": args.throughput,
+                          "releases_per_second": rates}) if args.json else rates)
+        return 0
     cache = args.cache / args.experiment
     sizes = setup.world.sizes(setup.experiment.object)
     lo, hi = sizes["small"].largest_extent, sizes["large"].largest_extent
