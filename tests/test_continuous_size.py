@@ -250,3 +250,18 @@ def test_adaptive_rounds_learn_the_range_as_one_set(die, tmp_path):
     assert doc["samples"] == {RANGE: 800}
     assert doc["regions"]["all"] == doc["regions"][RANGE]
     assert RANGE in doc["validation"]["all"]["by_size"]
+
+
+def test_a_target_frame_release_converts_with_its_own_size(setups, tmp_path):
+    setup = setups["can_on_table"]
+    description = ensure_description(setup, tmp_path)
+    end = required_end_atoms(setup.experiment, description.end)
+    config = LabelConfig(str(setup.experiment.source), end)
+    # Upright, 2 mm clearance: the smallest and the largest graspable can both stand; with
+    # the actual can's height instead of their own the largest would start inside the table.
+    states = np.array([[0.0, 0.0, 0.002, 0.0, 0.0, 0.0]] * 2)
+    out = label_states(config, "middle", states, extents=np.array([0.12, 0.25]))
+    assert out.result.status == ["ok", "ok"]
+    assert out.labels.tolist() == [1, 1]
+    tops = out.result.final[:, 2] - TOP
+    assert tops == pytest.approx([0.06, 0.125], abs=2e-3)      # resting on its base
