@@ -102,8 +102,11 @@ def _cases(setup, region, rng, count, config, size):
     """``count`` failing releases with their known cause, as (Release, parameter)."""
     name = setup.experiment.name
     causes, side = KINDS[name][1], KINDS[name][2]
-    out = []
+    out, idle = [], 0
     while len(out) < count:
+        if idle == 25:              # a region that leaves no failing part: say so, not loop
+            raise InputError(f"{name}: no failing release {KINDS[name][0]} found from 25 rounds "
+                             f"of starts in the region (its boxes reach the limits)")
         want = 4 * (count - len(out)) + 8
         starts = region.sample(want, rng, PARAMETERS)
         moved, cause = [], []
@@ -131,10 +134,11 @@ def _cases(setup, region, rng, count, config, size):
                 s[j] = rng.uniform(a, b)
             moved.append(s)
             cause.append(PARAMETERS[j])
-        if not moved:
-            continue
-        labels = label_states(config, size, np.array(moved)).labels
-        out += [(Release(*m), c) for m, c, y in zip(moved, cause, labels) if y == -1]
+        found = len(out)
+        if moved:
+            labels = label_states(config, size, np.array(moved)).labels
+            out += [(Release(*m), c) for m, c, y in zip(moved, cause, labels) if y == -1]
+        idle = 0 if len(out) > found else idle + 1
     return out[:count]
 
 
