@@ -20,10 +20,11 @@ each:
 Per case ``diagnose`` runs as the CLI runs it (default jittered trials).  Then:
 
 - ``cause_named``: the first violated parameter it names, repaired alone as
-  ``diagnose`` repairs it (a margin inside its interval; the middle of the
-  interval where ``diagnose`` found the margin not enough and proposed the
-  ``middle`` repair), makes the release succeed in re-simulation (one exact
-  release, no jitter);
+  deep as ``diagnose`` repaired the violated parameters (a margin inside the
+  box; where that fell short of the threshold, its middle, then a margin inside
+  its far face: the first that reaches the threshold, else the best), makes
+  the release succeed in re-simulation (one exact release, no jitter; the dump
+  also records the margin's own answer, ``cause_named_at_margin``);
 - ``repair_succeeds``: the suggested release succeeds at a rate >= the
   region's threshold over fresh jittered trials (``--check-trials``, another
   seed than the diagnosis used);
@@ -50,7 +51,7 @@ from pathlib import Path
 import numpy as np
 
 from sbaes.diagnosis.core import diagnose, estimate, expected_end, label_config
-from sbaes.diagnosis.repair import ExportedRegions, repair_nearest
+from sbaes.diagnosis.repair import ALONG, ExportedRegions, repair_nearest
 from sbaes.errors import InputError
 from sbaes.io.experiments import load_setup
 from sbaes.model.constants import PARAMETERS, SIZES
@@ -142,12 +143,20 @@ def _cases(setup, region, rng, count, config, size):
     return out[:count]
 
 
-def _repair_alone(d, region, params: Release, parameter: str, depth: float | None) -> Release:
+def _repair_alone(d, region, params: Release, parameter: str, depth: str) -> Release:
     """The release (the frame's parameters) with only ``parameter`` moved into its
-    violated interval, as ``diagnose`` moves it (a margin inside, or to ``depth``)."""
+    violated interval, as ``diagnose`` moves it to ``depth`` (one of ``ALONG``)."""
     v = next(v for v in d.region.violations if v.parameter == parameter)
     alone = dataclasses.replace(d.region, violations=(v,))
     return repair_nearest(region, params, alone, depth)[0]
+
+
+def _depth(d) -> str:
+    """How deep ``diagnose`` moved the violated parameters: the first of its repairs
+    along them that reaches the threshold, else the best of them."""
+    along = [s for s in d.suggestions if s.kind in ALONG]
+    good = [s for s in along if s.estimate.rate >= d.threshold]
+    return (good[0] if good else max(along, key=lambda s: s.estimate.rate)).kind
 
 
 def run_job(job: Job) -> list[dict]:
@@ -174,13 +183,12 @@ def run_job(job: Job) -> list[dict]:
         d = diagnose(setup, release, size, run_dir, region_name=region_name, seed=job.seed + k)
         seconds, cpu = time.perf_counter() - t0, time.process_time() - c0
         named = d.region.violations[0].parameter if d.region and d.region.violations else None
-        deepened = any(x.kind == "middle" for x in d.suggestions)
-        cause_ok = margin_ok = False
+        depth, cause_ok, margin_ok = None, False, False
         if named is not None:
             region = file.regions[region_name]
-            tries = [_repair_alone(d, region, params, named, None)]
-            if deepened:
-                tries.append(_repair_alone(d, region, params, named, 0.5))
+            depth = _depth(d)
+            tries = [_repair_alone(d, region, params, named, k) for k in dict.fromkeys(
+                ("nearest", depth))]
             labels = label_states(config, size, np.array([t.as_tuple() for t in tries])).labels
             margin_ok, cause_ok = bool(labels[0] == 1), bool(labels[-1] == 1)
         s = d.suggestion
@@ -192,7 +200,7 @@ def run_job(job: Job) -> list[dict]:
         records.append({"experiment": job.experiment, "region": region_name, "size": size,
                         "cause": cause, "named": named,
                         "cause_named": cause_ok, "cause_named_at_margin": margin_ok,
-                        "deepened": deepened, "chosen": None if s is None else s.kind,
+                        "depth": depth, "chosen": None if s is None else s.kind,
                         "repair_succeeds": repair_ok,
                         "seconds": seconds, "cpu_seconds": cpu, "release": release.as_dict(),
                         "suggestion": None if s is None else s.release.as_dict()})
@@ -283,12 +291,15 @@ def _report(records: list[dict], as_json: bool) -> int:
         by = {}
         for r in records:
             e = by.setdefault(r["experiment"], {"n": 0, "cause_named": 0,
-                                                "cause_named_at_margin": 0, "deepened": 0,
-                                                "repair_succeeds": 0, "named_is_injected": 0})
+                                                "cause_named_at_margin": 0, "depth": {},
+                                                "chosen": {}, "repair_succeeds": 0,
+                                                "named_is_injected": 0})
             e["n"] += 1
             e["cause_named"] += r["cause_named"]
             e["cause_named_at_margin"] += r.get("cause_named_at_margin", r["cause_named"])
-            e["deepened"] += r.get("deepened", False)
+            for key in ("depth", "chosen"):
+                value = str(r.get(key))
+                e[key][value] = e[key].get(value, 0) + 1
             e["repair_succeeds"] += r["repair_succeeds"]
             e["named_is_injected"] += r["named"] == r["cause"]
         print(json.dumps(by, indent=2), file=sys.stderr)

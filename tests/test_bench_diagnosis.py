@@ -30,7 +30,7 @@ def test_cases_past_the_edge_are_named_and_repaired(tmp_path):
     for c in cases:
         moved = abs(c["release"][c["cause"]])
         assert c["named"] == c["cause"] and 0.25 < moved <= 0.4     # past the box, in the limits
-        assert c["chosen"] == "nearest" and not c["deepened"]
+        assert c["chosen"] == "nearest" and c["depth"] == "nearest"
     assert json.loads(_bench("--summarize", str(dump), "--json").stdout) == doc
 
 

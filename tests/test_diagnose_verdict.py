@@ -106,3 +106,24 @@ def test_the_middle_is_not_tried_when_the_margin_is_enough(setups, run):
     d = diagnose(setups["die_on_table"], OUTSIDE, "middle", run, trials=40)
     assert [s.kind for s in d.suggestions] == ["nearest", "safest"]
     assert d.suggestion.kind == "nearest"
+
+
+def test_the_repair_goes_on_to_the_far_face_when_the_middle_is_not_enough(setups, tmp_path):
+    """A box whose releases succeed only near its top (a made-up one: below 0.85 m
+    the die starts inside the slope at x = -0.1): z alone is repaired up to a
+    margin inside the far face, x and the angles untouched."""
+    box = {"x": [-0.104, -0.09], "y": [-0.133, 0.133], "z": [0.70, 0.87]}
+    doc = document("die_on_inclined_table", "release_on", "die", "inclined_table",
+                   INCLINED_LIMITS, (("x", "y", "z"), [box]), passed=False, n=0,
+                   weights={"x": 0.16, "y": 0.06, "z": 0.23, "roll": 0.24, "pitch": 0.25,
+                            "yaw": 0.07})
+    run = write_run(tmp_path / "run", doc)
+    example = setups["die_on_inclined_table"].experiment.release
+    release = dataclasses.replace(example, x=-0.10, z=0.65)
+    d = diagnose(setups["die_on_inclined_table"], release, "small", run, trials=40)
+    assert [s.kind for s in d.suggestions] == ["nearest", "middle", "far", "safest"]
+    nearest, middle, far = d.suggestions[:3]
+    assert (nearest.release.z, middle.release.z, far.release.z) == pytest.approx((0.71, 0.785, 0.86))
+    assert nearest.estimate.rate < d.threshold and middle.estimate.rate < d.threshold
+    assert far.changed == ("z",) and far.estimate.rate >= d.threshold
+    assert d.suggestion is far

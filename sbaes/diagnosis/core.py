@@ -20,6 +20,7 @@ import numpy as np
 
 from sbaes.diagnosis.repair import (
     _TOL,
+    ALONG,
     JITTER,
     ExportedRegions,
     check_region,
@@ -178,21 +179,21 @@ def diagnose(setup: Setup, release: Release, size: str | float, run_dir: Path, *
         if check.inside:
             candidates.append(("as_given", release, containing_box(region, params)))
         else:
-            moved, box = repair_nearest(region, params, check)
-            candidates.append(("nearest", to_world(moved), box))
-            # Near a box's face the region's promise is weakest (a box is kept when
-            # its releases succeed on average): if a margin inside is not enough,
-            # the same parameters go to the middle of the box, the others untouched.
-            moved, box = repair_nearest(region, params, check, depth=0.5)
-            candidates.append(("middle", to_world(moved), box))
+            # A box is kept because its releases succeed on average, so the success
+            # can fall towards a face (on the slope: with the height). If a margin
+            # inside is not enough, the same parameters, and only those, go deeper:
+            # to the box's middle, then a margin inside its far face.
+            for depth in ALONG:
+                moved, box = repair_nearest(region, params, check, depth)
+                candidates.append((depth, to_world(moved), box))
         best = safest(region, params)
         if best is not None and best[1] >= 0:
             candidates.append(("safest", to_world(best[0]), best[1]))
     suggestions: list[Suggestion] = []
     for kind, moved, box in candidates:
-        if kind == "middle" and (suggestions[-1].estimate.rate >= threshold
-                                 or moved == suggestions[-1].release):
-            continue                          # the margin is enough, or already the middle
+        if kind in ALONG[1:] and (suggestions[-1].estimate.rate >= threshold
+                                  or moved == suggestions[-1].release):
+            continue                          # shallower was enough, or it is the same release
         changed = tuple(p for p in PARAMETERS if abs(getattr(moved, p) - getattr(release, p)) > _TOL)
         est = given if kind == "as_given" else estimate(config, size, moved, trials, rng)
         suggestions.append(Suggestion(kind, moved, box, changed, est))

@@ -122,17 +122,22 @@ def containing_box(region: Region, release: Release) -> int:
     return -1
 
 
+# Where a repair puts each violated parameter inside its interval of the box:
+# a margin in from the face it crosses, the middle, a margin in from the far face.
+ALONG = ("nearest", "middle", "far")
+
+
 def repair_nearest(region: Region, release: Release, check: RegionCheck,
-                   depth: float | None = None) -> tuple[Release, int]:
-    """Move only the violated parameters inside the box they were measured against:
-    a margin inside (``depth`` None), or ``depth`` of the interval's width in from
-    the face they cross (0.5: its middle)."""
+                   depth: str = "nearest") -> tuple[Release, int]:
+    """Move only the violated parameters inside the box they were measured against,
+    to ``depth`` (one of ``ALONG``) of their intervals."""
     index = check.box if check.box >= 0 else fewest_changes(region, release.as_tuple())[0]
     box = region.boxes[index]
     values = release.as_dict()
     for v in check.violations:
         lo, hi = _interval(region, box, v.parameter)
-        step = min(MARGIN[v.parameter], (hi - lo) / 2) if depth is None else depth * (hi - lo)
+        margin = min(MARGIN[v.parameter], (hi - lo) / 2)
+        step = {"nearest": margin, "middle": (hi - lo) / 2, "far": hi - lo - margin}[depth]
         values[v.parameter] = lo + step if v.shift > 0 else hi - step
     return Release.from_mapping(values), index
 

@@ -114,7 +114,7 @@ class Violation:
 class Suggestion:
     """A proposed release inside the region, the box it lies in, its estimated success."""
 
-    kind: str                        # nearest | middle | safest | as_given
+    kind: str                        # nearest | middle | far | safest | as_given
     release: Release
     box: int                         # 0-based index into the region's boxes (JSON: 1-based)
     changed: tuple[str, ...]
