@@ -4,11 +4,11 @@ For each experiment below: ``sbaes run`` with the sample count the docs quote (s
 a complete run does nothing, a partial one resumes), then its figures copied into
 docs/figures/ under the names the docs show, and, for the experiments whose numbers
 docs/experiments.md generates, the run recorded in docs/results/ and the page's
-sections rewritten (``bench/experiment_tables.py``).  Runs of minutes each on two
-cores; take the shared lock on a shared machine:
+sections rewritten (``bench/experiment_tables.py``).  Each run takes minutes on two
+cores (all of them about an hour); ``make reference`` runs them all:
 
-    flock /work/cpu.lock nice -n 5 .venv/bin/python bench/reference_runs.py --runs /tmp/ref
-    .venv/bin/python bench/reference_runs.py die_on_table --runs /tmp/ref --no-run
+    .venv/bin/python bench/reference_runs.py --runs runs/reference
+    .venv/bin/python bench/reference_runs.py die_on_table --runs runs/reference --no-run
 
 ``--no-run`` uses the run directories as they are (refused unless complete).
 """
