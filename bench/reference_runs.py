@@ -44,7 +44,7 @@ REFERENCES = {
     "die_on_table": Reference(60000, figures=("safe_region.png", "scene.png"), recorded=True),
     "die_on_inclined_table": Reference(60000, recorded=True),
     "pencil_into_box": Reference(40000),
-    "die_on_cluttered_table": Reference(60000, figures=("safe_region.png", "scene.png")),
+    "die_on_cluttered_table": Reference(60000, figures=("safe_region.png", "scene.png"), recorded=True),
     "can_on_table": Reference(5000, validation=1000, figures=("scene.png",)),
 }
 SEED = 3
