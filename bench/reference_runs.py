@@ -1,6 +1,6 @@
 """The reference runs behind docs/figures/ and docs/experiments.md, made again.
 
-For each experiment below: ``sbaes run`` with the sample count the docs quote (seed 3;
+For each experiment below: ``sbaes run`` with the sample count the docs quote (seed 3 unless the reference names another;
 a complete run does nothing, a partial one resumes), then its figures copied into
 docs/figures/ under the names the docs show, and, for the experiments whose numbers
 docs/experiments.md generates, the run recorded in docs/results/ and the page's
@@ -38,20 +38,20 @@ class Reference:
     validation: int = 2000
     figures: tuple[str, ...] = ("safe_region.png",)   # of RUN/figures/, shown as <name>_<file>
     recorded: bool = False                           # docs/experiments.md generates its numbers
+    seed: int = 3
 
 
 REFERENCES = {
     "die_on_table": Reference(60000, figures=("safe_region.png", "scene.png"), recorded=True),
     "die_on_inclined_table": Reference(60000, recorded=True),
-    "pencil_into_box": Reference(40000),
+    "pencil_into_box": Reference(40000, recorded=True),
     "die_on_cluttered_table": Reference(60000, figures=("safe_region.png", "scene.png"), recorded=True),
-    "can_on_table": Reference(5000, validation=1000, figures=("scene.png",)),
+    "can_on_table": Reference(20000, figures=("safe_region.png", "scene.png"), recorded=True, seed=0),
 }
-SEED = 3
 
 
 def command(name: str, ref: Reference, workers: int) -> str:
-    return (f"sbaes run {name} --samples {ref.samples} --seed {SEED} --workers {workers}"
+    return (f"sbaes run {name} --samples {ref.samples} --seed {ref.seed} --workers {workers}"
             + ("" if ref.validation == 2000 else f" --validation-samples {ref.validation}")
             + " --run DIR")
 
