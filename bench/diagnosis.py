@@ -3,9 +3,11 @@
     python bench/diagnosis.py [--json] [--n 500] [--runs DIR] [--workers 2] [--seed 0]
 
 A case starts from a release drawn uniformly inside the learned region
-``all`` (it succeeds), then moves exactly one parameter into the failing part
-of its limits, the part no box of the region reaches along that parameter
-from the start; the case is kept if the moved release fails when simulated.
+``all``, then moves exactly one parameter into the failing part of its limits,
+the part no box of the region reaches along that parameter from the start; the
+case is kept if the start succeeds and the moved release fails when simulated
+(a region promises its threshold on average, so some starts fail: their
+failure has no single known cause).
 The moved parameter is the known cause.  Four kinds, a quarter of the cases
 each:
 
@@ -110,8 +112,9 @@ def _cases(setup, region, rng, count, config, size):
                              f"of starts in the region (its boxes reach the limits)")
         want = 4 * (count - len(out)) + 8
         starts = region.sample(want, rng, PARAMETERS)
-        moved, cause = [], []
+        moved, cause, kept = [], [], []
         for s in starts:
+            start = s
             j = PARAMETERS.index(causes[int(rng.integers(len(causes)))])
             if name == "die_on_cluttered_table":
                 can = setup.experiment.clutter[0]
@@ -135,10 +138,14 @@ def _cases(setup, region, rng, count, config, size):
                 s[j] = rng.uniform(a, b)
             moved.append(s)
             cause.append(PARAMETERS[j])
+            kept.append(start)
         found = len(out)
         if moved:
-            labels = label_states(config, size, np.array(moved)).labels
-            out += [(Release(*m), c) for m, c, y in zip(moved, cause, labels) if y == -1]
+            # The moved parameter is the known cause only if the start succeeds (a
+            # region promises its threshold, not every release) and the moved one fails.
+            labels = label_states(config, size, np.array(kept + moved)).labels
+            ok, failed = labels[:len(kept)] == 1, labels[len(kept):] == -1
+            out += [(Release(*m), c) for m, c, a, b in zip(moved, cause, ok, failed) if a and b]
         idle = 0 if len(out) > found else idle + 1
     return out[:count]
 
