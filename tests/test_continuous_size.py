@@ -265,3 +265,21 @@ def test_a_target_frame_release_converts_with_its_own_size(setups, tmp_path):
     assert out.labels.tolist() == [1, 1]
     tops = out.result.final[:, 2] - TOP
     assert tops == pytest.approx([0.06, 0.125], abs=2e-3)      # resting on its base
+
+
+@pytest.mark.parametrize("extent, match", [(-0.01, "finite extents > 0"),
+                                           (float("nan"), "finite extents > 0")])
+def test_the_store_refuses_a_bad_extent_column(extent, match):
+    from sbaes.sampling.sampler import ChunkTask
+    from sbaes.sampling.schema import result_table, validate_result
+    limits = {p: (-1.0, 1.0) for p in PARAMETERS}
+    task = ChunkTask(run_id="r", experiment="e", size=RANGE, size_index=3, chunk_index=0,
+                     start_id=0, count=4, seed=1, limits=limits)
+    states = task.states()
+    good = result_table(task, states, np.ones(4), np.zeros((4, 7)), np.zeros(4), ["ok"] * 4,
+                        extents=np.full(4, 0.01))
+    assert validate_result(good, "f.parquet", task).column_names[-1] == "extent"
+    bad = result_table(task, states, np.ones(4), np.zeros((4, 7)), np.zeros(4), ["ok"] * 4,
+                       extents=np.array([0.01, extent, 0.01, 0.01]))
+    with pytest.raises(StoreError, match="column 'extent' must hold " + match):
+        validate_result(bad, "f.parquet", task)
