@@ -1,7 +1,7 @@
 """The reference runs behind docs/figures/ and docs/experiments.md, made again.
 
-For each experiment below: ``sbaes run`` with the sample count the docs quote (seed 3;
-a complete run does nothing, a partial one resumes), then its figures copied into
+For each experiment below: ``sbaes run`` with the sample count and seed the docs quote
+(a complete run does nothing, a partial one resumes), then its figures copied into
 docs/figures/ under the names the docs show, and, for the experiments whose numbers
 docs/experiments.md generates, the run recorded in docs/results/ and the page's
 sections rewritten (``bench/experiment_tables.py``).  Each run takes minutes on two
@@ -36,6 +36,7 @@ FIGURES = PROJECT_ROOT / "docs" / "figures"
 class Reference:
     samples: int
     validation: int = 2000
+    seed: int = 3
     figures: tuple[str, ...] = ("safe_region.png",)   # of RUN/figures/, shown as <name>_<file>
     recorded: bool = False                           # docs/experiments.md generates its numbers
 
@@ -45,13 +46,12 @@ REFERENCES = {
     "die_on_inclined_table": Reference(60000, recorded=True),
     "pencil_into_box": Reference(40000),
     "die_on_cluttered_table": Reference(60000, figures=("safe_region.png", "scene.png"), recorded=True),
-    "can_on_table": Reference(5000, validation=1000, figures=("scene.png",)),
+    "can_on_table": Reference(20000, seed=0, figures=("safe_region.png", "scene.png")),
 }
-SEED = 3
 
 
 def command(name: str, ref: Reference, workers: int) -> str:
-    return (f"sbaes run {name} --samples {ref.samples} --seed {SEED} --workers {workers}"
+    return (f"sbaes run {name} --samples {ref.samples} --seed {ref.seed} --workers {workers}"
             + ("" if ref.validation == 2000 else f" --validation-samples {ref.validation}")
             + " --run DIR")
 

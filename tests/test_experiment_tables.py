@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import importlib.util
 import json
+import re
 import sys
 from pathlib import Path
 
@@ -21,6 +22,7 @@ def _module(name: str):
     sys.path.insert(0, str(BENCH))
     spec = importlib.util.spec_from_file_location(name, BENCH / f"{name}.py")
     module = importlib.util.module_from_spec(spec)
+    sys.modules[name] = module              # dataclasses look their module up there
     spec.loader.exec_module(module)
     return module
 
@@ -111,3 +113,16 @@ def test_a_run_of_other_labels_is_refused(small_run, tmp_path, capsys):
     assert code == 2
     assert "another configuration" in capsys.readouterr().err
     assert not (tmp_path / "die_on_table.json").exists()
+
+
+def test_every_figure_in_the_docs_is_drawn_by_a_script():
+    refs = _module("reference_runs").REFERENCES
+    drawn = {f"{name}_{figure}" for name, ref in refs.items() for figure in ref.figures}
+    benches = {p.name: p.read_text(encoding="utf-8") for p in BENCH.glob("*.py")}
+    folder = PROJECT_ROOT / "docs" / "figures"
+    pages = [PROJECT_ROOT / "README.md", *sorted((PROJECT_ROOT / "docs").glob("*.md"))]
+    shown = {m for page in pages for m in re.findall(r"figures/(\w+\.png)", page.read_text(encoding="utf-8"))}
+    for name in shown | {p.name for p in folder.glob("*.png")}:
+        assert (folder / name).exists(), f"the docs show docs/figures/{name}, which does not exist"
+        assert name in drawn or any(f"docs/figures/{name}" in text for text in benches.values()), \
+            f"docs/figures/{name} is drawn by no script (bench/reference_runs.py REFERENCES)"
