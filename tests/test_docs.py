@@ -16,6 +16,7 @@ from __future__ import annotations
 import argparse
 import re
 import shlex
+import shutil
 import subprocess
 import sys
 from pathlib import Path
@@ -118,6 +119,7 @@ def _run_sbaes(argv: list[str], capsys) -> tuple[int, str]:
     return code, capsys.readouterr().out
 
 
+EXTRAS = ("unified_planning", "matplotlib", "ray")     # a block needing an extra not installed
 EXPECTED = {"run": (0, 1), "learn": (0, 1), "predict": (0, 1), "diagnose": (0, 1)}
 
 
@@ -182,8 +184,13 @@ def test_every_command_in_the_docs_runs(project_copy, monkeypatch, capsys):
 def _run_python(code: str, where: str, capsys) -> None:
     """A Python block of the docs, run as a reader would paste it (fresh namespace, the
     copy as the working directory)."""
+    if '"enhsp"' in code and shutil.which("java") is None:
+        return                       # as tests/test_export_planning.py: ENHSP needs Java
     try:
         exec(compile(code, where, "exec"), {"__name__": "__docs__"})
+    except ModuleNotFoundError as exc:
+        if exc.name not in EXTRAS:
+            raise AssertionError(f"{where} fails: {exc}") from exc
     except Exception as exc:  # noqa: BLE001 - the block's own failure, shown with its place
         raise AssertionError(f"{where} fails: {type(exc).__name__}: {exc}") from exc
     capsys.readouterr()
