@@ -39,11 +39,11 @@ from sbaes.io.safe_region import load_safe_region
 from sbaes.model.constants import SIZES
 from sbaes.sampling.labelling import run_config
 from sbaes.sampling.store import SampleStore, config_hash
+from sbaes.sim.engine import EngineSettings
 from sbaes.stages.describe import ensure_description
 from sbaes.stages.label import label_config_hash
 from sbaes.stages.limits import limits_step, postcondition
 from sbaes.stages.report import size_label
-from sbaes.sim.engine import EngineSettings
 
 FORMAT = "sbaes.experiment_record/1"
 RESULTS = PROJECT_ROOT / "docs" / "results"
