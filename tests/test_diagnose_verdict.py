@@ -75,16 +75,21 @@ INCLINED_LIMITS = {"x": [-0.312, 0.312], "y": [-0.4, 0.4], "z": [0.6, 1.256],
                    "roll": [0.515, 0.715], "pitch": [0.424, 0.624], "yaw": [0.855, 1.055]}
 
 
+def _slope_run(tmp_path, box):
+    """A run holding one inclined-table region over (x, y, z): ``box``."""
+    doc = document("die_on_inclined_table", "release_on", "die", "inclined_table",
+                   INCLINED_LIMITS, (("x", "y", "z"), [box]), passed=False, n=0,
+                   weights={"x": 0.16, "y": 0.06, "z": 0.23, "roll": 0.24, "pitch": 0.25,
+                            "yaw": 0.07})
+    return write_run(tmp_path / "run", doc)
+
+
 def test_a_margin_inside_a_box_on_the_slope_is_not_enough_the_middle_is(setups, tmp_path):
     """The box (as FIND-HIST learns them on the 45 degree slope) reaches below the slope
     at its low x: a die 1 cm above the box's floor there starts inside the incline.
     The margin repair fails its copies, so z alone goes to the middle of the box."""
     box = {"x": [-0.104, 0.104], "y": [-0.133, 0.133], "z": [0.819, 1.256]}
-    doc = document("die_on_inclined_table", "release_on", "die", "inclined_table",
-                   INCLINED_LIMITS, (("x", "y", "z"), [box]), passed=False, n=0,
-                   weights={"x": 0.16, "y": 0.06, "z": 0.23, "roll": 0.24, "pitch": 0.25,
-                            "yaw": 0.07})
-    run = write_run(tmp_path / "run", doc)
+    run = _slope_run(tmp_path, box)
     example = setups["die_on_inclined_table"].experiment.release
     release = dataclasses.replace(example, x=-0.10, z=0.70)        # inside the slope
     d = diagnose(setups["die_on_inclined_table"], release, "small", run, trials=40)
@@ -113,11 +118,7 @@ def test_the_repair_goes_on_to_the_far_face_when_the_middle_is_not_enough(setups
     the die starts inside the slope at x = -0.1): z alone is repaired up to a
     margin inside the far face, x and the angles untouched."""
     box = {"x": [-0.104, -0.09], "y": [-0.133, 0.133], "z": [0.70, 0.87]}
-    doc = document("die_on_inclined_table", "release_on", "die", "inclined_table",
-                   INCLINED_LIMITS, (("x", "y", "z"), [box]), passed=False, n=0,
-                   weights={"x": 0.16, "y": 0.06, "z": 0.23, "roll": 0.24, "pitch": 0.25,
-                            "yaw": 0.07})
-    run = write_run(tmp_path / "run", doc)
+    run = _slope_run(tmp_path, box)
     example = setups["die_on_inclined_table"].experiment.release
     release = dataclasses.replace(example, x=-0.10, z=0.65)
     d = diagnose(setups["die_on_inclined_table"], release, "small", run, trials=40)
