@@ -204,8 +204,8 @@ class SafeRelease:
         return cls(experiment=sr.experiment, operator=operator, object=sr.object,
                    target=sr.target, regions=regions, reference=ref, threshold=sr.threshold,
                    passed=sr.passed, source="" if sr.path is None else str(sr.path),
-                   size_passed={size: bool(sr.validation.get(size, {}).get("passed", False))
-                                for size in SIZES if size in sr.regions},
+                   size_passed={size: bool(sr.validation[size].get("passed", False))
+                                for size in SIZES if size in sr.regions and size in sr.validation},
                    parameters=tuple(sr.parameters), frame=sr.frame)
 
     @property

@@ -62,8 +62,10 @@ class LearnResult:
 
     @property
     def failing_sizes(self) -> tuple[str, ...]:
-        """The per-size regions that failed their own validation."""
-        return tuple(s for s in SIZES if not self.document.validation[s]["passed"])
+        """The per-size regions that failed their own validation (a continuous-size run
+        validates only its one region, ``all``)."""
+        validation = self.document.validation
+        return tuple(s for s in SIZES if s in validation and not validation[s]["passed"])
 
 
 def chunk_source(store: SampleStore, size: str):
