@@ -5,6 +5,7 @@ from support.export import die_document, release_from, write_run
 
 from sbaes.cli.pipeline import _learn_report
 from sbaes.io.safe_region import load_safe_region
+from sbaes.learn.advice import explain
 from sbaes.learn.validation import from_counts, pooled
 from sbaes.planning import write_asp
 from sbaes.stages.learn import LearnResult
@@ -49,3 +50,33 @@ def test_an_intersection_failing_at_one_size_fails_the_run(tmp_path, capsys):
     _, err = capsys.readouterr()
     assert "validation FAILED for the intersection" in err
     assert _verdict(doc.to_json()).startswith("**Validation: FAILED** for all")
+
+
+def test_a_run_that_validates_only_its_one_region_has_no_per_size_verdict(tmp_path, capsys):
+    """A continuous-size run validates one region, ``all``, over the whole range."""
+    doc = die_document()
+    doc["validation"] = {"all": pooled({k: from_counts(*GOOD, 0.9) for k in
+                                        ("small", "middle", "large", "range")}, 0.9)}
+    run = write_run(tmp_path, doc)
+    loaded = load_safe_region(run / "safe_region.json")
+    result = LearnResult(run / "safe_region.json", run / "report.md", loaded, loaded.passed)
+    assert result.passed and result.failing_sizes == ()
+    assert _learn_report(result) == 0
+    assert "warning" not in capsys.readouterr().err
+    text = write_asp([release_from(run, "die_on_table")], tmp_path / "f.lp").read_text()
+    assert "safe_region_size_status" not in text
+
+
+def test_why_a_failing_intersection_names_its_weakest_size_not_the_pooled_bound(tmp_path):
+    """Pooled over six sizes the bound can pass while one size fails: the reason must
+    quote a bound that is really below the threshold, and where."""
+    doc = load_safe_region(write_run(tmp_path, die_document()) / "safe_region.json")
+    weak = pooled({"small": from_counts(*GOOD, 0.9), "middle": from_counts(29, 30, 0.9),
+                   "0.0075": from_counts(*GOOD, 0.9)}, 0.9)
+    assert weak["wilson95"][0] >= 0.9 and not weak["passed"]
+    lines = explain(doc.regions, {s: weak for s in ("small", "middle", "large", "all")}, {},
+                    0.9, ())
+    assert lines == [f"all (the intersection) failed validation: Wilson 95% lower bound "
+                     f"{weak['by_size']['middle']['wilson95'][0]:.3f} < 0.9 at size middle "
+                     "(every size, held-out and random ones included, must pass); more samples "
+                     "give finer cells."]

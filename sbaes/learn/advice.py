@@ -49,6 +49,14 @@ def _finer(facts: GridFacts) -> str:
     return ", ".join(f"{facts.samples_for(b)} for {b} bins" for b in range(facts.bins + 1, facts.bins + 4))
 
 
+def _weakest(verdict: Mapping) -> tuple[str, float]:
+    """The size with the lowest Wilson lower bound of a pooled validation entry, and that
+    bound: a region fails at its weakest size even where the pooled bound passes."""
+    by_size = verdict.get("by_size") or {"all": verdict}
+    size = min(by_size, key=lambda k: by_size[k]["wilson95"][0])
+    return size, by_size[size]["wilson95"][0]
+
+
 def explain(regions: Mapping[str, Any], validation: Mapping[str, Mapping], facts: Mapping[str, GridFacts],
             threshold: float, sizes: Sequence[str]) -> list[str]:
     """Sentences saying why each empty or failing region is so, and what to do; [] when all passed.
@@ -74,7 +82,7 @@ def explain(regions: Mapping[str, Any], validation: Mapping[str, Mapping], facts
                 why = (f"{name} is empty: no cell reached the threshold {threshold:g} "
                        f"({best}); {f.grid_text()}")
             else:
-                lo = verdict["wilson95"][0]
+                lo = _weakest(verdict)[1]
                 why = (f"{name} failed validation: Wilson 95% lower bound {lo:.3f} < {threshold:g} "
                        f"on fresh releases; its cells are coarse: {f.grid_text()}")
             lines.append(f"{why}. More samples per size give finer cells: {_finer(f)}.")
@@ -88,9 +96,10 @@ def explain(regions: Mapping[str, Any], validation: Mapping[str, Mapping], facts
                 lines.append(f"all (the intersection) is empty because {', '.join(empty)} "
                              f"{'is' if len(empty) == 1 else 'are'} empty (see above).")
         else:
-            lo = verdict["wilson95"][0]
+            size, lo = _weakest(verdict)
             lines.append(f"all (the intersection) failed validation: Wilson 95% lower bound {lo:.3f} "
-                         f"< {threshold:g}, also at the held-out sizes; more samples give finer cells.")
+                         f"< {threshold:g} at size {size} (every size, held-out and random ones "
+                         f"included, must pass); more samples give finer cells.")
     return lines
 
 
