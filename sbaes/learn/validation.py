@@ -12,6 +12,7 @@ from collections.abc import Callable, Mapping, Sequence
 from dataclasses import dataclass
 
 import numpy as np
+from scipy import stats
 
 from sbaes.errors import SbaesValueError
 from sbaes.learn.base import check_limits
@@ -43,9 +44,35 @@ def wilson(successes, n, z: float = 1.96):
     return lo, hi
 
 
+ALPHA = 0.025          # one-sided: the lower side of a two-sided 95 % interval
+EARLY_ALPHA = 0.001    # spent by each look before the last
+LOOK_SHARES = (8, 4, 2, 1)
+
+
+def looks(planned: int) -> list[int]:
+    """The release counts at which a staged validation of ``planned`` releases looks."""
+    return sorted({max(1, -(-planned // k)) for k in LOOK_SHARES})
+
+
+def look_z(n: int, planned: int) -> float:
+    """The Wilson z of the look at ``n`` of ``planned`` releases (the last look spends the rest)."""
+    early = len(looks(planned)) - 1
+    alpha = ALPHA - early * EARLY_ALPHA if n >= planned else EARLY_ALPHA
+    return float(stats.norm.isf(alpha))
+
+
+def decided(successes: int, n: int, planned: int, threshold: float) -> bool:
+    """Whether a staged validation stops at this look (always at the last)."""
+    if n >= planned:
+        return True
+    lo, hi = wilson(successes, n, look_z(n, planned))
+    return lo >= threshold or hi < threshold
+
+
 @dataclass(frozen=True, slots=True)
 class ValidationResult:
-    """Fresh-sample check of a region: ``passed`` iff the Wilson lower bound >= threshold."""
+    """Fresh-sample check of a region: ``passed`` iff the Wilson lower bound at the level
+    of the look it stopped at reaches the threshold (``planned == n``: one look at 95 %)."""
 
     n: int
     successes: int
@@ -53,12 +80,16 @@ class ValidationResult:
     wilson95: tuple[float, float]
     threshold: float
     passed: bool
+    planned: int | None = None    # a staged validation: the releases it could have used
 
     def to_dict(self) -> dict:
         """The ``validation`` entry of ``safe_region.json``."""
-        return {"n": self.n, "success_rate": self.success_rate,
-                "wilson95": list(self.wilson95), "threshold": self.threshold,
-                "passed": self.passed}
+        out = {"n": self.n, "success_rate": self.success_rate,
+               "wilson95": list(self.wilson95), "threshold": self.threshold,
+               "passed": self.passed}
+        if self.planned is not None:
+            out["planned"] = self.planned
+        return out
 
 
 def from_counts(successes: int, n: int, threshold: float) -> ValidationResult:
@@ -68,6 +99,16 @@ def from_counts(successes: int, n: int, threshold: float) -> ValidationResult:
     rate = successes / n if n else math.nan
     return ValidationResult(n, successes, rate, (float(lo), float(hi)), threshold,
                             bool(n > 0 and lo >= threshold))
+
+
+def from_looks(successes: int, n: int, planned: int, threshold: float) -> ValidationResult:
+    """The verdict of a staged validation that stopped at ``n`` of ``planned`` releases."""
+    if not n:
+        return ValidationResult(0, 0, math.nan, (0.0, 1.0), threshold, False, planned)
+    lo95, hi95 = wilson(successes, n)
+    lo = wilson(successes, n, look_z(n, planned))[0]
+    return ValidationResult(n, successes, successes / n, (float(lo95), float(hi95)), threshold,
+                            bool(lo >= threshold), planned)
 
 
 def _summarise(labels, n: int, threshold: float) -> ValidationResult:

@@ -15,7 +15,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from sbaes.learn.validation import ValidationResult, from_counts
+from sbaes.learn.validation import ValidationResult, decided, from_counts, from_looks, looks
 from sbaes.model.constants import PARAMETERS, RANGE
 from sbaes.model.region import Region
 from sbaes.model.size_range import VALIDATION_SIZE_STREAM, SizeRange
@@ -59,27 +59,41 @@ def validate(region: Region, sizes: list[str | float], config: LabelConfig, *, n
              threshold: float, seed: int, executor: Executor,
              desc: str = "validating", size_range: SizeRange | None = None
              ) -> dict[str, ValidationResult]:
-    """Success rate and Wilson interval of ``n`` fresh releases inside ``region`` per size.
+    """Success rate and Wilson interval of up to ``n`` fresh releases inside ``region`` per size.
 
-    A size ``range`` draws each release's size uniformly in ``size_range`` (from the
-    stream ``(VALIDATION_SIZE_STREAM, k)``, ``k`` its position in ``sizes``)."""
+    Staged (:func:`sbaes.learn.validation.looks`): each size stops at the first look that
+    decides its verdict, so a region far from the threshold costs a fraction of ``n``.
+    Release ``i`` of a size is the same whichever look simulates it, so a seed fixes the
+    result. A size ``range`` draws each release's size uniformly in ``size_range`` (from
+    the stream ``(VALIDATION_SIZE_STREAM, k)``, ``k`` its position in ``sizes``)."""
     if region.is_empty():
         return {size_key(s): from_counts(0, 0, threshold) for s in sizes}
-    jobs = []
+    states, extents = {}, {}
     for k, size in enumerate(sizes):
         rng = np.random.default_rng(np.random.SeedSequence(seed, spawn_key=(VALIDATION_STREAM, k)))
-        states = region.sample(n, rng, PARAMETERS)
-        extents = size_range.draw(seed, (VALIDATION_SIZE_STREAM, k), np.arange(n)) \
+        states[k] = region.sample(n, rng, PARAMETERS)
+        extents[k] = size_range.draw(seed, (VALIDATION_SIZE_STREAM, k), np.arange(n)) \
             if size == RANGE else None
-        for start in range(0, n, CHUNK):
-            ids = np.arange(start, min(n, start + CHUNK)) if config.uncertainty is not None else None
-            jobs.append(_Job(config, size, states[start:start + CHUNK], seed,
-                             (VALIDATION_PERTURBATION_STREAM, k), ids,
-                             None if extents is None else extents[start:start + CHUNK]))
-    successes = {size_key(s): 0 for s in sizes}
+    successes = dict.fromkeys(range(len(sizes)), 0)
+    done = dict.fromkeys(range(len(sizes)), 0)
+    open_sizes = list(range(len(sizes)))
     with Progress(n * len(sizes), desc=desc) as bar:
-        for job, labels in executor.map_unordered(_simulate, jobs):
-            won = int(np.sum(labels == 1))
-            successes[size_key(job.size)] += won
-            bar.update(len(labels), won)
-    return {size_key(s): from_counts(successes[size_key(s)], n, threshold) for s in sizes}
+        for upto in looks(n):
+            jobs = []
+            for k in open_sizes:
+                for start in range(done[k], upto, CHUNK):
+                    stop = min(upto, start + CHUNK)
+                    ids = np.arange(start, stop) if config.uncertainty is not None else None
+                    jobs.append(_Job(config, sizes[k], states[k][start:stop], seed,
+                                     (VALIDATION_PERTURBATION_STREAM, k), ids,
+                                     None if extents[k] is None else extents[k][start:stop]))
+            for job, labels in executor.map_unordered(_simulate, jobs):
+                won = int(np.sum(labels == 1))
+                successes[job.key[1]] += won
+                bar.update(len(labels), won)
+            for k in open_sizes:
+                done[k] = upto
+            open_sizes = [k for k in open_sizes if not decided(successes[k], upto, n, threshold)]
+            if not open_sizes:
+                break
+    return {size_key(s): from_looks(successes[k], done[k], n, threshold) for k, s in enumerate(sizes)}
