@@ -8,7 +8,6 @@ import numpy as np
 import pytest
 
 from sbaes.diagnosis import diagnose, diagnosis_text
-from sbaes.diagnosis.repair import fewest_changes
 from sbaes.model.experiment import Release
 from sbaes.model.region import Region
 from sbaes.sim.engine import EngineSettings
@@ -67,8 +66,10 @@ def test_the_box_named_is_the_one_fewest_parameters_reach():
     region = Region.from_dict({"dims": ["x", "y"], "boxes": [
         {"x": [0.0, 0.5], "y": [0.0, 0.5]},        # geometrically nearer, needs x and y
         {"x": [-1.0, -0.8], "y": [-0.05, 0.05]}]}, limits)
-    box, shift, _ = fewest_changes(region, np.array([-0.1, -0.03, 0, 0, 0, 0]))
-    assert box == 1 and np.count_nonzero(shift) == 1 and shift[0] == pytest.approx(-0.7)
+    nearest = region.distance(np.array([-0.1, -0.03, 0, 0, 0, 0]), fewest_changes=True)
+    assert nearest.box == 1 and sum(v != 0 for v in nearest.shift.values()) == 1
+    assert nearest.shift["x"] == pytest.approx(-0.7)
+    assert region.distance(np.array([-0.1, -0.03, 0, 0, 0, 0])).box == 0   # the nearer one
 
 
 INCLINED_LIMITS = {"x": [-0.312, 0.312], "y": [-0.4, 0.4], "z": [0.6, 1.256],

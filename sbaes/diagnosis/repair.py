@@ -72,42 +72,19 @@ def check_region(file: ExportedRegions, name: str, release: Release) -> RegionCh
     weights = file.weights
     if region.is_empty():
         return RegionCheck(file.path, name, False, membership, math.inf, (), file.frame)
-    index, shift, distance = fewest_changes(region, point)
+    nearest = region.distance(point, PARAMETERS, fewest_changes=True)
+    index, distance = nearest.box, nearest.distance
     box = region.boxes[index]
     violations = []
-    for j, p in enumerate(PARAMETERS):
-        if abs(shift[j]) > _TOL:
+    for p in PARAMETERS:
+        if abs(nearest.shift[p]) > _TOL:
             violations.append(Violation(p, getattr(release, p), _interval(region, box, p),
-                                        float(shift[j]), float(weights.get(p, 0.0))))
+                                        nearest.shift[p], float(weights.get(p, 0.0))))
     # Most important first (WEIGHT-INDEXES), then the larger miss.
     violations.sort(key=lambda v: (-v.weight, -v.distance))
     inside = membership[name]
     return RegionCheck(file.path, name, inside, membership, 0.0 if inside else distance,
                        tuple(violations), file.frame, index)
-
-
-def fewest_changes(region: Region, point) -> tuple[int, np.ndarray, float]:
-    """The box reached by changing the fewest parameters (then the nearest of those):
-    its index, the signed shift per parameter, and the distance normalised by the limits.
-
-    A failure usually has one cause; the geometrically nearest box of a region with
-    several boxes may need two or three parameters changed where one suffices."""
-    x = np.asarray(point, dtype=np.float64)
-    k, m = len(region.boxes), len(PARAMETERS)
-    lo, hi = np.full((k, m), -np.inf), np.full((k, m), np.inf)
-    scale = np.ones(m)
-    for j, p in enumerate(PARAMETERS):
-        if p in region.limits:
-            lo[:, j], hi[:, j] = region.limits[p]
-            scale[j] = max(region.limits[p][1] - region.limits[p][0], _TOL)
-        if p in region.dims:
-            lo[:, j] = [b[p][0] for b in region.boxes]
-            hi[:, j] = [b[p][1] for b in region.boxes]
-    shift = np.clip(x[None, :], lo, hi) - x[None, :]
-    changed = (np.abs(shift) > _TOL).sum(axis=1)
-    distance = np.sqrt(((shift / scale) ** 2).sum(axis=1))
-    best = int(np.lexsort((distance, changed))[0])
-    return best, shift[best], float(distance[best])
 
 
 def point_in(region: Region, release: Release) -> bool:
@@ -131,7 +108,8 @@ def repair_nearest(region: Region, release: Release, check: RegionCheck,
                    depth: str = "nearest") -> tuple[Release, int]:
     """Move only the violated parameters inside the box they were measured against,
     to ``depth`` (one of ``ALONG``) of their intervals."""
-    index = check.box if check.box >= 0 else fewest_changes(region, release.as_tuple())[0]
+    index = check.box if check.box >= 0 else \
+        region.distance(release.as_tuple(), PARAMETERS, fewest_changes=True).box
     box = region.boxes[index]
     values = release.as_dict()
     for v in check.violations:

@@ -25,6 +25,7 @@ from sbaes.model.constants import PARAMETERS
 
 # Above this many elementary cells a merge is skipped (the boxes stay as they are).
 _MAX_SIMPLIFY_CELLS = 2_000_000
+_EPS = 1e-9        # a shift this small is no change; a span this small is no range
 
 
 def _interval(value: Any, where: str) -> tuple[float, float]:
@@ -371,10 +372,16 @@ class Region:
 
     # ------------------------------------------------------------ geometry
 
-    def distance(self, point: Any, parameters: Sequence[str] = PARAMETERS) -> Distance:
-        """Distance of one state to the region, normalised by the limit spans."""
-        near, box, dist = self._nearest(point, parameters)
-        x = point_to_array(point, parameters)
+    def distance(self, point: Any, parameters: Sequence[str] = PARAMETERS, *,
+                 fewest_changes: bool = False) -> Distance:
+        """Distance of one state to the region, normalised by the limit spans.
+
+        ``fewest_changes``: to the box reached by changing the fewest parameters (then
+        the nearest of those). A failure usually has one cause; the geometrically
+        nearest box of a region of several boxes may need two or three parameters
+        changed where one suffices (the diagnosis names that box)."""
+        near, box, dist = self._nearest(point, parameters, fewest_changes)
+        x = point_to_array(point, tuple(parameters))
         shift = {p: float(near[j] - x[j]) for j, p in enumerate(parameters)}
         return Distance(dist, shift, box)
 
@@ -386,7 +393,8 @@ class Region:
             return None
         return {p: float(near[j]) for j, p in enumerate(parameters)}
 
-    def _nearest(self, point: Any, parameters: Sequence[str]) -> tuple[np.ndarray, int, float]:
+    def _nearest(self, point: Any, parameters: Sequence[str],
+                 fewest_changes: bool = False) -> tuple[np.ndarray, int, float]:
         parameters = tuple(parameters)
         x = point_to_array(point, parameters)
         missing = [d for d in self.dims if d not in parameters]
@@ -402,7 +410,7 @@ class Region:
         for j, p in enumerate(parameters):
             if p in self.limits:
                 lo[:, j], hi[:, j] = self.limits[p]
-                scale[j] = self.limits[p][1] - self.limits[p][0]
+                scale[j] = max(self.limits[p][1] - self.limits[p][0], _EPS)
             if p in self.dims:
                 lo[:, j] = [b[p][0] for b in self.boxes]
                 hi[:, j] = [b[p][1] for b in self.boxes]
@@ -413,7 +421,11 @@ class Region:
             # scaled by the largest component so tiny shifts do not underflow to 0
             d = np.where(vmax > 0, vmax * np.sqrt(((v / np.where(vmax > 0, vmax, 1.0)[:, None]) ** 2)
                                                   .sum(axis=1)), 0.0)
-        i = int(np.argmin(d))
+        if fewest_changes:
+            changed = (np.abs(near - x[None, :]) > _EPS).sum(axis=1)
+            i = int(np.lexsort((d, changed))[0])
+        else:
+            i = int(np.argmin(d))
         return near[i], i, float(d[i])
 
     # ------------------------------------------------------------ sampling
