@@ -8,8 +8,8 @@ import pytest
 
 from sbaes.errors import SbaesValueError
 from sbaes.learn.adaptive import (OPEN, SAFE, UNSAFE, AdaptiveOptions, Cuts, Refinement, clopper_pearson_lower,
-                                  confirmation_plan, merge_boxes, partition, pass_counts)
-from sbaes.model.region import Box
+                                  confirmation_plan, partition, pass_counts)
+from sbaes.model.region import Box, Region
 from sbaes.learn.synthetic import SyntheticTask
 from sbaes.sampling.rounds import part_states
 
@@ -209,11 +209,18 @@ def test_sizes_share_one_partition_and_a_cell_one_size_fails_is_not_safe():
     assert ra.contains(np.array([[-0.1, -0.1, 0.9, 0, 0, 0]]), tuple(limits)).all()
 
 
-def test_boxes_sharing_a_face_merge_and_the_union_is_kept():
-    boxes = [Box({"x": (0, 1), "y": (0, 1)}), Box({"x": (1, 2), "y": (0, 1)}),
-             Box({"x": (0, 2), "y": (1, 3)}), Box({"x": (5, 6), "y": (0, 1)})]
-    merged = merge_boxes(boxes, ("x", "y"))
-    assert sorted(b.to_dict()["x"] + b.to_dict()["y"] for b in merged) == [[0, 2, 0, 3], [5, 6, 0, 1]]
+def test_the_safe_cells_become_few_disjoint_boxes_of_the_same_union():
+    # A 4 x 4 grid of cells, all safe but one corner: merging shared faces keeps a
+    # staircase; the cover is two boxes.
+    cells = [Box({"x": (i, i + 1), "y": (j, j + 1)}) for i in range(4) for j in range(4)
+             if (i, j) != (3, 3)]
+    limits = {"x": (0.0, 4.0), "y": (0.0, 4.0)}
+    union = Region(("x", "y"), tuple(cells), limits)
+    cover = union.cover()
+    assert len(cover) == 2
+    assert sorted(b.to_dict()["x"] + b.to_dict()["y"] for b in cover) == [[0, 3, 0, 4], [3, 4, 0, 3]]
+    assert Region(("x", "y"), tuple(cover), limits).volume() == pytest.approx(union.volume())
+    assert sum(b.volume() for b in cover) == pytest.approx(union.volume())      # disjoint
 
 
 def test_bad_options_are_refused():

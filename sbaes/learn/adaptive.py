@@ -19,7 +19,7 @@ states, labelling them and keeping them in the store is ``sbaes/sampling/rounds.
    ``max_cell_samples`` is *exhausted* and left out.
 3. Refinement rounds give ``cell_samples`` fresh releases to each open cell, most
    promising first, until the refinement budget is spent or no open cell remains.
-4. The safe cells merge into boxes; a confirmation round of fresh releases (the rest of
+4. The safe cells become few disjoint boxes (``Region.cover``); a confirmation round of fresh releases (the rest of
    the budget, at least ``confirm_fraction`` of it) tests each box: one-sided
    Clopper-Pearson at ``1 - confidence``, shared by Bonferroni over the boxes tested.
    Only boxes that pass form the region.
@@ -309,33 +309,6 @@ def plan_cells(leaves: Sequence[Cell], budget: int, options: AdaptiveOptions) ->
         plan.append((cell, count))
         budget -= count
     return plan
-
-
-def merge_boxes(boxes: Sequence[Box], dims: Sequence[str]) -> list[Box]:
-    """Boxes that share a whole face merged, repeatedly; the union is unchanged."""
-    current = {tuple((b[d][0], b[d][1]) for d in dims) for b in boxes}
-    merged = True
-    while merged and len(current) > 1:
-        merged = False
-        for axis in range(len(dims)):
-            by_face: dict[tuple, list[tuple]] = {}
-            for box in current:
-                face = box[:axis] + box[axis + 1:]
-                by_face.setdefault(face, []).append(box)
-            out = set()
-            for face, group in by_face.items():
-                group.sort(key=lambda b: b[axis])
-                run = group[0]
-                for box in group[1:]:
-                    if box[axis][0] == run[axis][1]:
-                        run = run[:axis] + ((run[axis][0], box[axis][1]),) + run[axis + 1:]
-                        merged = True
-                    else:
-                        out.add(run)
-                        run = box
-                out.add(run)
-            current = out
-    return [Box(dict(zip(dims, b))) for b in sorted(current)]
 
 
 def clopper_pearson_lower(successes: int, n: int, alpha: float) -> float:
@@ -656,7 +629,9 @@ class Refinement:
         if not self.dims:
             self.boxes = [Box({})] if safe else []
             return
-        self.boxes = merge_boxes([self._cell_box(c) for c in safe], self.dims)
+        # Few large boxes, not the cells: each box tested costs releases and a share of
+        # the confirmation's level, and a cell alone is often too small to be worth it.
+        self.boxes = Region(self.dims, tuple(self._cell_box(c) for c in safe), self.limits).cover()
 
     def _plan_confirmation(self) -> None:
         budget = self.budget - self.used   # at least the confirmation's share; all if refinement ended early

@@ -370,6 +370,33 @@ class Region:
         return Box({d: (float(edges[d][a]), float(edges[d][b]))
                     for d, (a, b) in zip(self.dims, ranges)})
 
+    def cover(self, max_work: int = 2_000_000) -> list[Box]:
+        """The union as few disjoint boxes: repeatedly the largest box inside what is left.
+
+        Boxes that only touch (a partition's cells) become the few large boxes their
+        union is made of, where merging shared faces leaves staircases of small ones.
+        Falls back to the boxes as they are when the edge grid is too large."""
+        if not self.dims or len(self.boxes) <= 1:
+            return list(self.boxes)
+        edges = {d: np.unique(np.concatenate([[b[d][0] for b in self.boxes],
+                                              [b[d][1] for b in self.boxes]]))
+                 for d in self.dims}
+        shape = [len(edges[d]) - 1 for d in self.dims]
+        work = shape[-1] * math.prod(g * (g + 1) // 2 for g in shape[:-1])
+        if work > max_work:
+            return list(self.boxes)
+        mask = self._cover_mask(edges)
+        widths = [np.diff(edges[d]) for d in self.dims]
+        out = []
+        while mask.any():
+            _, ranges = _largest_true_box(mask, widths)
+            if all(a == b for a, b in ranges):
+                break
+            mask[tuple(slice(a, b) for a, b in ranges)] = False
+            out.append(Box({d: (float(edges[d][a]), float(edges[d][b]))
+                            for d, (a, b) in zip(self.dims, ranges)}))
+        return out
+
     # ------------------------------------------------------------ geometry
 
     def distance(self, point: Any, parameters: Sequence[str] = PARAMETERS, *,
