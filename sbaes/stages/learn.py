@@ -34,7 +34,7 @@ from sbaes.stages.label import check_store, label_config, sample_limits, size_mo
 from sbaes.stages.limits import limits_step, postcondition
 from sbaes.stages.report import report
 from sbaes.sim.scene_spec import scene_block
-from sbaes.stages.validate import held_out_extents, size_key, validate
+from sbaes.stages.validate import Request, held_out_extents, size_key, validate_many
 
 
 @dataclass(frozen=True, slots=True)
@@ -140,18 +140,16 @@ def learn_step(setup: Setup, run_dir: Path, options: LearnOptions = LearnOptions
     extents = held_out_extents(*(geometries[s].largest_extent for s in SIZES))
     config = label_config(setup, description, engine)
     graspable = size_range(setup, "continuous")
-    validation = {}
+    # Every region at once, so each look of the staged validation keeps the workers busy.
+    names = [*(sets if mode == "categories" else ()), "all"]
+    requests = [Request(regions[size], (size,), options.seed) for size in names[:-1]]
+    requests.append(Request(regions["all"], (*SIZES, *extents, RANGE), options.seed + 1, graspable))
     with make_executor(options.executor, options.workers, options.address) as pool:
-        for size in sets if mode == "categories" else ():
-            validation[size] = pooled(validate(
-                regions[size], [size], config, n=options.validation_samples,
-                threshold=options.threshold, seed=options.seed, executor=pool,
-                desc=f"validating {size}"), options.threshold)
-        validation["all"] = pooled(validate(
-            regions["all"], [*SIZES, *extents, RANGE], config, n=options.validation_samples,
-            threshold=options.threshold, seed=options.seed + 1, executor=pool,
-            desc="validating the intersection" if mode == "categories" else "validating the range",
-            size_range=graspable), options.threshold)
+        results = validate_many(requests, config, n=options.validation_samples,
+                                threshold=options.threshold, executor=pool,
+                                desc="validating the regions" if mode == "categories"
+                                else "validating the range")
+    validation = {name: pooled(r, options.threshold) for name, r in zip(names, results)}
     recall = _recall(store, regions["all"], adaptive, sets)
     if mode == "continuous":
         # The range's certificate covers every size in it, the three categories among them:

@@ -26,6 +26,7 @@ from sbaes.sampling.worker import LabelConfig, label_states, perturbations_for
 
 VALIDATION_STREAM = 7_000_000  # spawn key offset: validation draws never meet training draws
 CHUNK = 1000
+MIN_CHUNK = 25    # releases: smaller jobs cost more in setting up than they spread
 
 
 @dataclass(frozen=True, slots=True)
@@ -37,6 +38,7 @@ class _Job:
     key: tuple[int, ...] = ()
     ids: np.ndarray | None = None     # the releases' ids in the perturbation stream
     extents: np.ndarray | None = None  # each release's own size (the range), else None
+    request: int = 0                   # which region of a validate_many call
 
 
 def _simulate(job: _Job) -> np.ndarray:
@@ -55,6 +57,16 @@ def size_key(size: str | float) -> str:
     return size if isinstance(size, str) else f"{size:.4g}"
 
 
+@dataclass(frozen=True, slots=True)
+class Request:
+    """One region to validate at ``sizes``, its draws from ``seed``."""
+
+    region: Region
+    sizes: tuple[str | float, ...]
+    seed: int
+    size_range: SizeRange | None = None
+
+
 def validate(region: Region, sizes: list[str | float], config: LabelConfig, *, n: int,
              threshold: float, seed: int, executor: Executor,
              desc: str = "validating", size_range: SizeRange | None = None
@@ -63,37 +75,58 @@ def validate(region: Region, sizes: list[str | float], config: LabelConfig, *, n
 
     Staged (:func:`sbaes.learn.validation.looks`): each size stops at the first look that
     decides its verdict, so a region far from the threshold costs a fraction of ``n``.
-    Release ``i`` of a size is the same whichever look simulates it, so a seed fixes the
-    result. A size ``range`` draws each release's size uniformly in ``size_range`` (from
-    the stream ``(VALIDATION_SIZE_STREAM, k)``, ``k`` its position in ``sizes``)."""
-    if region.is_empty():
-        return {size_key(s): from_counts(0, 0, threshold) for s in sizes}
-    states, extents = {}, {}
-    for k, size in enumerate(sizes):
-        rng = np.random.default_rng(np.random.SeedSequence(seed, spawn_key=(VALIDATION_STREAM, k)))
-        states[k] = region.sample(n, rng, PARAMETERS)
-        extents[k] = size_range.draw(seed, (VALIDATION_SIZE_STREAM, k), np.arange(n)) \
-            if size == RANGE else None
-    successes = dict.fromkeys(range(len(sizes)), 0)
-    done = dict.fromkeys(range(len(sizes)), 0)
-    open_sizes = list(range(len(sizes)))
-    with Progress(n * len(sizes), desc=desc) as bar:
+    A size ``range`` draws each release's size uniformly in ``size_range`` (from the stream
+    ``(VALIDATION_SIZE_STREAM, k)``, ``k`` its position in ``sizes``)."""
+    return validate_many([Request(region, tuple(sizes), seed, size_range)], config, n=n,
+                         threshold=threshold, executor=executor, desc=desc)[0]
+
+
+def validate_many(requests: list[Request], config: LabelConfig, *, n: int, threshold: float,
+                  executor: Executor, desc: str = "validating") -> list[dict[str, ValidationResult]]:
+    """:func:`validate` for several regions at once: each look simulates what every region
+    still undecided needs, in chunks spread over the workers. Release ``i`` of a region
+    and size is the same whichever look and chunk simulates it, so a seed fixes the result."""
+    states, extents, pending = {}, {}, []
+    for r, req in enumerate(requests):
+        if req.region.is_empty():
+            continue
+        for k, size in enumerate(req.sizes):
+            rng = np.random.default_rng(np.random.SeedSequence(req.seed, spawn_key=(VALIDATION_STREAM, k)))
+            states[r, k] = req.region.sample(n, rng, PARAMETERS)
+            extents[r, k] = req.size_range.draw(req.seed, (VALIDATION_SIZE_STREAM, k), np.arange(n)) \
+                if size == RANGE else None
+            pending.append((r, k))
+    successes = dict.fromkeys(pending, 0)
+    done = dict.fromkeys(pending, 0)
+    workers = max(1, getattr(executor, "workers", 1))
+    with Progress(n * len(pending), desc=desc) as bar:
         for upto in looks(n):
+            if not pending:
+                break
+            need = sum(upto - done[p] for p in pending)
+            chunk = int(min(CHUNK, max(MIN_CHUNK, -(-need // (2 * workers)))))
             jobs = []
-            for k in open_sizes:
-                for start in range(done[k], upto, CHUNK):
-                    stop = min(upto, start + CHUNK)
+            for r, k in pending:
+                req = requests[r]
+                for start in range(done[r, k], upto, chunk):
+                    stop = min(upto, start + chunk)
                     ids = np.arange(start, stop) if config.uncertainty is not None else None
-                    jobs.append(_Job(config, sizes[k], states[k][start:stop], seed,
+                    ext = extents[r, k]
+                    jobs.append(_Job(config, req.sizes[k], states[r, k][start:stop], req.seed,
                                      (VALIDATION_PERTURBATION_STREAM, k), ids,
-                                     None if extents[k] is None else extents[k][start:stop]))
+                                     None if ext is None else ext[start:stop], r))
             for job, labels in executor.map_unordered(_simulate, jobs):
                 won = int(np.sum(labels == 1))
-                successes[job.key[1]] += won
+                successes[job.request, job.key[1]] += won
                 bar.update(len(labels), won)
-            for k in open_sizes:
-                done[k] = upto
-            open_sizes = [k for k in open_sizes if not decided(successes[k], upto, n, threshold)]
-            if not open_sizes:
-                break
-    return {size_key(s): from_looks(successes[k], done[k], n, threshold) for k, s in enumerate(sizes)}
+            for p in pending:
+                done[p] = upto
+            pending = [p for p in pending if not decided(successes[p], upto, n, threshold)]
+    out = []
+    for r, req in enumerate(requests):
+        if req.region.is_empty():
+            out.append({size_key(s): from_counts(0, 0, threshold) for s in req.sizes})
+        else:
+            out.append({size_key(s): from_looks(successes[r, k], done[r, k], n, threshold)
+                        for k, s in enumerate(req.sizes)})
+    return out
