@@ -10,7 +10,9 @@ regions, their intersection and the validation on fresh releases inside them).
 It is then scored on data it has never seen:
 
 - **recall**: the share of the successful releases of a fresh uniform test set (``--test``
-  per size, labelled once) that the intersection contains, per size;
+  per size, labelled once) that the intersection contains, per size, and at the two
+  held-out sizes between them (7.5 and 12.5 mm for dice: uniform over the limits the
+  three sizes share; ``held_out`` in the JSON, included in ``recall_min``);
 - **validated success**: the Wilson 95 % lower bound of fresh releases simulated inside
   the intersection at the three sizes and the two held-out sizes (``--validation`` per
   size), and whether every size passed;
@@ -38,6 +40,11 @@ import numpy as np
 from scipy.spatial import cKDTree
 
 from sbaes.io.experiments import load_setup
+from sbaes.sampling.executors import make_executor
+from sbaes.sampling.worker import label_states
+from sbaes.stages.describe import ensure_description
+from sbaes.stages.label import label_config
+from sbaes.stages.validate import held_out_extents, size_key
 from sbaes.learn.validation import wilson
 from sbaes.learn.weights import weight_indexes
 from sbaes.model.experiment import PARAMETERS
@@ -46,7 +53,8 @@ from sbaes.stages import LearnOptions, label_step, learn_step
 from sbaes.sampling.store import SampleStore
 
 THRESHOLD = 0.9
-TEST_SEED, REFERENCE_SEED = 1_000_001, 1_000_002
+TEST_SEED, REFERENCE_SEED, HELD_OUT_SEED = 1_000_001, 1_000_002, 1_000_003
+CHUNK = 1000
 
 
 def _ints(text: str) -> list[int]:
@@ -63,6 +71,39 @@ def _uniform(setup, run_dir: Path, n: int, seed: int, workers: int) -> float:
     start = time.perf_counter()
     label_step(setup, run_dir, samples=n, seed=seed, workers=workers, progress=False)
     return time.perf_counter() - start
+
+
+def _label_chunk(job) -> np.ndarray:
+    config, extent, _, states = job
+    return label_states(config, extent, states).labels == 1
+
+
+def held_out_tests(setup, cache: Path, n: int, workers: int) -> dict[str, tuple[np.ndarray, np.ndarray]]:
+    """Uniform test releases at the held-out sizes (labelled once, cached as .npz)."""
+    name = setup.experiment.name
+    test_dir = cache / name / "test"
+    limits = json.loads((test_dir / "limits.json").read_text())
+    common = {p: (max(limits[s][p][0] for s in SIZE_CATEGORIES), min(limits[s][p][1] for s in SIZE_CATEGORIES))
+              for p in PARAMETERS}
+    world = setup.world
+    extents = held_out_extents(*(world.geometry(setup.experiment.object, s).largest_extent
+                                 for s in SIZE_CATEGORIES))
+    config = label_config(setup, ensure_description(setup, test_dir))
+    out = {}
+    for k, extent in enumerate(extents):
+        path = cache / name / f"held-out-{size_key(extent)}-{n}.npz"
+        if not path.exists():
+            rng = np.random.default_rng(np.random.SeedSequence(HELD_OUT_SEED, spawn_key=(k,)))
+            X = np.column_stack([rng.uniform(*common[p], n) for p in PARAMETERS])
+            jobs = [(config, extent, i, X[i:i + CHUNK]) for i in range(0, n, CHUNK)]
+            y = np.zeros(n, dtype=bool)
+            with make_executor("local", workers) as pool:
+                for (_, _, start, _), labels in pool.map_unordered(_label_chunk, jobs):
+                    y[start:start + len(labels)] = labels
+            np.savez(path, X=X, y=y)
+        data = np.load(path)
+        out[size_key(extent)] = (data["X"], data["y"])
+    return out
 
 
 def oracle(setup, cache: Path, test: int, reference: int, neighbours: int, workers: int) -> dict:
@@ -97,8 +138,9 @@ def oracle(setup, cache: Path, test: int, reference: int, neighbours: int, worke
     return out
 
 
-def score(setup, run_dir: Path, test_dir: Path, validation: int, workers: int) -> dict:
-    """Learn a labelled run (with validation) and score it on the test set."""
+def score(setup, run_dir: Path, test_dir: Path, validation: int, workers: int,
+          held_out: dict | None = None) -> dict:
+    """Learn a labelled run (with validation) and score it on the test sets."""
     start = time.perf_counter()
     result = learn_step(setup, run_dir, LearnOptions(threshold=THRESHOLD, validation_samples=validation,
                                                      workers=workers, seed=77))
@@ -108,8 +150,10 @@ def score(setup, run_dir: Path, test_dir: Path, validation: int, workers: int) -
     for size in SIZE_CATEGORIES:
         Xt, yt = _load(test_dir, size)
         recall[size] = float(region.contains(Xt[yt], PARAMETERS).mean()) if yt.any() else float("nan")
+    held = {k: float(region.contains(X[y], PARAMETERS).mean()) if y.any() else float("nan")
+            for k, (X, y) in (held_out or {}).items()}
     v = result.document.validation["all"]
-    return {"recall": recall, "recall_min": min(recall.values()),
+    return {"recall": recall, "held_out": held, "recall_min": min([*recall.values(), *held.values()]),
             "validation": {"n": v["n"], "success_rate": v["success_rate"], "wilson_lower": v["wilson95"][0],
                            "passed": v["passed"],
                            "by_size": {k: {"n": r["n"], "wilson_lower": r["wilson95"][0], "passed": r["passed"]}
@@ -118,7 +162,8 @@ def score(setup, run_dir: Path, test_dir: Path, validation: int, workers: int) -
             "learn_seconds": learn_seconds}
 
 
-def curve(setup, cache: Path, strategy: str, budgets: list[int], validation: int, workers: int) -> list[dict]:
+def curve(setup, cache: Path, strategy: str, budgets: list[int], validation: int, workers: int,
+          held_out: dict | None = None) -> list[dict]:
     name = setup.experiment.name
     points = []
     for budget in budgets:
@@ -131,7 +176,7 @@ def curve(setup, cache: Path, strategy: str, budgets: list[int], validation: int
         point = {"budget": budget, "simulations": simulations,
                  "simulations_total": sum(simulations.values()),
                  "label_seconds": label_seconds, "label_cached": summary.nothing_to_do}
-        point.update(score(setup, run_dir, cache / name / "test", validation, workers))
+        point.update(score(setup, run_dir, cache / name / "test", validation, workers, held_out))
         points.append(point)
     return points
 
@@ -200,6 +245,8 @@ def main() -> int:
     ap.add_argument("--reference", type=int, default=200000,
                     help="dense uniform reference per size (0: the test set, leave one out)")
     ap.add_argument("--neighbours", type=int, default=100)
+    ap.add_argument("--no-held-out", dest="held_out", action="store_false",
+                    help="skip the test sets at the held-out sizes")
     ap.add_argument("--validation", type=int, default=1000, help="fresh releases per size inside a region")
     ap.add_argument("--workers", type=int, default=2)
     ap.add_argument("--cache", type=Path, default=Path("bench/.cache/sample_efficiency"))
@@ -213,9 +260,11 @@ def main() -> int:
         setup = load_setup(name)
         with contextlib.redirect_stdout(sink):
             orc = oracle(setup, args.cache, args.test, args.reference, args.neighbours, args.workers)
-            curves = {"uniform": curve(setup, args.cache, "uniform", args.uniform, args.validation, args.workers),
+            held = held_out_tests(setup, args.cache, args.test, args.workers) if args.held_out else None
+            curves = {"uniform": curve(setup, args.cache, "uniform", args.uniform, args.validation, args.workers,
+                                       held),
                       "adaptive": curve(setup, args.cache, "adaptive", args.adaptive, args.validation,
-                                        args.workers)}
+                                        args.workers, held)}
         results[name] = {"oracle": orc, "curves": curves,
                          "ratio_at_equal_recall": ratio(curves["uniform"], curves["adaptive"])}
         if not args.json:
@@ -226,12 +275,13 @@ def main() -> int:
                     v = p["validation"]
                     print(f"  {strategy:8s} {p['budget']:>7d}/size: recall "
                           + " ".join(f"{p['recall'][s]:.3f}" for s in SIZE_CATEGORIES)
+                          + "".join(f" ({k} m: {v:.3f})" for k, v in p["held_out"].items())
                           + f"  validation {v['wilson_lower']:.3f} {'passed' if v['passed'] else 'FAILED'}"
                           f"  label {p['label_seconds']:.1f} s{' (cached)' if p['label_cached'] else ''}")
             print(f"  ratio at equal recall: {results[name]['ratio_at_equal_recall']}")
     if args.figure:
         figure(results, args.figure)
-    meta = {"test_per_size": args.test, "reference_per_size": args.reference, "neighbours": args.neighbours,
+    meta = {"test_per_size": args.test, "held_out": args.held_out, "reference_per_size": args.reference, "neighbours": args.neighbours,
             "validation_per_size": args.validation, "workers": args.workers, "threshold": THRESHOLD}
     if args.json:
         print(json.dumps({"settings": meta, "experiments": results}, allow_nan=True))
