@@ -2,7 +2,8 @@
 
     python bench/sample_efficiency.py [--experiments die_on_table,...] [--uniform 6000,20000]
         [--adaptive 1500,3000,6000,20000] [--test 20000] [--reference 60000]
-        [--validation 1000] [--workers 2] [--cache DIR] [--figure PATH] [--json]
+        [--validation 1000] [--workers 2] [--seed 0] [--no-held-out] [--cache DIR]
+        [--figure PATH] [--json]
 
 Per experiment and strategy, for each budget (simulations per size), a run is
 labelled (``sbaes label``'s ``label_step``) and learnt (``learn_step``: the
@@ -163,13 +164,13 @@ def score(setup, run_dir: Path, test_dir: Path, validation: int, workers: int,
 
 
 def curve(setup, cache: Path, strategy: str, budgets: list[int], validation: int, workers: int,
-          held_out: dict | None = None) -> list[dict]:
+          held_out: dict | None = None, seed: int = 0) -> list[dict]:
     name = setup.experiment.name
     points = []
     for budget in budgets:
-        run_dir = cache / name / f"{strategy}-{budget}"
+        run_dir = cache / name / (f"{strategy}-{budget}" + (f"-seed{seed}" if seed else ""))
         start = time.perf_counter()
-        summary = label_step(setup, run_dir, samples=budget, seed=0, workers=workers, progress=False,
+        summary = label_step(setup, run_dir, samples=budget, seed=seed, workers=workers, progress=False,
                              strategy=strategy)
         label_seconds = time.perf_counter() - start
         simulations = {s: t.rows for s, t in summary.sizes.items()}
@@ -249,6 +250,7 @@ def main() -> int:
                     help="skip the test sets at the held-out sizes")
     ap.add_argument("--validation", type=int, default=1000, help="fresh releases per size inside a region")
     ap.add_argument("--workers", type=int, default=2)
+    ap.add_argument("--seed", type=int, default=0, help="seed of the runs (the test sets keep theirs)")
     ap.add_argument("--cache", type=Path, default=Path("bench/.cache/sample_efficiency"))
     ap.add_argument("--figure", type=Path, default=Path("docs/figures/sample_efficiency.png"))
     ap.add_argument("--json", action="store_true")
@@ -262,9 +264,9 @@ def main() -> int:
             orc = oracle(setup, args.cache, args.test, args.reference, args.neighbours, args.workers)
             held = held_out_tests(setup, args.cache, args.test, args.workers) if args.held_out else None
             curves = {"uniform": curve(setup, args.cache, "uniform", args.uniform, args.validation, args.workers,
-                                       held),
+                                       held, args.seed),
                       "adaptive": curve(setup, args.cache, "adaptive", args.adaptive, args.validation,
-                                        args.workers, held)}
+                                        args.workers, held, args.seed)}
         results[name] = {"oracle": orc, "curves": curves,
                          "ratio_at_equal_recall": ratio(curves["uniform"], curves["adaptive"])}
         if not args.json:
@@ -281,7 +283,8 @@ def main() -> int:
             print(f"  ratio at equal recall: {results[name]['ratio_at_equal_recall']}")
     if args.figure:
         figure(results, args.figure)
-    meta = {"test_per_size": args.test, "held_out": args.held_out, "reference_per_size": args.reference, "neighbours": args.neighbours,
+    meta = {"test_per_size": args.test, "held_out": args.held_out, "seed": args.seed,
+            "reference_per_size": args.reference, "neighbours": args.neighbours,
             "validation_per_size": args.validation, "workers": args.workers, "threshold": THRESHOLD}
     if args.json:
         print(json.dumps({"settings": meta, "experiments": results}, allow_nan=True))
