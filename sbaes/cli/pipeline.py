@@ -147,7 +147,9 @@ def _learn_options(parser: argparse.ArgumentParser) -> None:
                         help="bins per dimension: 'paper' from all six parameters, 'relevant' "
                              "from those with a non-zero weight (default)")
     parser.add_argument("--validation-samples", type=positive_int, default=2000, metavar="N",
-                        help="fresh releases simulated inside each region and size (default 2000)")
+                        help="fresh releases simulated inside each region and size at most; the "
+                             "validation stops at the first of its looks (N/8, N/4, N/2, N) "
+                             "that decides (default 2000)")
 
 
 def _learn_args(parser: argparse.ArgumentParser) -> None:
