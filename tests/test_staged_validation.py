@@ -10,7 +10,7 @@ from sbaes.model.region import Box, Region
 from sbaes.sampling import LocalExecutor
 from sbaes.sampling.worker import LabelConfig
 from sbaes.stages import ensure_description
-from sbaes.stages.validate import validate
+from sbaes.stages.validate import Request, validate, validate_many
 
 TOP = 0.74          # the table's top (world z)
 LIMITS = {"x": (-0.4, 0.4), "y": (-0.4, 0.4), "z": (0.74, 1.2),
@@ -63,3 +63,19 @@ def test_a_die_region_in_the_table_centre_stops_early_and_one_past_the_edge_fail
     assert inside["middle"].passed and inside["middle"].n < 800
     assert not past["middle"].passed and past["middle"].n == 100
     assert inside["middle"].to_dict()["planned"] == 800
+
+
+def test_the_verdicts_are_the_same_for_one_worker_and_two(config):
+    # Chunks follow the number of workers; every release keeps its state and its outcome.
+    near_edge = Region(("x", "y", "z"), [Box({"x": (0.25, 0.31), "y": (-0.1, 0.1),
+                                             "z": (TOP + 0.05, TOP + 0.25)})], LIMITS)
+    centre = Region(("x", "y", "z"), [Box({"x": (-0.1, 0.1), "y": (-0.1, 0.1),
+                                          "z": (TOP + 0.01, TOP + 0.05)})], LIMITS)
+    requests = [Request(near_edge, ("middle", "large"), 3), Request(centre, ("small",), 4)]
+    with LocalExecutor(1) as one, LocalExecutor(2) as two:
+        a = validate_many(requests, config, n=120, threshold=0.9, executor=one)
+        b = validate_many(requests, config, n=120, threshold=0.9, executor=two)
+    assert a == b
+    # 120 successes in 120 decide only at the last look: every look ran, chunked by workers.
+    assert a[1]["small"].n == 120 and a[1]["small"].passed
+    assert not a[0]["middle"].passed
