@@ -357,18 +357,24 @@ class Region:
             return None
         if not self.dims:
             return Box({})
+        grid = self._edge_grid(max_work)
+        if grid is None:
+            return max(self.boxes, key=lambda b: b.volume())
+        edges, mask, widths = grid
+        _, ranges = _largest_true_box(mask, widths)
+        return Box({d: (float(edges[d][a]), float(edges[d][b]))
+                    for d, (a, b) in zip(self.dims, ranges)})
+
+    def _edge_grid(self, max_work: int):
+        """The grid of box edges, the mask of its cells inside the union and their widths;
+        None when a largest-box search over it would exceed about ``max_work`` steps."""
         edges = {d: np.unique(np.concatenate([[b[d][0] for b in self.boxes],
                                               [b[d][1] for b in self.boxes]]))
                  for d in self.dims}
         shape = [len(edges[d]) - 1 for d in self.dims]
-        work = shape[-1] * math.prod(g * (g + 1) // 2 for g in shape[:-1])
-        if work > max_work:
-            return max(self.boxes, key=lambda b: b.volume())
-        mask = self._cover_mask(edges)
-        widths = [np.diff(edges[d]) for d in self.dims]
-        _, ranges = _largest_true_box(mask, widths)
-        return Box({d: (float(edges[d][a]), float(edges[d][b]))
-                    for d, (a, b) in zip(self.dims, ranges)})
+        if shape[-1] * math.prod(g * (g + 1) // 2 for g in shape[:-1]) > max_work:
+            return None
+        return edges, self._cover_mask(edges), [np.diff(edges[d]) for d in self.dims]
 
     def cover(self, max_work: int = 2_000_000) -> list[Box]:
         """The union as few disjoint boxes: repeatedly the largest box inside what is left.
@@ -376,17 +382,10 @@ class Region:
         Boxes that only touch (a partition's cells) become the few large boxes their
         union is made of, where merging shared faces leaves staircases of small ones.
         Falls back to the boxes as they are when the edge grid is too large."""
-        if not self.dims or len(self.boxes) <= 1:
+        grid = self._edge_grid(max_work) if self.dims and len(self.boxes) > 1 else None
+        if grid is None:
             return list(self.boxes)
-        edges = {d: np.unique(np.concatenate([[b[d][0] for b in self.boxes],
-                                              [b[d][1] for b in self.boxes]]))
-                 for d in self.dims}
-        shape = [len(edges[d]) - 1 for d in self.dims]
-        work = shape[-1] * math.prod(g * (g + 1) // 2 for g in shape[:-1])
-        if work > max_work:
-            return list(self.boxes)
-        mask = self._cover_mask(edges)
-        widths = [np.diff(edges[d]) for d in self.dims]
+        edges, mask, widths = grid
         out = []
         while mask.any():
             _, ranges = _largest_true_box(mask, widths)
