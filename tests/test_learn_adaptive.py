@@ -200,9 +200,15 @@ def test_sizes_share_one_partition_and_a_cell_one_size_fails_is_not_safe():
     assert a.dims == b.dims
     ra, rb = a.region(), b.region()
     assert not ra.is_empty()
-    # One partition: both sizes' boxes are unions of the same cells (x, y agree exactly).
-    xy = lambda r: sorted((bx["x"], bx["y"]) for bx in r.boxes)  # noqa: E731
-    assert xy(ra) == xy(rb)
+    # One partition: both sizes' boxes are unions of the same cells, so their faces in x
+    # and y are the cells' faces (each size covers the cells it keeps in its own way).
+    frame = cuts.frame
+    faces = {d: {round(frame[d][0] + (frame[d][1] - frame[d][0]) * v, 9)
+                 for c in a.leaves for v in (c.lo[a.dims.index(d)], c.hi[a.dims.index(d)])}
+             for d in ("x", "y")}
+    for r in (ra, rb):
+        for bx in r.boxes:
+            assert all(round(v, 9) in faces[d] for d in ("x", "y") for v in bx[d])
     # Where size b fails, neither size keeps anything (the cells are judged on both).
     probe = np.array([[0.2, 0.2, 0.9, 0, 0, 0]])
     assert not ra.contains(probe, tuple(limits)).any() and not rb.contains(probe, tuple(limits)).any()

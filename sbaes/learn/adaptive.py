@@ -631,7 +631,28 @@ class Refinement:
             return
         # Few large boxes, not the cells: each box tested costs releases and a share of
         # the confirmation's level, and a cell alone is often too small to be worth it.
-        self.boxes = Region(self.dims, tuple(self._cell_box(c) for c in safe), self.limits).cover()
+        # Cells this size clearly passes are covered apart from its close calls, so a
+        # box of close calls that fails does not take the clear cells beside it along.
+        rates = self._own_rates(safe)
+        clear = (1 + self.options.threshold) / 2
+        self.boxes = []
+        for tier in ([c for c, r in zip(safe, rates) if r >= clear],
+                     [c for c, r in zip(safe, rates) if r < clear]):
+            if tier:
+                self.boxes += Region(self.dims, tuple(self._cell_box(c) for c in tier), self.limits).cover()
+
+    def _own_rates(self, cells: Sequence[Cell]) -> list[float]:
+        """Per cell, the Wilson lower bound (z = 1) of this size's own releases in it.
+
+        The cells are judged on every size's releases; a size's confirmation is planned
+        on its own (each size's releases are uniform in every cell they fall in)."""
+        U = self._unit(self.X)
+        out = []
+        for c in cells:
+            lo, hi = np.asarray(c.lo), np.asarray(c.hi)
+            inside = np.all((U >= lo) & ((U < hi) | (hi >= 1)), axis=1)
+            out.append(wilson(int(self.y[inside].sum()), int(inside.sum()), 1.0)[0])
+        return out
 
     def _plan_confirmation(self) -> None:
         budget = self.budget - self.used   # at least the confirmation's share; all if refinement ended early
@@ -648,20 +669,24 @@ class Refinement:
     def _box_rates(self) -> list[float]:
         """Each box's success rate as the rounds saw it, conservatively (for the plan only).
 
-        The safe cells a box is made of, each at the Wilson lower bound (z = 1) of its
-        rate, weighted by volume: the cells were sampled at different densities, so the
-        releases in a box are not uniform in it and their pooled rate would be biased.
+        The safe cells a box overlaps, each at the Wilson lower bound (z = 1) of this
+        size's rate in it, weighted by the volume they share: the cells were sampled at
+        different densities, so the releases in a box are not uniform in it and their
+        pooled rate would be biased.
         """
-        rates = []
+        cells = [c for c in self.leaves if c.status == SAFE and self._reachable(c)]
+        rates = self._own_rates(cells)
+        bounds = [self._cell_box(c).bounds for c in cells]
+        out = []
         for box in self.boxes:
             mass = vol = 0.0
-            for c in self.leaves:
-                if c.status == SAFE and self._reachable(c) and all(box[d][0] - 1e-12 <= lo and hi <= box[d][1] + 1e-12
-                                            for d, (lo, hi) in self._cell_box(c).bounds.items()):
-                    mass += c.volume * wilson(c.successes, c.n, 1.0)[0]
-                    vol += c.volume
-            rates.append(mass / vol if vol else 0.0)
-        return rates
+            for cell, rate in zip(bounds, rates):
+                overlap = math.prod(max(0.0, min(hi, box[d][1]) - max(lo, box[d][0]))
+                                    for d, (lo, hi) in cell.items())
+                mass += overlap * rate
+                vol += overlap
+            out.append(mass / vol if vol else 0.0)
+        return out
 
     def _full_box(self, box: Box) -> tuple:
         return tuple((p, *(box[p] if p in box.bounds else self.limits[p])) for p in self.parameters)
