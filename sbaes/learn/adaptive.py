@@ -387,6 +387,18 @@ def confirmation_plan(volumes: Sequence[float], rates: Sequence[float], budget: 
     return best_plan
 
 
+def pass_chances(counts: Sequence[int], rates: Sequence[float], options: AdaptiveOptions) -> np.ndarray:
+    """The chance each box passes the confirmation with ``counts`` releases (0 if untested),
+    were its success rate ``rates``: Clopper-Pearson at alpha / M, M the boxes tested."""
+    n = np.asarray(counts, dtype=np.int64)
+    tested = int((n > 0).sum())
+    if not tested:
+        return np.zeros(len(n))
+    need = pass_counts(np.maximum(n, 1), (1 - options.confidence) / tested, options.threshold)
+    p = stats.binom.sf(need - 1, n, np.clip(np.asarray(rates, dtype=np.float64), 0, 1))
+    return np.where((n > 0) & (need <= n), p, 0.0)
+
+
 @dataclass(slots=True)
 class Cuts:
     """The partition the sizes of a run share: the split parameters and the cuts.
@@ -404,6 +416,7 @@ class Cuts:
     members: list = field(default_factory=list, repr=False, compare=False)
     leaves: list = field(default_factory=list, repr=False, compare=False)
     _judged: tuple = ()
+    _confirmation: list | None = field(default=None, repr=False, compare=False)
 
     def join(self, member: "Refinement") -> int:
         """A new member size; its index."""
@@ -429,6 +442,60 @@ class Cuts:
             self.leaves = partition(U, y, options, self.splits, groups)
             self._judged = state
         return self.leaves
+
+    def confirmation(self, options: AdaptiveOptions) -> list[tuple[list[Box], list[int]]] | None:
+        """Per member, its confirmation boxes and releases; None while a member still refines.
+
+        Planned once for all sizes, on the rounds' labels only: what planners get is the
+        intersection, so every size tests the same boxes, and a box one size is unlikely
+        to pass is worth less to the others. The boxes: the cells safe and within reach of
+        every size, those every size clearly passes (its own releases' Wilson lower bound
+        at z = 1 at least halfway from the threshold to 1) covered apart from the close
+        calls, each tier as few disjoint boxes (``Region.cover``). The releases: each size
+        plans its own budget (``confirmation_plan``) with every box's worth scaled by the
+        chance that the other sizes pass it under their plans, a few rounds of best
+        responses from plans made alone.
+        """
+        if any(m.phase not in ("confirm", "done") for m in self.members):
+            return None
+        if self._confirmation is not None:
+            return self._confirmation
+        leaves = self.judge(options)
+        members = self.members
+        cells = [c for c in leaves if c.status == SAFE and all(m._reachable(c) for m in members)]
+        own = [[m.own_rate(c) for c in cells] for m in members]
+        clear = (1 + options.threshold) / 2
+        tiers = ([c for j, c in enumerate(cells) if min(r[j] for r in own) >= clear],
+                 [c for j, c in enumerate(cells) if min(r[j] for r in own) < clear])
+        boxes: list[Box] = []
+        if not self.dims:
+            boxes = [Box({})] if cells else []
+        else:
+            for tier in tiers:
+                if tier:
+                    boxes += Region(self.dims, tuple(self._frame_box(c) for c in tier), self.frame).cover()
+        shaped = [[m.clip(b) for b in boxes] for m in members]
+        volumes = [[b.volume() for b in bs] for bs in shaped]
+        rates = [m.box_rates(bs, cells, r) for m, bs, r in zip(members, shaped, own)]
+        budgets = [m.budget - m.used for m in members]
+        chance = [np.ones(len(boxes)) for _ in members]     # P(size i passes box b) under its plan
+        plans = [[0] * len(boxes) for _ in members]
+        for _ in range(3 if len(members) > 1 else 1):
+            for i in range(len(members)):
+                others = np.prod([chance[k] for k in range(len(members)) if k != i], axis=0) \
+                    if len(members) > 1 else np.ones(len(boxes))
+                plans[i] = confirmation_plan(list(np.asarray(volumes[i]) * others), rates[i], budgets[i], options)
+                chance[i] = pass_chances(plans[i], rates[i], options)
+        self._confirmation = [(bs, plan) for bs, plan in zip(shaped, plans)]
+        return self._confirmation
+
+    def _frame_box(self, cell: Cell) -> Box:
+        """A cell in SI units of the shared frame (not clipped to any size's limits)."""
+        out = {}
+        for j, d in enumerate(self.dims):
+            flo, fhi = self.frame[d]
+            out[d] = (round(flo + (fhi - flo) * cell.lo[j], 12), round(flo + (fhi - flo) * cell.hi[j], 12))
+        return Box(out)
 
     def add(self, names: Sequence[str]) -> tuple[str, ...]:
         """Append the parameters not yet split (the earlier cuts keep their columns)."""
@@ -473,6 +540,7 @@ class Refinement:
     uniform_rows: int = 0
     _pending: list = field(default_factory=list)
     _tested: list = field(default_factory=list)
+    _member: int = 0                 # this size's index among the cuts' members
 
     def __post_init__(self) -> None:
         self.parameters = tuple(self.limits)
@@ -485,7 +553,7 @@ class Refinement:
                 not (self.cuts.frame[p][0] <= lo and hi <= self.cuts.frame[p][1])
                 for p, (lo, hi) in self.limits.items()):
             raise SbaesValueError("The shared cuts' frame must cover the limits of every size.")
-        self.cuts.join(self)
+        self._member = self.cuts.join(self)
 
     @property
     def dims(self) -> tuple[str, ...]:
@@ -624,61 +692,34 @@ class Refinement:
         return {"round": self.round, "releases": int(self.used), "cells": count}
 
     def _start_confirmation(self) -> None:
-        safe = [c for c in self.leaves if c.status == SAFE and self._reachable(c)]
         self.phase = "confirm"
-        if not self.dims:
-            self.boxes = [Box({})] if safe else []
-            return
-        # Few large boxes, not the cells: each box tested costs releases and a share of
-        # the confirmation's level, and a cell alone is often too small to be worth it.
-        # Cells this size clearly passes are covered apart from its close calls, so a
-        # box of close calls that fails does not take the clear cells beside it along.
-        rates = self._own_rates(safe)
-        clear = (1 + self.options.threshold) / 2
-        self.boxes = []
-        for tier in ([c for c, r in zip(safe, rates) if r >= clear],
-                     [c for c, r in zip(safe, rates) if r < clear]):
-            if tier:
-                self.boxes += Region(self.dims, tuple(self._cell_box(c) for c in tier), self.limits).cover()
 
-    def _own_rates(self, cells: Sequence[Cell]) -> list[float]:
-        """Per cell, the Wilson lower bound (z = 1) of this size's own releases in it.
+    def own_rate(self, cell: Cell) -> float:
+        """The Wilson lower bound (z = 1) of this size's own releases in a cell.
 
-        The cells are judged on every size's releases; a size's confirmation is planned
-        on its own (each size's releases are uniform in every cell they fall in)."""
+        The cells are judged on every size's releases; each size's confirmation is
+        planned on its own (its releases are uniform in every cell they fall in)."""
         U = self._unit(self.X)
-        out = []
-        for c in cells:
-            lo, hi = np.asarray(c.lo), np.asarray(c.hi)
-            inside = np.all((U >= lo) & ((U < hi) | (hi >= 1)), axis=1)
-            out.append(wilson(int(self.y[inside].sum()), int(inside.sum()), 1.0)[0])
-        return out
+        lo, hi = np.asarray(cell.lo), np.asarray(cell.hi)
+        inside = np.all((U >= lo) & ((U < hi) | (hi >= 1)), axis=1)
+        return wilson(int(self.y[inside].sum()), int(inside.sum()), 1.0)[0]
 
-    def _plan_confirmation(self) -> None:
-        budget = self.budget - self.used   # at least the confirmation's share; all if refinement ended early
-        volumes = [b.volume() for b in self.boxes]
-        counts = confirmation_plan(volumes, self._box_rates(), budget, self.options)
-        self._tested = [i for i, n in enumerate(counts) if n > 0]
-        self._pending = [Block(self.round, stable_key("confirm:" + repr(sorted(self.boxes[i].bounds.items()))),
-                               counts[i], self._full_box(self.boxes[i])) for i in self._tested]
-        if not self._pending:
-            self.confirmation = [{"box": b.to_dict(), "n": 0, "successes": 0, "lower": 0.0,
-                                  "passed": False} for b in self.boxes]
-            self.phase = "done"
+    def clip(self, box: Box) -> Box:
+        """A box of the shared frame clipped to this size's limits (zero width if outside)."""
+        out = {}
+        for d, (lo, hi) in box.bounds.items():
+            a, b = max(lo, self.limits[d][0]), min(hi, self.limits[d][1])
+            out[d] = (a, max(a, b))
+        return Box(out)
 
-    def _box_rates(self) -> list[float]:
-        """Each box's success rate as the rounds saw it, conservatively (for the plan only).
-
-        The safe cells a box overlaps, each at the Wilson lower bound (z = 1) of this
-        size's rate in it, weighted by the volume they share: the cells were sampled at
-        different densities, so the releases in a box are not uniform in it and their
-        pooled rate would be biased.
-        """
-        cells = [c for c in self.leaves if c.status == SAFE and self._reachable(c)]
-        rates = self._own_rates(cells)
+    def box_rates(self, boxes: Sequence[Box], cells: Sequence[Cell], rates: Sequence[float]) -> list[float]:
+        """Each box's success rate as the rounds saw it, conservatively (for the plan only):
+        the ``rates`` of the cells it overlaps, weighted by the volume they share. The
+        cells were sampled at different densities, so the releases in a box are not
+        uniform in it and their pooled rate would be biased."""
         bounds = [self._cell_box(c).bounds for c in cells]
         out = []
-        for box in self.boxes:
+        for box in boxes:
             mass = vol = 0.0
             for cell, rate in zip(bounds, rates):
                 overlap = math.prod(max(0.0, min(hi, box[d][1]) - max(lo, box[d][0]))
@@ -687,6 +728,19 @@ class Refinement:
                 vol += overlap
             out.append(mass / vol if vol else 0.0)
         return out
+
+    def _plan_confirmation(self) -> None:
+        shared = self.cuts.confirmation(self.options)
+        if shared is None:
+            return                      # another size still refines: nothing to draw yet
+        self.boxes, counts = shared[self._member]
+        self._tested = [i for i, n in enumerate(counts) if n > 0]
+        self._pending = [Block(self.round, stable_key("confirm:" + repr(sorted(self.boxes[i].bounds.items()))),
+                               counts[i], self._full_box(self.boxes[i])) for i in self._tested]
+        if not self._pending:
+            self.confirmation = [{"box": b.to_dict(), "n": 0, "successes": 0, "lower": 0.0,
+                                  "passed": False} for b in self.boxes]
+            self.phase = "done"
 
     def _full_box(self, box: Box) -> tuple:
         return tuple((p, *(box[p] if p in box.bounds else self.limits[p])) for p in self.parameters)

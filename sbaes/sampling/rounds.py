@@ -108,6 +108,9 @@ def _rounds(store: SampleStore, refinements: dict[str, Refinement], *, run_id: s
     with Progress(total, enabled=progress if executor is not None else False) as bar:
         while True:
             plans = {size: r.plan() for size, r in refinements.items()}
+            # A size that ended its refinement before the others waits for their shared
+            # confirmation plan, which the last of them makes: ask the waiting ones again.
+            plans.update({size: r.plan() for size, r in refinements.items() if not plans[size] and not r.done})
             plans = {size: plan for size, plan in plans.items() if plan}
             if not plans:
                 break
