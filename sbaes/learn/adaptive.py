@@ -19,13 +19,10 @@ states, labelling them and keeping them in the store is ``sbaes/sampling/rounds.
    ``max_cell_samples`` is *exhausted* and left out.
 3. Refinement rounds give ``cell_samples`` fresh releases to each open cell, most
    promising first, until the refinement budget is spent or no open cell remains.
-4. The safe cells become few disjoint boxes (``Region.cover``), the same for every size
-   (``Cuts.confirmation``). The confirmation tests them on fresh releases in
-   ``CONFIRM_LOOKS`` looks: the first gives each of the M largest boxes the same number
-   of releases, the second shares the rest of the budget among the boxes still open.
-   Each look tests a box on its own releases alone, one-sided Clopper-Pearson at
-   ``(1 - confidence) / (CONFIRM_LOOKS x M)`` (Bonferroni over boxes and looks); a box
-   is kept if a look passes it. Only kept boxes form the region.
+4. The safe cells become few disjoint boxes (``Region.cover``); a confirmation round of fresh releases (the rest of
+   the budget, at least ``confirm_fraction`` of it) tests each box: one-sided
+   Clopper-Pearson at ``1 - confidence``, shared by Bonferroni over the boxes tested.
+   Only boxes that pass form the region.
 
 What this guarantees (docs/learning.md): with probability at least ``confidence`` every
 box of the region has a success probability, averaged uniformly over the box (and over
@@ -336,7 +333,7 @@ def pass_counts(ns: Sequence[int], alpha: float, threshold: float) -> np.ndarray
 
 
 def confirmation_plan(volumes: Sequence[float], rates: Sequence[float], budget: int,
-                      options: AdaptiveOptions, alpha: float | None = None) -> list[int]:
+                      options: AdaptiveOptions) -> list[int]:
     """Releases per box (0: not tested, dropped), chosen to keep the most success mass.
 
     ``rates`` are the rounds' (conservative) estimates of each box's success rate. The
@@ -346,13 +343,11 @@ def confirmation_plan(volumes: Sequence[float], rates: Sequence[float], budget: 
     A box deep inside needs few releases to pass, a box close to the threshold many; one
     too close to be worth its releases is not tested and no longer counts in M. The plan
     uses the rounds' labels only, never the confirmation's, so the test keeps its level.
-    ``alpha``: every box is tested at this level, whatever the number tested.
     """
     k = len(volumes)
     counts = [0] * k
     if not k or budget <= 0:
         return counts
-    fixed = alpha
     alpha, t = 1 - options.confidence, options.threshold
     steps = min(200, budget)
     unit = budget / steps
@@ -362,8 +357,8 @@ def confirmation_plan(volumes: Sequence[float], rates: Sequence[float], budget: 
     worth = np.asarray(volumes, dtype=np.float64) * rate * (rate > t)
     n = np.array(grid)
     rest = np.arange(steps + 1)[:, None] - np.arange(steps + 1)[None, :]
-    for m in ([1] if fixed is not None else range(1, int((worth > 0).sum()) + 1)):
-        need = pass_counts(grid, fixed if fixed is not None else alpha / m, t)
+    for m in range(1, int((worth > 0).sum()) + 1):
+        need = pass_counts(grid, alpha / m, t)
         # value[i, j]: the expected mass box i keeps with grid[j] releases
         value = worth[:, None] * np.where(need <= n, stats.binom.sf(need - 1, n, rate[:, None]), 0.0)
         # knapsack over boxes: total[b] the best value with b steps, choice[i][b] the steps of box i
@@ -380,7 +375,7 @@ def confirmation_plan(volumes: Sequence[float], rates: Sequence[float], budget: 
             plan[i] = grid[j] if j else 0
             b -= j
         tested = sum(n > 0 for n in plan)
-        if fixed is None and tested > m:
+        if tested > m:
             continue          # planned at a level looser than its own count allows
         if total[steps] > best_value * (1 + 1e-12):
             best_plan, best_value = plan, float(total[steps])
@@ -390,20 +385,6 @@ def confirmation_plan(volumes: Sequence[float], rates: Sequence[float], budget: 
         i = max(range(k), key=lambda i: (best_plan[i] > 0, volumes[i], -i))
         best_plan[i] += budget - spent
     return best_plan
-
-
-CONFIRM_LOOKS = 2      # the confirmation's looks; each tests fresh releases at alpha / (looks x M)
-
-
-def first_look(boxes: int, options: AdaptiveOptions) -> int:
-    """Releases per box of the first look: the fewest with which a box whose rate is a
-    quarter of the way from 1 to the threshold passes with even chance."""
-    level = (1 - options.confidence) / (CONFIRM_LOOKS * boxes)
-    rate = 1 - (1 - options.threshold) / 4
-    grid = np.arange(1, 5001)
-    need = pass_counts(grid, level, options.threshold)
-    ok = (need <= grid) & (stats.binom.sf(need - 1, grid, rate) >= 0.5)
-    return int(grid[np.argmax(ok)]) if ok.any() else int(grid[-1])
 
 
 def pass_chances(counts: Sequence[int], rates: Sequence[float], options: AdaptiveOptions) -> np.ndarray:
@@ -463,17 +444,17 @@ class Cuts:
         return self.leaves
 
     def confirmation(self, options: AdaptiveOptions) -> list[tuple[list[Box], list[int]]] | None:
-        """Per member, its confirmation boxes and the releases of their first look; None
-        while a member still refines.
+        """Per member, its confirmation boxes and releases; None while a member still refines.
 
         Planned once for all sizes, on the rounds' labels only: what planners get is the
-        intersection, so every size tests the same boxes. The boxes: the cells safe and
-        within reach of every size, those every size clearly passes (its own releases'
-        Wilson lower bound at z = 1 at least halfway from the threshold to 1) covered apart
-        from the close calls, each tier as few disjoint boxes (``Region.cover``). Tested:
-        the largest boxes every size's rounds put above the threshold, as many as half the
-        smallest remaining budget can give ``first_look`` releases each (the number M of
-        boxes fixes every test's level, alpha / (CONFIRM_LOOKS x M)).
+        intersection, so every size tests the same boxes, and a box one size is unlikely
+        to pass is worth less to the others. The boxes: the cells safe and within reach of
+        every size, those every size clearly passes (its own releases' Wilson lower bound
+        at z = 1 at least halfway from the threshold to 1) covered apart from the close
+        calls, each tier as few disjoint boxes (``Region.cover``). The releases: each size
+        plans its own budget (``confirmation_plan``) with every box's worth scaled by the
+        chance that the other sizes pass it under their plans, a few rounds of best
+        responses from plans made alone.
         """
         if any(m.phase not in ("confirm", "done") for m in self.members):
             return None
@@ -484,29 +465,28 @@ class Cuts:
         cells = [c for c in leaves if c.status == SAFE and all(m._reachable(c) for m in members)]
         own = [[m.own_rate(c) for c in cells] for m in members]
         clear = (1 + options.threshold) / 2
+        tiers = ([c for j, c in enumerate(cells) if min(r[j] for r in own) >= clear],
+                 [c for j, c in enumerate(cells) if min(r[j] for r in own) < clear])
         boxes: list[Box] = []
         if not self.dims:
             boxes = [Box({})] if cells else []
         else:
-            for keep in (lambda r: r >= clear, lambda r: r < clear):
-                tier = [c for j, c in enumerate(cells) if keep(min(r[j] for r in own))]
+            for tier in tiers:
                 if tier:
                     boxes += Region(self.dims, tuple(self._frame_box(c) for c in tier), self.frame).cover()
         shaped = [[m.clip(b) for b in boxes] for m in members]
+        volumes = [[b.volume() for b in bs] for bs in shaped]
         rates = [m.box_rates(bs, cells, r) for m, bs, r in zip(members, shaped, own)]
-        worth = [min(bs[i].volume() for bs in shaped) if all(r[i] > options.threshold for r in rates) else 0.0
-                 for i in range(len(boxes))]
-        order = sorted((i for i in range(len(boxes)) if worth[i] > 0), key=lambda i: (-worth[i], i))
-        budget = min(m.budget - m.used for m in members) // 2
-        tested: list[int] = []
-        n1 = 0
-        for count in range(len(order), 0, -1):
-            n = first_look(count, options)
-            if count * n <= budget:
-                tested, n1 = order[:count], n
-                break
-        counts = [n1 if i in tested else 0 for i in range(len(boxes))]
-        self._confirmation = [(bs, list(counts)) for bs in shaped]
+        budgets = [m.budget - m.used for m in members]
+        chance = [np.ones(len(boxes)) for _ in members]     # P(size i passes box b) under its plan
+        plans = [[0] * len(boxes) for _ in members]
+        for _ in range(3 if len(members) > 1 else 1):
+            for i in range(len(members)):
+                others = np.prod([chance[k] for k in range(len(members)) if k != i], axis=0) \
+                    if len(members) > 1 else np.ones(len(boxes))
+                plans[i] = confirmation_plan(list(np.asarray(volumes[i]) * others), rates[i], budgets[i], options)
+                chance[i] = pass_chances(plans[i], rates[i], options)
+        self._confirmation = [(bs, plan) for bs, plan in zip(shaped, plans)]
         return self._confirmation
 
     def _frame_box(self, cell: Cell) -> Box:
@@ -561,8 +541,6 @@ class Refinement:
     _pending: list = field(default_factory=list)
     _tested: list = field(default_factory=list)
     _member: int = 0                 # this size's index among the cuts' members
-    _look: int = 0                   # confirmation looks done
-    _boxes_tested: int = 0           # M, fixed by the first look
 
     def __post_init__(self) -> None:
         self.parameters = tuple(self.limits)
@@ -752,66 +730,35 @@ class Refinement:
         return out
 
     def _plan_confirmation(self) -> None:
-        """The next look of the confirmation (module docstring, step 4)."""
-        if self._look == 0:
-            shared = self.cuts.confirmation(self.options)
-            if shared is None:
-                return                  # another size still refines: nothing to draw yet
-            boxes, counts = shared[self._member]
-            self.boxes = list(boxes)
-            self._boxes_tested = sum(n > 0 for n in counts)
-            self.confirmation = [{"box": b.to_dict(), "n": 0, "successes": 0, "lower": 0.0,
-                                  "passed": False, "looks": []} for b in self.boxes]
-        else:
-            counts = self._second_look()
+        shared = self.cuts.confirmation(self.options)
+        if shared is None:
+            return                      # another size still refines: nothing to draw yet
+        self.boxes, counts = shared[self._member]
         self._tested = [i for i, n in enumerate(counts) if n > 0]
-        self._pending = [Block(self.round, stable_key(f"confirm{self._look}:" + repr(sorted(self.boxes[i].bounds.items()))),
+        self._pending = [Block(self.round, stable_key("confirm:" + repr(sorted(self.boxes[i].bounds.items()))),
                                counts[i], self._full_box(self.boxes[i])) for i in self._tested]
         if not self._pending:
+            self.confirmation = [{"box": b.to_dict(), "n": 0, "successes": 0, "lower": 0.0,
+                                  "passed": False} for b in self.boxes]
             self.phase = "done"
-
-    def _second_look(self) -> list[int]:
-        """The rest of the budget for the boxes the first look left open, to keep the most
-        mass: a box is worth its volume if no size's first look has all but ruled it out
-        (Wilson upper bound at z = 1 below the threshold), and its rate is this size's
-        first-look estimate (fresh and uniform in the box; the plan only steers)."""
-        if self._look >= CONFIRM_LOOKS:
-            return [0] * len(self.boxes)
-        t = self.options.threshold
-        volumes, rates = [], []
-        for i, (box, rec) in enumerate(zip(self.boxes, self.confirmation)):
-            alive = all(m.confirmation and m.confirmation[i]["looks"]
-                        and wilson(m.confirmation[i]["successes"], m.confirmation[i]["n"], 1.0)[1] >= t
-                        for m in self.cuts.members)
-            open_here = rec["looks"] and not rec["passed"]
-            volumes.append(box.volume() if alive and open_here else 0.0)
-            # The point estimate (Laplace): a close call is what the second look is for.
-            rates.append((rec["successes"] + 1) / (rec["n"] + 2))
-        return confirmation_plan(volumes, rates, self.budget - self.used, self.options, alpha=self._level)
-
-    @property
-    def _level(self) -> float:
-        return (1 - self.options.confidence) / (CONFIRM_LOOKS * max(1, self._boxes_tested))
 
     def _full_box(self, box: Box) -> tuple:
         return tuple((p, *(box[p] if p in box.bounds else self.limits[p])) for p in self.parameters)
 
     def _finish_confirmation(self, X: np.ndarray, positive: np.ndarray) -> None:
-        """Test each box of the look on this look's releases alone, at ``_level``."""
+        alpha = (1 - self.options.confidence) / len(self._tested)
         start = 0
+        results = {}
         for i, block in zip(self._tested, self._pending):
             s = int(positive[start:start + block.count].sum())
-            lower = clopper_pearson_lower(s, block.count, self._level)
-            rec = self.confirmation[i]
-            rec["looks"].append({"n": block.count, "successes": s, "lower": lower})
-            rec["n"] += block.count
-            rec["successes"] += s
-            rec["lower"] = max(rec["lower"], lower)
-            rec["passed"] = bool(rec["lower"] >= self.options.threshold)
+            lower = clopper_pearson_lower(s, block.count, alpha)
+            results[i] = {"n": block.count, "successes": s, "lower": lower,
+                          "passed": bool(lower >= self.options.threshold)}
             start += block.count
-        self._look += 1
-        if self._look >= CONFIRM_LOOKS:
-            self.phase = "done"
+        self.confirmation = [{"box": b.to_dict(), **results.get(i, {"n": 0, "successes": 0, "lower": 0.0,
+                                                                    "passed": False})}
+                             for i, b in enumerate(self.boxes)]
+        self.phase = "done"
 
     # -- the result -----------------------------------------------------------------------
     def region(self) -> Region:
@@ -828,5 +775,5 @@ class Refinement:
         return {"budget": self.budget, "used": int(self.used), "rounds": self.round,
                 "uniform": int(self.uniform_rows), "dims": list(self.dims), "widened": self.widened,
                 "history": self.history, "confirmation": self.confirmation,
-                "alpha_per_box": self._level, "looks": CONFIRM_LOOKS,
+                "alpha_per_box": ((1 - self.options.confidence) / max(1, sum(c["n"] > 0 for c in self.confirmation))),
                 "options": self.options.to_config()}
