@@ -252,7 +252,8 @@ def main() -> int:
     ap.add_argument("--workers", type=int, default=2)
     ap.add_argument("--seed", type=int, default=0, help="seed of the runs (the test sets keep theirs)")
     ap.add_argument("--cache", type=Path, default=Path("bench/.cache/sample_efficiency"))
-    ap.add_argument("--figure", type=Path, default=Path("docs/figures/sample_efficiency.png"))
+    ap.add_argument("--figure", default="docs/figures/sample_efficiency.png",
+                    help="where to draw the curves ('' for no figure)")
     ap.add_argument("--json", action="store_true")
     args = ap.parse_args()
 
@@ -282,7 +283,7 @@ def main() -> int:
                           f"  label {p['label_seconds']:.1f} s{' (cached)' if p['label_cached'] else ''}")
             print(f"  ratio at equal recall: {results[name]['ratio_at_equal_recall']}")
     if args.figure:
-        figure(results, args.figure)
+        figure(results, Path(args.figure))
     meta = {"test_per_size": args.test, "held_out": args.held_out, "seed": args.seed,
             "reference_per_size": args.reference, "neighbours": args.neighbours,
             "validation_per_size": args.validation, "workers": args.workers, "threshold": THRESHOLD}
