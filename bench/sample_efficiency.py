@@ -222,10 +222,13 @@ def figure(results: dict, path: Path) -> None:
                     if not p["validation"]["passed"]:
                         ax.plot(p["budget"], p["recall_min"], "x", color="red", markersize=10)
         oracle_min = min(v["oracle"] for v in res["oracle"].values())
-        ax.axhline(oracle_min, color="grey", ls="--", label="oracle (min over sizes)")
+        own = any(isinstance(v["reference"], str) for v in res["oracle"].values())
+        ax.axhline(oracle_min, color="grey", ls="--",
+                   label="oracle (min over sizes" + (", leave one out)" if own else ")"))
         ax.axhline(0.9 * oracle_min, color="grey", ls=":", label="0.9 × oracle")
         ax.set_xscale("log")
-        ax.set_ylim(0, 1)
+        shown = [p["recall_min"] for pts in res["curves"].values() for p in pts] + [oracle_min]
+        ax.set_ylim(0, min(1.0, 1.25 * max(shown)) or 1.0)   # the incline's recalls are a few %
         ax.set_xlabel("simulations per size")
         ax.set_ylabel("recall of the intersection (min over sizes)")
         ax.set_title(name)
