@@ -31,6 +31,7 @@ steer sampling and carry no guarantee; no point-wise guarantee is made.
 """
 from __future__ import annotations
 
+import functools
 import hashlib
 import math
 from collections.abc import Mapping, Sequence
@@ -321,7 +322,13 @@ def clopper_pearson_lower(successes: int, n: int, alpha: float) -> float:
 def pass_counts(ns: Sequence[int], alpha: float, threshold: float) -> np.ndarray:
     """For each ``n``: the fewest successes whose Clopper-Pearson lower bound reaches
     ``threshold`` (``n + 1`` if none does). A bisection over all ``n`` at once (the bound
-    grows with the successes)."""
+    grows with the successes); remembered, as the confirmation's plans ask the same
+    grids at the same levels many times (every size, every best response, the replay)."""
+    return np.array(_pass_counts(tuple(int(v) for v in np.atleast_1d(ns)), float(alpha), float(threshold)))
+
+
+@functools.lru_cache(maxsize=4096)
+def _pass_counts(ns: tuple[int, ...], alpha: float, threshold: float) -> tuple[int, ...]:
     n = np.asarray(ns, dtype=np.int64)
     lo, hi = np.ones_like(n), n + 1          # hi passes or is n + 1; lo - 1 does not pass
     while np.any(lo < hi):
@@ -329,7 +336,7 @@ def pass_counts(ns: Sequence[int], alpha: float, threshold: float) -> np.ndarray
         ok = (mid <= n) & (stats.beta.ppf(alpha, np.maximum(mid, 1), np.maximum(n - mid + 1, 1)) >= threshold)
         hi = np.where((lo < hi) & ok, mid, hi)
         lo = np.where((lo < hi) & ~ok, mid + 1, lo)
-    return hi
+    return tuple(int(v) for v in hi)
 
 
 def confirmation_plan(volumes: Sequence[float], rates: Sequence[float], budget: int,
@@ -339,7 +346,8 @@ def confirmation_plan(volumes: Sequence[float], rates: Sequence[float], budget: 
     ``rates`` are the rounds' (conservative) estimates of each box's success rate. The
     plan maximises the expected kept mass, sum of volume x rate x P(the box passes), over
     the boxes tested and their shares of the budget (a knapsack over steps of 1/200 of the
-    budget), for each possible number M of boxes tested (the Bonferroni level alpha / M).
+    budget), for each number M of boxes tested (the Bonferroni level alpha / M), M = 1, 2,
+    ... until three in a row keep less than the best.
     A box deep inside needs few releases to pass, a box close to the threshold many; one
     too close to be worth its releases is not tested and no longer counts in M. The plan
     uses the rounds' labels only, never the confirmation's, so the test keeps its level.
@@ -357,7 +365,10 @@ def confirmation_plan(volumes: Sequence[float], rates: Sequence[float], budget: 
     worth = np.asarray(volumes, dtype=np.float64) * rate * (rate > t)
     n = np.array(grid)
     rest = np.arange(steps + 1)[:, None] - np.arange(steps + 1)[None, :]
+    worse = 0
     for m in range(1, int((worth > 0).sum()) + 1):
+        if worse >= 3:
+            break         # the kept mass peaks over M and falls after: three in a row below, done
         need = pass_counts(grid, alpha / m, t)
         # value[i, j]: the expected mass box i keeps with grid[j] releases
         value = worth[:, None] * np.where(need <= n, stats.binom.sf(need - 1, n, rate[:, None]), 0.0)
@@ -378,7 +389,9 @@ def confirmation_plan(volumes: Sequence[float], rates: Sequence[float], budget: 
         if tested > m:
             continue          # planned at a level looser than its own count allows
         if total[steps] > best_value * (1 + 1e-12):
-            best_plan, best_value = plan, float(total[steps])
+            best_plan, best_value, worse = plan, float(total[steps]), 0
+        else:
+            worse += 1
     # The leftover of the grid's rounding goes to the largest tested box.
     spent = sum(best_plan)
     if spent and spent < budget:

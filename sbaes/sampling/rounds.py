@@ -34,7 +34,9 @@ from sbaes.model.constants import PARAMETERS, SAMPLE_SETS
 from sbaes.sampling.sampler import ChunkTask, normalize_limits, sample_uniform, size_index
 from sbaes.sampling.store import SampleStore, SizeTally
 
-ROUNDS_VERSION = "sbaes.rounds/2"   # 2: the sizes share one partition, judged on all their labels
+# 2: the sizes share one partition, judged on all their labels; 3: they confirm the
+# same boxes (the cover of the cells every size can reach), planned together
+ROUNDS_VERSION = "sbaes.rounds/3"
 ROUND_STREAM = 5_000_000   # spawn-key word: round draws never meet the uniform chunks' streams
 
 Part = tuple[int, int, int, int, tuple]   # round, key, part, count, box ((name, lo, hi), ...)
