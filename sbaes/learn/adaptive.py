@@ -19,10 +19,12 @@ states, labelling them and keeping them in the store is ``sbaes/sampling/rounds.
    ``max_cell_samples`` is *exhausted* and left out.
 3. Refinement rounds give ``cell_samples`` fresh releases to each open cell, most
    promising first, until the refinement budget is spent or no open cell remains.
-4. The safe cells become few disjoint boxes (``Region.cover``); a confirmation round of fresh releases (the rest of
-   the budget, at least ``confirm_fraction`` of it) tests each box: one-sided
-   Clopper-Pearson at ``1 - confidence``, shared by Bonferroni over the boxes tested.
-   Only boxes that pass form the region.
+4. The safe cells every size can reach become few disjoint boxes (``Region.cover``), the
+   same for every size (``Cuts.confirmation``, planned for all sizes together); a
+   confirmation round of fresh releases (the rest of the budget, at least
+   ``confirm_fraction`` of it) tests each box: one-sided Clopper-Pearson at
+   ``1 - confidence``, shared by Bonferroni over the boxes the size tests. Only boxes
+   that pass form the size's region.
 
 What this guarantees (docs/learning.md): with probability at least ``confidence`` every
 box of the region has a success probability, averaged uniformly over the box (and over
@@ -497,7 +499,8 @@ class Cuts:
             for i in range(len(members)):
                 others = np.prod([chance[k] for k in range(len(members)) if k != i], axis=0) \
                     if len(members) > 1 else np.ones(len(boxes))
-                plans[i] = confirmation_plan(list(np.asarray(volumes[i]) * others), rates[i], budgets[i], options)
+                worth = list(np.asarray(volumes[i]) * others)
+                plans[i] = confirmation_plan(worth, rates[i], budgets[i], options)
                 chance[i] = pass_chances(plans[i], rates[i], options)
         self._confirmation = [(bs, plan) for bs, plan in zip(shaped, plans)]
         return self._confirmation
