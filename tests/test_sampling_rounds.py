@@ -10,9 +10,7 @@ from sbaes.errors import SbaesValueError, StoreError
 from sbaes.model.constants import SIZES
 from sbaes.sampling import LocalExecutor, RayExecutor, SampleStore
 from sbaes.sampling.analytic import AnalyticConfig, analytic_labeller
-from sbaes.learn.adaptive import Block
-from sbaes.sampling.rounds import (adaptive_learners, label_adaptive, pack, part_states, replay,
-                                   round_chunk_size, strategy_of)
+from sbaes.sampling.rounds import adaptive_learners, label_adaptive, replay, strategy_of
 from support.sampling import LIMITS_BY_SIZE, all_rows, count_chunks, kill_after_chunks, run
 
 BUDGET, CHUNK = 1500, 100
@@ -124,21 +122,3 @@ def test_sigkill_mid_round_then_resume(tmp_path, reference, kill_after):
         assert np.array_equal(ids, np.arange(len(ids)))
     assert all_rows(store).equals(all_rows(SampleStore(reference[0])))
     assert all(refinements[s].region() == reference[2][s].region() for s in SIZES)
-
-
-def test_a_round_cut_into_smaller_chunks_draws_the_same_states():
-    box = (("x", -1.0, 1.0), ("y", 0.0, 2.0), ("z", 0.7, 1.0),
-           ("roll", 0.0, 1.0), ("pitch", 0.0, 1.0), ("yaw", 0.0, 1.0))
-    blocks = [Block(3, 12345, 4500, box), Block(3, 999, 700, box)]
-    whole = pack(blocks, 2000)
-    cut = pack(blocks, 2000, 333)
-    assert len(cut) > len(whole) and all(sum(p[3] for p in c) <= 333 for c in cut)
-    states = lambda chunks: np.concatenate([part_states(0, 1, p) for c in chunks for p in c])  # noqa: E731
-    np.testing.assert_array_equal(states(whole), states(cut))
-
-
-def test_a_small_round_is_cut_so_that_every_worker_stays_busy():
-    box = (("x", -1.0, 1.0),)
-    plans = {"small": [Block(2, 1, 900, box)], "large": [Block(2, 2, 700, box)]}
-    assert round_chunk_size(plans, 2000) == 200          # 1,600 releases: 8 chunks at least 200
-    assert round_chunk_size({"small": [Block(0, 1, 30000, box)]}, 2000) == 2000

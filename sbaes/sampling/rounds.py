@@ -1,10 +1,9 @@
 """Adaptive labelling: seeded rounds of releases over the sample store, resumable after any crash.
 
 Each size's :class:`~sbaes.learn.adaptive.Refinement` plans a round (blocks: boxes with a
-number of releases); the round's blocks are cut into streams of at most ``chunk_size``
-releases, cut again into parts packed into chunks (smaller ones when the round is small:
-``round_chunk_size``; the states are the streams' whatever the cut), the chunks are
-labelled on the executor and written to the store as they arrive, and the round's labels go back to the refinement, which plans
+number of releases); the round's blocks are cut into parts of at most ``chunk_size``
+releases and packed into chunks, the chunks are labelled on the executor and written to
+the store as they arrive, and the round's labels go back to the refinement, which plans
 the next. The states of a part are drawn from
 ``SeedSequence(seed, spawn_key=(size, ROUND_STREAM, round, key_hi, key_lo, part))``, where
 ``key`` is the stable 64-bit key of the cell (or box) the block samples: a pure function
@@ -36,13 +35,11 @@ from sbaes.sampling.sampler import ChunkTask, normalize_limits, sample_uniform, 
 from sbaes.sampling.store import SampleStore, SizeTally
 
 # 2: the sizes share one partition, judged on all their labels; 3: they confirm the
-# same boxes (the cover of the cells every size can reach), planned together (and a
-# round's chunks are cut by round_chunk_size: the same states, another store layout)
+# same boxes (the cover of the cells every size can reach), planned together
 ROUNDS_VERSION = "sbaes.rounds/3"
 ROUND_STREAM = 5_000_000   # spawn-key word: round draws never meet the uniform chunks' streams
 
-# round, key, stream, count, box ((name, lo, hi), ...), skip (releases of the stream before it)
-Part = tuple[int, int, int, int, tuple, int]
+Part = tuple[int, int, int, int, tuple]   # round, key, part, count, box ((name, lo, hi), ...)
 
 
 @dataclass(frozen=True, slots=True)
@@ -66,46 +63,27 @@ class RoundChunk(ChunkTask):
 
 
 def part_states(seed: int, size_idx: int, part: Part) -> np.ndarray:
-    """The states of one part of a block (see the module docstring for its stream): the
-    ``count`` states after the first ``skip`` of stream ``index`` (``skip`` 0 if absent)."""
-    round_, key, index, count, box = part[:5]
-    skip = part[5] if len(part) > 5 else 0
+    """The states of one part of a block (see the module docstring for its stream)."""
+    round_, key, index, count, box = part
     seq = np.random.SeedSequence(seed, spawn_key=(size_idx, ROUND_STREAM, round_, key >> 32,
                                                   key & 0xFFFFFFFF, index))
-    return sample_uniform(box, skip + count, np.random.default_rng(seq))[skip:]
+    return sample_uniform(box, count, np.random.default_rng(seq))
 
 
-def pack(blocks: list[Block], chunk_size: int, part_size: int | None = None) -> list[tuple[Part, ...]]:
-    """Blocks cut into parts and packed, in order, into chunks of at most ``part_size``
-    releases (default ``chunk_size``). A block's streams are ``chunk_size`` releases each
-    whatever the part size, so the states drawn do not depend on how a round is cut."""
-    part_size = part_size or chunk_size
+def pack(blocks: list[Block], chunk_size: int) -> list[tuple[Part, ...]]:
+    """Blocks cut into parts of at most ``chunk_size`` and packed, in order, into chunks."""
     chunks, current, rows = [], [], 0
     for block in blocks:
         for index, start in enumerate(range(0, block.count, chunk_size)):
-            stream = min(chunk_size, block.count - start)
-            for skip in range(0, stream, part_size):
-                count = min(part_size, stream - skip)
-                if current and rows + count > part_size:
-                    chunks.append(tuple(current))
-                    current, rows = [], 0
-                current.append((block.round, block.key, index, count, block.box, skip))
-                rows += count
+            count = min(chunk_size, block.count - start)
+            if current and rows + count > chunk_size:
+                chunks.append(tuple(current))
+                current, rows = [], 0
+            current.append((block.round, block.key, index, count, block.box))
+            rows += count
     if current:
         chunks.append(tuple(current))
     return chunks
-
-
-ROUND_CHUNKS = 8         # a round is cut into at least this many chunks (all sizes together) ...
-MIN_ROUND_CHUNK = 200    # ... of at least this many releases
-
-
-def round_chunk_size(plans: Mapping[str, list[Block]], chunk_size: int) -> int:
-    """The most releases a chunk of this round holds: few enough that the round's chunks
-    keep every worker busy to its end (a round waits for its last chunk); a function of
-    the plans alone, so the store's layout does not depend on the workers."""
-    rows = sum(b.count for plan in plans.values() for b in plan)
-    return max(1, min(chunk_size, max(MIN_ROUND_CHUNK, -(-rows // ROUND_CHUNKS))))
 
 
 def adaptive_config(options: AdaptiveOptions, budget: int) -> dict[str, Any]:
@@ -139,10 +117,9 @@ def _rounds(store: SampleStore, refinements: dict[str, Refinement], *, run_id: s
             if not plans:
                 break
             tasks: dict[str, list[RoundChunk]] = {}
-            part_size = round_chunk_size(plans, chunk_size)
             for size, plan in plans.items():
                 tasks[size] = []
-                for parts in pack(plan, chunk_size, part_size):
+                for parts in pack(plan, chunk_size):
                     count = sum(p[3] for p in parts)
                     tasks[size].append(RoundChunk(
                         run_id=run_id, experiment=experiment, size=size, size_index=size_index(size),
