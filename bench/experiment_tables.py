@@ -121,7 +121,8 @@ def record(run_dir: Path, *, command: str, commit: str) -> dict[str, Any]:
         "regions": regions,
         "validation": {name: {"passed": v["passed"],
                               "by_size": {k: {"n": r["n"], "rate": r["success_rate"],
-                                              "wilson95": list(r["wilson95"])}
+                                              "wilson95": list(r["wilson95"]),
+                                              **({"planned": r["planned"]} if "planned" in r else {})}
                                           for k, r in v["by_size"].items()}}
                        for name, v in raw["validation"].items()},
         "recall": dict(raw.get("recall", {})),
@@ -212,13 +213,17 @@ def render(rec: dict) -> str:
         lines.append("**Intersection:** empty; nothing to validate.")
     failed = [name for name, x in rec["validation"].items() if not x["passed"]]
     n = sorted({r["n"] for x in rec["validation"].values() for r in x["by_size"].values()})
+    planned = sorted({r["planned"] for x in rec["validation"].values() for r in x["by_size"].values()
+                      if "planned" in r})
     vseed = rec["validation_seed"]
     seeds = "" if vseed is None else f", seed {vseed} (the intersection {vseed + 1})"
     lines += ["", ("Every region passed its validation. " if not failed else
                    f"Failed their validation: {', '.join(failed)}. ")
               + f"{rec['samples']['middle']:,} samples per size, labelled with seed {rec['seed']}; "
-              f"validation: {', '.join(f'{k:,}' for k in n)} fresh releases per region and size"
-              f"{seeds}; threshold {rec['threshold']}, grid `{rec['grid']}`"
+              + (f"validation: staged, at most {', '.join(f'{k:,}' for k in planned)} fresh releases "
+                 f"per region and size ({', '.join(f'{k:,}' for k in n)} used)" if planned else
+                 f"validation: {', '.join(f'{k:,}' for k in n)} fresh releases per region and size")
+              + f"{seeds}; threshold {rec['threshold']}, grid `{rec['grid']}`"
               f"{', certified cells' if rec['certified'] else ''}, {rec['frame']} frame. "
               f"Recorded at commit {rec['commit']} from the run `{rec['command']}`."]
     return "\n".join(lines) + "\n"
