@@ -72,7 +72,7 @@ def decided(successes: int, n: int, planned: int, threshold: float) -> bool:
 @dataclass(frozen=True, slots=True)
 class ValidationResult:
     """Fresh-sample check of a region: ``passed`` iff the Wilson lower bound at the level
-    of the look it stopped at reaches the threshold (``planned == n``: one look at 95 %)."""
+    of the look it stopped at reaches the threshold (``planned`` None: one look, 95 %)."""
 
     n: int
     successes: int
