@@ -44,7 +44,7 @@ from sbaes.io.experiments import load_setup
 from sbaes.sampling.executors import make_executor
 from sbaes.sampling.worker import label_states
 from sbaes.stages.describe import ensure_description
-from sbaes.stages.label import label_config
+from sbaes.stages.label import label_config, shared_limits
 from sbaes.stages.validate import held_out_extents, size_key
 from sbaes.learn.validation import wilson
 from sbaes.learn.weights import weight_indexes
@@ -84,8 +84,7 @@ def held_out_tests(setup, cache: Path, n: int, workers: int) -> dict[str, tuple[
     name = setup.experiment.name
     test_dir = cache / name / "test"
     limits = json.loads((test_dir / "limits.json").read_text())
-    common = {p: (max(limits[s][p][0] for s in SIZE_CATEGORIES), min(limits[s][p][1] for s in SIZE_CATEGORIES))
-              for p in PARAMETERS}
+    common = shared_limits(limits)
     world = setup.world
     extents = held_out_extents(*(world.geometry(setup.experiment.object, s).largest_extent
                                  for s in SIZE_CATEGORIES))

@@ -41,6 +41,12 @@ def size_range(setup: Setup, mode: str) -> SizeRange | None:
     return SizeRange.graspable(setup.world, setup.experiment.object) if mode == "continuous" else None
 
 
+def shared_limits(limits) -> dict:
+    """The limits every size category shares (where their intersection can lie)."""
+    return {p: (max(limits[s][p][0] for s in SIZES), min(limits[s][p][1] for s in SIZES))
+            for p in PARAMETERS}
+
+
 def sample_limits(limits, mode: str, sizes: tuple[str, ...] = SIZES) -> dict:
     """The sampling box of each sample set: a size category's own limits, or for the range
     the hull of the three (every size's releases fall inside it)."""

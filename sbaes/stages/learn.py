@@ -30,7 +30,8 @@ from sbaes.sampling.rounds import adaptive_learners, strategy_of
 from sbaes.sampling.store import SampleStore
 from sbaes.sim.engine import EngineSettings
 from sbaes.stages.describe import ensure_description
-from sbaes.stages.label import check_store, label_config, sample_limits, size_mode_of, size_range
+from sbaes.stages.label import (check_store, label_config, sample_limits, shared_limits, size_mode_of,
+                                size_range)
 from sbaes.stages.limits import limits_step, postcondition
 from sbaes.stages.report import report
 from sbaes.sim.scene_spec import scene_block
@@ -157,8 +158,7 @@ def learn_step(setup: Setup, run_dir: Path, options: LearnOptions = LearnOptions
         regions.update({s: regions[RANGE] for s in SIZES})
         weights.update({s: weights[RANGE] for s in SIZES})
 
-    common = {p: (max(limits[s][p][0] for s in SIZES), min(limits[s][p][1] for s in SIZES))
-              for p in PARAMETERS} if mode == "categories" else dict(set_limits[RANGE])
+    common = shared_limits(limits) if mode == "categories" else dict(set_limits[RANGE])
     extra = {size_key(e): world.geometry(exp.object, e) for e in extents}
     document = SafeRegionDocument(
         experiment=exp.name, operator=exp.operator, object=exp.object, target=exp.target,
