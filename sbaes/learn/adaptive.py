@@ -216,6 +216,14 @@ def partition(U: np.ndarray, positive: np.ndarray, options: AdaptiveOptions,
     return leaves
 
 
+def _in_cell(U: np.ndarray, cell: Cell) -> np.ndarray:
+    """Which rows of ``U`` (unit coordinates of the split parameters) lie in the cell: at
+    or above its low faces and below its high ones, the box's own high faces included (as
+    ``partition`` assigns them)."""
+    lo, hi = np.asarray(cell.lo), np.asarray(cell.hi)
+    return np.all((U >= lo) & ((U < hi) | (hi >= 1)), axis=1)
+
+
 def _best_split(U: np.ndarray, positive: np.ndarray, lo: np.ndarray, hi: np.ndarray,
                 options: AdaptiveOptions) -> tuple[tuple[tuple[int, int], np.ndarray] | None, float]:
     """The most informative split of a cell and its evidence, or (None, 0) (too narrow or
@@ -478,7 +486,7 @@ class Cuts:
         leaves = self.judge(options)
         members = self.members
         cells = [c for c in leaves if c.status == SAFE and all(m._reachable(c) for m in members)]
-        own = [[m.own_rate(c) for c in cells] for m in members]
+        own = [m.own_rates(cells) for m in members]
         clear = (1 + options.threshold) / 2
         tiers = ([c for j, c in enumerate(cells) if min(r[j] for r in own) >= clear],
                  [c for j, c in enumerate(cells) if min(r[j] for r in own) < clear])
@@ -488,7 +496,7 @@ class Cuts:
         else:
             for tier in tiers:
                 if tier:
-                    boxes += Region(self.dims, tuple(self._frame_box(c) for c in tier), self.frame).cover()
+                    boxes += Region(self.dims, tuple(self.frame_box(c.lo, c.hi) for c in tier), self.frame).cover()
         shaped = [[m.clip(b) for b in boxes] for m in members]
         volumes = [[b.volume() for b in bs] for bs in shaped]
         rates = [m.box_rates(bs, cells, r) for m, bs, r in zip(members, shaped, own)]
@@ -505,12 +513,14 @@ class Cuts:
         self._confirmation = [(bs, plan) for bs, plan in zip(shaped, plans)]
         return self._confirmation
 
-    def _frame_box(self, cell: Cell) -> Box:
-        """A cell in SI units of the shared frame (not clipped to any size's limits)."""
+    def frame_box(self, lo: Sequence[float], hi: Sequence[float]) -> Box:
+        """Unit coordinates of the split parameters in SI units of the shared frame (not
+        clipped to any size's limits); rounded, so a cut at a round number (the table's
+        edge) is that number."""
         out = {}
         for j, d in enumerate(self.dims):
             flo, fhi = self.frame[d]
-            out[d] = (round(flo + (fhi - flo) * cell.lo[j], 12), round(flo + (fhi - flo) * cell.hi[j], 12))
+            out[d] = (round(flo + (fhi - flo) * lo[j], 12), round(flo + (fhi - flo) * hi[j], 12))
         return Box(out)
 
     def add(self, names: Sequence[str]) -> tuple[str, ...]:
@@ -595,25 +605,15 @@ class Refinement:
 
     def _box(self, cell_lo: Sequence[float], cell_hi: Sequence[float]) -> tuple:
         """A cell in SI units, clipped to this size's limits (every parameter)."""
-        out = []
-        for p in self.parameters:
-            lo, hi = self.limits[p]
-            if p in self.dims:
-                j = self.dims.index(p)
-                flo, fhi = self.cuts.frame[p]
-                # Rounded so that a cut at a round number (the table's edge) is that number.
-                lo = max(lo, round(flo + (fhi - flo) * cell_lo[j], 12))
-                hi = min(hi, round(flo + (fhi - flo) * cell_hi[j], 12))
-            out.append((p, float(lo), float(hi)))
-        return tuple(out)
+        return self._full_box(self.clip(self.cuts.frame_box(cell_lo, cell_hi)))
 
     def _reachable(self, cell: Cell) -> bool:
         """Whether the cell overlaps this size's limits (with some width in every split parameter)."""
         return all(hi > lo for p, lo, hi in self._box(cell.lo, cell.hi) if p in self.dims)
 
     def _cell_box(self, cell: Cell) -> Box:
-        """A cell in SI units over the split parameters."""
-        return Box({p: (lo, hi) for p, lo, hi in self._box(cell.lo, cell.hi) if p in self.dims})
+        """A cell in SI units over the split parameters, clipped to this size's limits."""
+        return self.clip(self.cuts.frame_box(cell.lo, cell.hi))
 
     def _unit(self, X: np.ndarray) -> np.ndarray:
         cols = [self.parameters.index(d) for d in self.dims]
@@ -688,9 +688,7 @@ class Refinement:
         mask = np.zeros(len(self.X), dtype=bool)
         for c in self.leaves:
             if c.status in (OPEN, EXHAUSTED) or (c.status == UNSAFE and c.rate >= self.options.threshold / 2):
-                lo, hi = np.asarray(c.lo), np.asarray(c.hi)
-                inside = np.all((U >= lo) & ((U < hi) | (hi >= 1)), axis=1) if len(lo) else np.ones(len(U), bool)
-                mask |= inside
+                mask |= _in_cell(U, c)
         if mask.sum() < 2 * self.options.min_samples:
             return False
         cols = [self.parameters.index(p) for p in free]
@@ -710,15 +708,17 @@ class Refinement:
     def _start_confirmation(self) -> None:
         self.phase = "confirm"
 
-    def own_rate(self, cell: Cell) -> float:
-        """The Wilson lower bound (z = 1) of this size's own releases in a cell.
+    def own_rates(self, cells: Sequence[Cell]) -> list[float]:
+        """Per cell, the Wilson lower bound (z = 1) of this size's own releases in it.
 
         The cells are judged on every size's releases; each size's confirmation is
         planned on its own (its releases are uniform in every cell they fall in)."""
         U = self._unit(self.X)
-        lo, hi = np.asarray(cell.lo), np.asarray(cell.hi)
-        inside = np.all((U >= lo) & ((U < hi) | (hi >= 1)), axis=1)
-        return wilson(int(self.y[inside].sum()), int(inside.sum()), 1.0)[0]
+        out = []
+        for cell in cells:
+            inside = _in_cell(U, cell)
+            out.append(wilson(int(self.y[inside].sum()), int(inside.sum()), 1.0)[0])
+        return out
 
     def clip(self, box: Box) -> Box:
         """A box of the shared frame clipped to this size's limits (zero width if outside)."""
