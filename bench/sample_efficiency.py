@@ -24,6 +24,11 @@ It is then scored on data it has never seen:
   on the reference, each scaled to its range. Smoothing over the neighbours blurs a sharp
   boundary, so near it the oracle errs on both sides; the radius it smooths over is printed.
   ``--reference 0`` uses the test set itself (each release left out of its own neighbours).
+  A region safe for every size cannot keep a success where another size's local probability
+  is under the threshold, nor one outside another size's limits (in the world frame a larger
+  die's centre starts higher): **the oracle of the intersection**, the bar for its recall,
+  counts the successes whose local probability reaches the threshold at every size (each
+  size's reference queried at the same releasing state, inside every size's limits).
 
 Every labelled run is cached under ``--cache`` (default ``bench/.cache/sample_efficiency``)
 and resumed, so a rerun only computes what is missing. ``--json`` prints only JSON.
@@ -106,35 +111,57 @@ def held_out_tests(setup, cache: Path, n: int, workers: int) -> dict[str, tuple[
     return out
 
 
+def _local_success(Xr, yr, lim: dict, neighbours: int, leave_one_out: bool):
+    """Local success probability at given points: the success rate of their nearest reference releases."""
+    wi = weight_indexes(Xr, yr, lim, PARAMETERS)
+    dims = [p for p in PARAMETERS if wi.weights[p] > 0] or list(PARAMETERS)
+    cols = [PARAMETERS.index(p) for p in dims]
+    lo = np.array([lim[p][0] for p in dims])
+    span = np.array([max(lim[p][1] - lim[p][0], 1e-12) for p in dims])
+    tree = cKDTree((Xr[:, cols] - lo) / span)
+
+    def local(X: np.ndarray, own: bool) -> tuple[np.ndarray, np.ndarray]:
+        skip = 1 if own and leave_one_out else 0     # the test set as its own reference
+        dist, idx = tree.query((X[:, cols] - lo) / span, k=neighbours + skip)
+        return yr[idx[:, skip:]].mean(axis=1), dist[:, -1]
+    return dims, local
+
+
 def oracle(setup, cache: Path, test: int, reference: int, neighbours: int, workers: int) -> dict:
-    """Local success probability from the dense reference; the oracle recall per size."""
+    """Local success probability from the dense reference; the oracle recall per size.
+
+    ``oracle``: the share of a size's test successes whose local probability at that size
+    reaches the threshold.  ``intersection_oracle``: the share that an intersection may keep,
+    those inside every size's limits whose local probability reaches the threshold at every
+    size (each size's reference queried at the same releasing state)."""
     name = setup.experiment.name
     _uniform(setup, cache / name / "test", test, TEST_SEED, workers)
     if reference:
         _uniform(setup, cache / name / "reference", reference, REFERENCE_SEED, workers)
     ref_dir = cache / name / ("reference" if reference else "test")
     limits = json.loads((ref_dir / "limits.json").read_text())
-    out = {}
+    lims = {size: {p: tuple(limits[size][p]) for p in PARAMETERS} for size in SIZE_CATEGORIES}
+    models = {}
     for size in SIZE_CATEGORIES:
         Xr, yr = _load(ref_dir, size)
+        models[size] = (*_local_success(Xr, yr, lims[size], neighbours, not reference), len(yr))
+    out = {}
+    for size in SIZE_CATEGORIES:
         Xt, yt = _load(cache / name / "test", size)
-        lim = {p: tuple(limits[size][p]) for p in PARAMETERS}
-        wi = weight_indexes(Xr, yr, lim, PARAMETERS)
-        dims = [p for p in PARAMETERS if wi.weights[p] > 0] or list(PARAMETERS)
-        cols = [PARAMETERS.index(p) for p in dims]
-        lo = np.array([lim[p][0] for p in dims])
-        span = np.array([max(lim[p][1] - lim[p][0], 1e-12) for p in dims])
-        tree = cKDTree((Xr[:, cols] - lo) / span)
-        if reference:
-            dist, idx = tree.query((Xt[yt][:, cols] - lo) / span, k=neighbours)
-        else:   # the test set is its own reference: leave each release itself out
-            dist, idx = tree.query((Xt[yt][:, cols] - lo) / span, k=neighbours + 1)
-            dist, idx = dist[:, 1:], idx[:, 1:]
-        local = yr[idx].mean(axis=1)
-        out[size] = {"oracle": float(np.mean(local >= THRESHOLD)) if yt.any() else float("nan"),
+        successes = Xt[yt]
+        dims, local, n_ref = models[size]
+        own, radius = local(successes, True)
+        keepable = own >= THRESHOLD
+        for other in SIZE_CATEGORIES:
+            if other != size:
+                inside = np.all([(successes[:, i] >= lims[other][p][0]) & (successes[:, i] <= lims[other][p][1])
+                                 for i, p in enumerate(PARAMETERS)], axis=0)
+                keepable &= inside & (models[other][1](successes, False)[0] >= THRESHOLD)
+        out[size] = {"oracle": float(np.mean(own >= THRESHOLD)) if yt.any() else float("nan"),
+                     "intersection_oracle": float(np.mean(keepable)) if yt.any() else float("nan"),
                      "dims": dims, "test_successes": int(yt.sum()), "test": int(len(yt)),
-                     "reference": int(len(yr)) if reference else "the test set (leave one out)",
-                     "median_radius": float(np.median(dist[:, -1]))}
+                     "reference": n_ref if reference else "the test set (leave one out)",
+                     "median_radius": float(np.median(radius))}
     return out
 
 
@@ -220,11 +247,13 @@ def figure(results: dict, path: Path) -> None:
                 for p in pts:
                     if not p["validation"]["passed"]:
                         ax.plot(p["budget"], p["recall_min"], "x", color="red", markersize=10)
-        oracle_min = min(v["oracle"] for v in res["oracle"].values())
         own = any(isinstance(v["reference"], str) for v in res["oracle"].values())
-        ax.axhline(oracle_min, color="grey", ls="--",
-                   label="oracle (min over sizes" + (", leave one out)" if own else ")"))
-        ax.axhline(0.9 * oracle_min, color="grey", ls=":", label="0.9 × oracle")
+        oracle_min = min(v["oracle"] for v in res["oracle"].values())
+        joint_min = min(v["intersection_oracle"] for v in res["oracle"].values())
+        note = ", leave one out" if own else ""
+        ax.axhline(oracle_min, color="silver", ls="--", label=f"oracle of each size (min{note})")
+        ax.axhline(joint_min, color="grey", ls="--", label=f"oracle of the intersection (min{note})")
+        ax.axhline(0.9 * joint_min, color="grey", ls=":", label="0.9 × oracle of the intersection")
         ax.set_xscale("log")
         shown = [p["recall_min"] for pts in res["curves"].values() for p in pts] + [oracle_min]
         ax.set_ylim(0, min(1.0, 1.25 * max(shown)) or 1.0)   # the incline's recalls are a few %
@@ -274,7 +303,9 @@ def main() -> int:
                          "ratio_at_equal_recall": ratio(curves["uniform"], curves["adaptive"])}
         if not args.json:
             print(f"{name}: oracle " + ", ".join(f"{s} {v['oracle']:.3f} (radius {v['median_radius']:.3f})"
-                                                 for s, v in orc.items()))
+                                                 for s, v in orc.items())
+                  + "; of the intersection " + ", ".join(f"{s} {v['intersection_oracle']:.3f}"
+                                                           for s, v in orc.items()))
             for strategy, pts in curves.items():
                 for p in pts:
                     v = p["validation"]

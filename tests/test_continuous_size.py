@@ -240,14 +240,15 @@ def test_adaptive_rounds_learn_the_range_as_one_set(die, tmp_path):
     label_step(setup, tmp_path, samples=800, seed=0, workers=2, progress=False,
                strategy="adaptive", size_mode="continuous")
     table = _table(tmp_path)
-    assert table.num_rows == 800
+    rows = table.num_rows
+    assert 600 <= rows <= 800          # the confirmation spends only what raises the kept mass
     ids = table.column("sample_id").to_numpy()
     assert np.array_equal(table.column("extent").to_numpy(),
                           SizeRange(0.005, 0.015).draw(0, (SIZE_STREAM, 3), ids))
     result = learn_step(setup, tmp_path, LearnOptions(validation_samples=60, workers=2))
     doc = json.loads(result.path.read_text())
     assert doc["strategy"] == "adaptive" and set(doc["adaptive"]) == {RANGE}
-    assert doc["samples"] == {RANGE: 800}
+    assert doc["samples"] == {RANGE: rows}
     assert doc["regions"]["all"] == doc["regions"][RANGE]
     assert RANGE in doc["validation"]["all"]["by_size"]
 

@@ -8,7 +8,7 @@ import pytest
 
 from sbaes.errors import SbaesValueError
 from sbaes.learn.adaptive import (OPEN, SAFE, UNSAFE, AdaptiveOptions, Cuts, Refinement, clopper_pearson_lower,
-                                  confirmation_plan, partition, pass_counts)
+                                  _joint_plans, confirmation_plan, partition, pass_chances, pass_counts, spread)
 from sbaes.model.region import Box, Region
 from sbaes.learn.synthetic import SyntheticTask
 from sbaes.sampling.rounds import part_states
@@ -158,16 +158,37 @@ def test_clopper_pearson_and_the_power_aware_confirmation_plan():
     brute = [next((s for s in range(1, n + 1) if clopper_pearson_lower(s, n, 0.005) >= 0.9), n + 1) for n in ns]
     assert pass_counts(ns, 0.005, 0.9).tolist() == brute
     # A box deep inside passes with few releases, a close call needs many: the plan gives
-    # the close call more, spends the whole budget and leaves out a box below the threshold.
+    # the close call more and leaves out a box below the threshold. It stops where more
+    # releases would not raise the expected kept mass: a larger budget is not spent either.
     counts = confirmation_plan([4.0, 1.0, 1.0], [0.995, 0.95, 0.85], 2000, OPTIONS)
-    assert sum(counts) == 2000 and counts[2] == 0 and 0 < counts[0] < counts[1]
+    assert counts[2] == 0 and 0 < counts[0] < counts[1] and sum(counts) < 2000
+    assert sum(confirmation_plan([4.0, 1.0, 1.0], [0.995, 0.95, 0.85], 4000, OPTIONS)) < 2000
+    kept = (np.array([4.0, 1.0, 1.0]) * [0.995, 0.95, 0.85]
+            * pass_chances(counts, [0.995, 0.95, 0.85], OPTIONS)).sum()
+    assert kept >= 0.99 * (4.0 * 0.995 + 0.95)
     # Too small a budget for the close call: it is not tested (and not counted by Bonferroni);
     # with enough, it gets most of it.
-    assert confirmation_plan([4.0, 1.0], [0.995, 0.93], 60, OPTIONS) == [60, 0]
+    deep, close = confirmation_plan([4.0, 1.0], [0.995, 0.93], 60, OPTIONS)
+    assert 0 < deep <= 60 and close == 0
     deep, close = confirmation_plan([4.0, 1.0], [0.995, 0.93], 3000, OPTIONS)
-    assert deep + close == 3000 and close > 10 * deep
+    assert deep + close <= 3000 and close > 10 * deep
     assert confirmation_plan([4.0], [0.995], 10, OPTIONS) == [0]      # 10 can never pass at 0.9
     assert confirmation_plan([1.0], [0.9], 5000, OPTIONS) == [0]      # no margin, no test
+
+
+def test_small_boxes_not_worth_a_test_alone_are_tested_pooled():
+    # One large box and ten slivers at the rim, all well above the threshold: alone each
+    # sliver costs a Bonferroni share and a minimum of releases, so a small budget tests
+    # few of them; pooled into one item all are tested, with fewer releases. Two sizes.
+    volumes = [[4.0] + [0.05] * 10] * 2
+    rates = [[0.995] + [0.99] * 10] * 2
+    alone = _joint_plans([[j] for j in range(11)], volumes, rates, [300, 300], OPTIONS)
+    assert all(plan[0] > 0 and sum(n > 0 for n in plan[1:]) <= 5 for plan in alone)
+    pooled = _joint_plans([[0], list(range(1, 11))], volumes, rates, [300, 300], OPTIONS)
+    assert all(plan[0] > 0 and plan[1] > 0 and sum(plan) < sum(a) for plan, a in zip(pooled, alone))
+    # A pooled item's releases are spread over its boxes in proportion to their volumes.
+    assert spread(10, [1.0, 1.0, 2.0]) == [3, 2, 5] and sum(spread(7, [0.1] * 10)) == 7
+    assert spread(5, [0.0, 0.0]) == [3, 2]
 
 
 def test_a_parameter_that_matters_only_at_the_edge_is_added_from_the_undecided_cells():

@@ -22,13 +22,15 @@ states, labelling them and keeping them in the store is ``sbaes/sampling/rounds.
 4. The safe cells every size can reach become few disjoint boxes (``Region.cover``), the
    same for every size (``Cuts.confirmation``, planned for all sizes together); a
    confirmation round of fresh releases (the rest of the budget, at least
-   ``confirm_fraction`` of it) tests each box: one-sided Clopper-Pearson at
-   ``1 - confidence``, shared by Bonferroni over the boxes the size tests. Only boxes
+   ``confirm_fraction`` of it, no more than raises the expected kept mass) tests each
+   box, the small ones of a tier pooled into one item: one-sided Clopper-Pearson at
+   ``1 - confidence``, shared by Bonferroni over the items the size tests. Only items
    that pass form the size's region.
 
 What this guarantees (docs/learning.md): with probability at least ``confidence`` every
-box of the region has a success probability, averaged uniformly over the box (and over
-the parameters it leaves free), of at least the threshold. The in-round decisions only
+confirmed item of the region (a box, or a pool of small boxes) has a success
+probability, averaged uniformly over it (and over the parameters it leaves free), of at
+least the threshold. The in-round decisions only
 steer sampling and carry no guarantee; no point-wise guarantee is made.
 """
 from __future__ import annotations
@@ -48,6 +50,7 @@ from sbaes.learn.validation import wilson
 from sbaes.learn.weights import WeightIndexes, weight_indexes
 
 SAFE, UNSAFE, OPEN, EXHAUSTED = "safe", "unsafe", "open", "exhausted"
+SPARE = 1e-3     # share of the expected kept mass not worth more confirmation releases
 
 
 @dataclass(frozen=True, slots=True)
@@ -357,7 +360,8 @@ def confirmation_plan(volumes: Sequence[float], rates: Sequence[float], budget: 
     plan maximises the expected kept mass, sum of volume x rate x P(the box passes), over
     the boxes tested and their shares of the budget (a knapsack over steps of 1/200 of the
     budget), for each number M of boxes tested (the Bonferroni level alpha / M), M = 1, 2,
-    ... until three in a row keep less than the best.
+    ... until three in a row keep less than the best. Of the budget it spends only the
+    fewest steps that keep all but ``SPARE`` of that plan's expected mass.
     A box deep inside needs few releases to pass, a box close to the threshold many; one
     too close to be worth its releases is not tested and no longer counts in M. The plan
     uses the rounds' labels only, never the confirmation's, so the test keeps its level.
@@ -390,7 +394,10 @@ def confirmation_plan(volumes: Sequence[float], rates: Sequence[float], budget: 
             cand = np.where(rest >= 0, total[np.maximum(rest, 0)] + value[i][None, :], -np.inf)
             choice[i] = np.argmax(cand, axis=1)
             total = cand[np.arange(steps + 1), choice[i]]
-        b, plan = steps, [0] * k
+        # The fewest steps that keep all but SPARE of the best: releases that would raise the
+        # expected mass by less are not simulated (a box already certain to pass gains nothing).
+        b = int(np.argmax(total >= total[steps] * (1 - SPARE)))
+        plan = [0] * k
         for i in reversed(range(k)):
             j = int(choice[i, b])
             plan[i] = grid[j] if j else 0
@@ -402,11 +409,6 @@ def confirmation_plan(volumes: Sequence[float], rates: Sequence[float], budget: 
             best_plan, best_value, worse = plan, float(total[steps]), 0
         else:
             worse += 1
-    # The leftover of the grid's rounding goes to the largest tested box.
-    spent = sum(best_plan)
-    if spent and spent < budget:
-        i = max(range(k), key=lambda i: (best_plan[i] > 0, volumes[i], -i))
-        best_plan[i] += budget - spent
     return best_plan
 
 
@@ -420,6 +422,40 @@ def pass_chances(counts: Sequence[int], rates: Sequence[float], options: Adaptiv
     need = pass_counts(np.maximum(n, 1), (1 - options.confidence) / tested, options.threshold)
     p = stats.binom.sf(need - 1, n, np.clip(np.asarray(rates, dtype=np.float64), 0, 1))
     return np.where((n > 0) & (need <= n), p, 0.0)
+
+
+def spread(n: int, weights: Sequence[float]) -> list[int]:
+    """``n`` releases over boxes in proportion to ``weights`` (largest remainders, ties to
+    the first): a stratified draw over a pooled item."""
+    w = np.asarray(weights, dtype=np.float64)
+    w = w / w.sum() if w.sum() > 0 else np.full(len(w), 1.0 / len(w))
+    base = np.floor(n * w).astype(np.int64)
+    order = sorted(range(len(w)), key=lambda i: (-(n * w[i] - base[i]), i))
+    for i in order[:n - int(base.sum())]:
+        base[i] += 1
+    return [int(v) for v in base]
+
+
+def _joint_plans(items: Sequence[Sequence[int]], volumes: Sequence[Sequence[float]],
+                 rates: Sequence[Sequence[float]], budgets: Sequence[int],
+                 options: AdaptiveOptions) -> list[list[int]]:
+    """Per size, the releases of each item (a set of boxes tested as one): each size plans
+    its own budget with an item's worth scaled by the chance that the other sizes pass it
+    under their plans, a few rounds of best responses from plans made alone. An item's
+    volume is its boxes', its rate their volume-weighted rate."""
+    vol = [np.array([sum(v[j] for j in item) for item in items]) for v in volumes]
+    rate = [np.array([sum(v[j] * r[j] for j in item) / sum(v[j] for j in item) if sum(v[j] for j in item) else 0.0
+                      for item in items]) for v, r in zip(volumes, rates)]
+    sizes = len(budgets)
+    chance = [np.ones(len(items)) for _ in range(sizes)]     # P(size i passes item b) under its plan
+    plans = [[0] * len(items) for _ in range(sizes)]
+    for _ in range(3 if sizes > 1 else 1):
+        for i in range(sizes):
+            others = np.prod([chance[k] for k in range(sizes) if k != i], axis=0) if sizes > 1 \
+                else np.ones(len(items))
+            plans[i] = confirmation_plan(list(vol[i] * others), list(rate[i]), budgets[i], options)
+            chance[i] = pass_chances(plans[i], rate[i], options)
+    return plans
 
 
 @dataclass(slots=True)
@@ -466,8 +502,9 @@ class Cuts:
             self._judged = state
         return self.leaves
 
-    def confirmation(self, options: AdaptiveOptions) -> list[tuple[list[Box], list[int]]] | None:
-        """Per member, its confirmation boxes and releases; None while a member still refines.
+    def confirmation(self, options: AdaptiveOptions) -> list[tuple[list[list[Box]], list[int]]] | None:
+        """Per member, its confirmation items (each a list of boxes tested as one) and their
+        releases; None while a member still refines.
 
         Planned once for all sizes, on the rounds' labels only: what planners get is the
         intersection, so every size tests the same boxes, and a box one size is unlikely
@@ -477,7 +514,9 @@ class Cuts:
         calls, each tier as few disjoint boxes (``Region.cover``). The releases: each size
         plans its own budget (``confirmation_plan``) with every box's worth scaled by the
         chance that the other sizes pass it under their plans, a few rounds of best
-        responses from plans made alone.
+        responses from plans made alone (``_joint_plans``). The boxes of a tier that some
+        size would leave untested (too small to be worth a test of their own) are then
+        pooled into one item per tier and the plans made again.
         """
         if any(m.phase not in ("confirm", "done") for m in self.members):
             return None
@@ -491,26 +530,33 @@ class Cuts:
         tiers = ([c for j, c in enumerate(cells) if min(r[j] for r in own) >= clear],
                  [c for j, c in enumerate(cells) if min(r[j] for r in own) < clear])
         boxes: list[Box] = []
+        tier_of: list[int] = []
         if not self.dims:
             boxes = [Box({})] if cells else []
+            tier_of = [0] * len(boxes)
         else:
-            for tier in tiers:
+            for t, tier in enumerate(tiers):
                 if tier:
-                    boxes += Region(self.dims, tuple(self.frame_box(c.lo, c.hi) for c in tier), self.frame).cover()
+                    cover = Region(self.dims, tuple(self.frame_box(c.lo, c.hi) for c in tier), self.frame).cover()
+                    boxes += cover
+                    tier_of += [t] * len(cover)
         shaped = [[m.clip(b) for b in boxes] for m in members]
         volumes = [[b.volume() for b in bs] for bs in shaped]
         rates = [m.box_rates(bs, cells, r) for m, bs, r in zip(members, shaped, own)]
         budgets = [m.budget - m.used for m in members]
-        chance = [np.ones(len(boxes)) for _ in members]     # P(size i passes box b) under its plan
-        plans = [[0] * len(boxes) for _ in members]
-        for _ in range(3 if len(members) > 1 else 1):
-            for i in range(len(members)):
-                others = np.prod([chance[k] for k in range(len(members)) if k != i], axis=0) \
-                    if len(members) > 1 else np.ones(len(boxes))
-                worth = list(np.asarray(volumes[i]) * others)
-                plans[i] = confirmation_plan(worth, rates[i], budgets[i], options)
-                chance[i] = pass_chances(plans[i], rates[i], options)
-        self._confirmation = [(bs, plan) for bs, plan in zip(shaped, plans)]
+        items = [[j] for j in range(len(boxes))]
+        plans = _joint_plans(items, volumes, rates, budgets, options)
+        # Boxes some size leaves untested are lost to the intersection; pooled per tier they
+        # may be worth a test together (one Bonferroni share, one minimum of releases).
+        loose = [j for j in range(len(boxes)) if any(p[j] == 0 for p in plans)
+                 and all(r[j] > options.threshold for r in rates)]
+        groups = [g for g in ([j for j in loose if tier_of[j] == t] for t in (0, 1)) if len(g) > 1]
+        if groups:
+            pooled = {j for g in groups for j in g}
+            items = [[j] for j in range(len(boxes)) if j not in pooled] + groups
+            plans = _joint_plans(items, volumes, rates, budgets, options)
+        self._confirmation = [([[bs[j] for j in item] for item in items], plan)
+                              for bs, plan in zip(shaped, plans)]
         return self._confirmation
 
     def frame_box(self, lo: Sequence[float], hi: Sequence[float]) -> Box:
@@ -560,12 +606,13 @@ class Refinement:
     cuts: Cuts | None = None
     leaves: list[Cell] = field(default_factory=list)
     boxes: list[Box] = field(default_factory=list)
+    items: list[list[Box]] = field(default_factory=list)
     confirmation: list[dict] = field(default_factory=list)
     history: list[dict] = field(default_factory=list)
     widened: list[dict] = field(default_factory=list)
     uniform_rows: int = 0
     _pending: list = field(default_factory=list)
-    _tested: list = field(default_factory=list)
+    _tested: list = field(default_factory=list)       # per pending confirmation block, its item
     _member: int = 0                 # this size's index among the cuts' members
 
     def __post_init__(self) -> None:
@@ -749,31 +796,44 @@ class Refinement:
         shared = self.cuts.confirmation(self.options)
         if shared is None:
             return                      # another size still refines: nothing to draw yet
-        self.boxes, counts = shared[self._member]
-        self._tested = [i for i, n in enumerate(counts) if n > 0]
-        self._pending = [Block(self.round, stable_key("confirm:" + repr(sorted(self.boxes[i].bounds.items()))),
-                               counts[i], self._full_box(self.boxes[i])) for i in self._tested]
+        self.items, counts = shared[self._member]
+        self.boxes = [b for item in self.items for b in item]
+        self._pending, self._tested = [], []
+        for i, item in enumerate(self.items):
+            if counts[i] <= 0:
+                continue
+            for box, n in zip(item, spread(counts[i], [b.volume() for b in item])):
+                if n:
+                    key = stable_key("confirm:" + repr(sorted(box.bounds.items())))
+                    self._pending.append(Block(self.round, key, n, self._full_box(box)))
+                    self._tested.append(i)
         if not self._pending:
-            self.confirmation = [{"box": b.to_dict(), "n": 0, "successes": 0, "lower": 0.0,
-                                  "passed": False} for b in self.boxes]
-            self.phase = "done"
+            self._finish_confirmation(np.zeros((0, len(self.parameters))), np.zeros(0, dtype=bool))
 
     def _full_box(self, box: Box) -> tuple:
         return tuple((p, *(box[p] if p in box.bounds else self.limits[p])) for p in self.parameters)
 
     def _finish_confirmation(self, X: np.ndarray, positive: np.ndarray) -> None:
-        alpha = (1 - self.options.confidence) / len(self._tested)
+        """Each tested item's releases pooled: one Clopper-Pearson bound at alpha / M, M the
+        items tested. A pooled item's releases are spread over its boxes in proportion to
+        their volumes; that stratified count is no more variable than a uniform draw over
+        the item (Hoeffding 1956), so the bound keeps its level."""
+        tested = sorted(set(self._tested))
+        alpha = (1 - self.options.confidence) / max(1, len(tested))
+        n = dict.fromkeys(tested, 0)
+        s = dict.fromkeys(tested, 0)
         start = 0
-        results = {}
         for i, block in zip(self._tested, self._pending):
-            s = int(positive[start:start + block.count].sum())
-            lower = clopper_pearson_lower(s, block.count, alpha)
-            results[i] = {"n": block.count, "successes": s, "lower": lower,
-                          "passed": bool(lower >= self.options.threshold)}
+            n[i] += block.count
+            s[i] += int(positive[start:start + block.count].sum())
             start += block.count
-        self.confirmation = [{"box": b.to_dict(), **results.get(i, {"n": 0, "successes": 0, "lower": 0.0,
-                                                                    "passed": False})}
-                             for i, b in enumerate(self.boxes)]
+        self.confirmation = []
+        for i, item in enumerate(self.items):
+            record = {"boxes": [b.to_dict() for b in item], "n": 0, "successes": 0, "lower": 0.0, "passed": False}
+            if i in n:
+                lower = clopper_pearson_lower(s[i], n[i], alpha)
+                record.update(n=n[i], successes=s[i], lower=lower, passed=bool(lower >= self.options.threshold))
+            self.confirmation.append(record)
         self.phase = "done"
 
     # -- the result -----------------------------------------------------------------------
@@ -781,7 +841,7 @@ class Refinement:
         """The union of the confirmed boxes (over the split parameters)."""
         if not self.done:
             raise SbaesValueError("the refinement has not finished its rounds")
-        kept = [b for b, c in zip(self.boxes, self.confirmation) if c["passed"]]
+        kept = [b for item, c in zip(self.items, self.confirmation) if c["passed"] for b in item]
         if not self.dims:
             return Region.whole(self.limits) if kept else Region.empty(self.limits)
         return Region(self.dims, tuple(kept), self.limits)
@@ -791,5 +851,5 @@ class Refinement:
         return {"budget": self.budget, "used": int(self.used), "rounds": self.round,
                 "uniform": int(self.uniform_rows), "dims": list(self.dims), "widened": self.widened,
                 "history": self.history, "confirmation": self.confirmation,
-                "alpha_per_box": ((1 - self.options.confidence) / max(1, sum(c["n"] > 0 for c in self.confirmation))),
+                "alpha_per_item": ((1 - self.options.confidence) / max(1, sum(c["n"] > 0 for c in self.confirmation))),
                 "options": self.options.to_config()}

@@ -35,8 +35,9 @@ from sbaes.sampling.sampler import ChunkTask, normalize_limits, sample_uniform, 
 from sbaes.sampling.store import SampleStore, SizeTally
 
 # 2: the sizes share one partition, judged on all their labels; 3: they confirm the
-# same boxes (the cover of the cells every size can reach), planned together
-ROUNDS_VERSION = "sbaes.rounds/3"
+# same boxes (the cover of the cells every size can reach), planned together; 4: small
+# boxes are pooled, and the plan spends only what raises the expected kept mass
+ROUNDS_VERSION = "sbaes.rounds/4"
 ROUND_STREAM = 5_000_000   # spawn-key word: round draws never meet the uniform chunks' streams
 
 Part = tuple[int, int, int, int, tuple]   # round, key, part, count, box ((name, lo, hi), ...)

@@ -122,8 +122,8 @@ def report(doc: dict, history: dict[str, list], recall: dict[str, float],
                   "| boxes confirmed (tested) |", "|---|---|---|---|---|---|"]
         for size, a in doc["adaptive"].items():
             cells = a["history"][-1]["cells"] if a["history"] else {}
-            kept = sum(c["passed"] for c in a["confirmation"])
-            tested = sum(c["n"] > 0 for c in a["confirmation"])
+            kept = sum(len(c["boxes"]) for c in a["confirmation"] if c["passed"])
+            tested = sum(len(c["boxes"]) for c in a["confirmation"] if c["n"] > 0)
             lines.append(f"| {size} | {a['used']} ({a['budget']}) | {a['rounds']} | "
                          f"({', '.join(a['dims'])}) | "
                          + "/".join(str(cells.get(k, 0)) for k in ("safe", "unsafe", "open", "exhausted"))
