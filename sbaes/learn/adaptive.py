@@ -443,9 +443,10 @@ def _joint_plans(items: Sequence[Sequence[int]], volumes: Sequence[Sequence[floa
     its own budget with an item's worth scaled by the chance that the other sizes pass it
     under their plans, a few rounds of best responses from plans made alone. An item's
     volume is its boxes', its rate their volume-weighted rate."""
-    vol = [np.array([sum(v[j] for j in item) for item in items]) for v in volumes]
-    rate = [np.array([sum(v[j] * r[j] for j in item) / sum(v[j] for j in item) if sum(v[j] for j in item) else 0.0
-                      for item in items]) for v, r in zip(volumes, rates)]
+    vol = [np.array([sum(v[j] for j in item) for item in items], dtype=np.float64) for v in volumes]
+    mass = [np.array([sum(v[j] * r[j] for j in item) for item in items], dtype=np.float64)
+            for v, r in zip(volumes, rates)]
+    rate = [np.divide(m, w, out=np.zeros_like(w), where=w > 0) for m, w in zip(mass, vol)]
     sizes = len(budgets)
     chance = [np.ones(len(items)) for _ in range(sizes)]     # P(size i passes item b) under its plan
     plans = [[0] * len(items) for _ in range(sizes)]
