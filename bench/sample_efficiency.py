@@ -235,6 +235,7 @@ def ratio(uniform: list[dict], adaptive: list[dict]) -> dict | None:
 
 def figure(results: dict, path: Path) -> None:
     import matplotlib
+    import matplotlib.ticker
     matplotlib.use("Agg")
     import matplotlib.pyplot as plt
 
@@ -255,6 +256,9 @@ def figure(results: dict, path: Path) -> None:
         ax.axhline(joint_min, color="grey", ls="--", label=f"oracle of the intersection (min{note})")
         ax.axhline(0.9 * joint_min, color="grey", ls=":", label="0.9 × oracle of the intersection")
         ax.set_xscale("log")
+        budgets = sorted({p["budget"] for pts in res["curves"].values() for p in pts})
+        ax.xaxis.set_minor_formatter(matplotlib.ticker.NullFormatter())
+        ax.set_xticks(budgets, [f"{b:,}" for b in budgets])
         shown = [p["recall_min"] for pts in res["curves"].values() for p in pts] + [oracle_min]
         ax.set_ylim(0, min(1.0, 1.25 * max(shown)) or 1.0)   # the incline's recalls are a few %
         ax.set_xlabel("simulations per size")
