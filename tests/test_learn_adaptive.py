@@ -191,6 +191,17 @@ def test_small_boxes_not_worth_a_test_alone_are_tested_pooled():
     assert spread(5, [0.0, 0.0]) == [3, 2]
 
 
+def test_a_pooled_item_at_the_threshold_passes_no_more_often_than_alpha():
+    # A pool of a sliver at 0.99 and one at 0.81, equal volumes: on average exactly at the
+    # threshold. Its releases spread by volume (a stratified draw) must pass the
+    # Clopper-Pearson test at alpha 0.05 at most 5 % of the time, as a uniform draw would.
+    rng = np.random.default_rng(11)
+    counts = spread(300, [1.0, 1.0])
+    need = int(pass_counts([300], 0.05, 0.9)[0])
+    successes = rng.binomial(counts[0], 0.99, 20000) + rng.binomial(counts[1], 0.81, 20000)
+    assert (successes >= need).mean() <= 0.05
+
+
 def test_a_parameter_that_matters_only_at_the_edge_is_added_from_the_undecided_cells():
     # The height matters in a strip 2 cm wide at the table's edge only: the initial round's
     # WEIGHT-INDEXES (all successes against all failures, mostly off the table) can miss

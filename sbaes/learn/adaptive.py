@@ -30,8 +30,8 @@ states, labelling them and keeping them in the store is ``sbaes/sampling/rounds.
 What this guarantees (docs/learning.md): with probability at least ``confidence`` every
 confirmed item of the region (a box, or a pool of small boxes) has a success
 probability, averaged uniformly over it (and over the parameters it leaves free), of at
-least the threshold. The in-round decisions only
-steer sampling and carry no guarantee; no point-wise guarantee is made.
+least the threshold. The in-round decisions only steer sampling and carry no guarantee;
+no point-wise guarantee is made.
 """
 from __future__ import annotations
 
