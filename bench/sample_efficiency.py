@@ -55,6 +55,7 @@ from sbaes.learn.validation import wilson
 from sbaes.learn.weights import weight_indexes
 from sbaes.model.experiment import PARAMETERS
 from sbaes.model.constants import SIZES as SIZE_CATEGORIES
+from sbaes.model.region import Region
 from sbaes.stages import LearnOptions, label_step, learn_step
 from sbaes.sampling.store import SampleStore
 
@@ -154,8 +155,7 @@ def oracle(setup, cache: Path, test: int, reference: int, neighbours: int, worke
         keepable = own >= THRESHOLD
         for other in SIZE_CATEGORIES:
             if other != size:
-                inside = np.all([(successes[:, i] >= lims[other][p][0]) & (successes[:, i] <= lims[other][p][1])
-                                 for i, p in enumerate(PARAMETERS)], axis=0)
+                inside = Region.whole(lims[other]).contains(successes, PARAMETERS)
                 keepable &= inside & (models[other][1](successes, False)[0] >= THRESHOLD)
         out[size] = {"oracle": float(np.mean(own >= THRESHOLD)) if yt.any() else float("nan"),
                      "intersection_oracle": float(np.mean(keepable)) if yt.any() else float("nan"),

@@ -452,8 +452,7 @@ def _joint_plans(items: Sequence[Sequence[int]], volumes: Sequence[Sequence[floa
     plans = [[0] * len(items) for _ in range(sizes)]
     for _ in range(3 if sizes > 1 else 1):
         for i in range(sizes):
-            others = np.prod([chance[k] for k in range(sizes) if k != i], axis=0) if sizes > 1 \
-                else np.ones(len(items))
+            others = np.prod([chance[k] for k in range(sizes) if k != i], axis=0)   # 1.0 if alone
             plans[i] = confirmation_plan(list(vol[i] * others), list(rate[i]), budgets[i], options)
             chance[i] = pass_chances(plans[i], rate[i], options)
     return plans
