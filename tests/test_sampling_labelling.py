@@ -98,3 +98,19 @@ def test_summary_shows_overlap_and_the_legend_explains_skipped():
     legend = endings_legend(sizes)
     assert "skipped: fell past every body" in legend and "overlap: started inside another body" in legend
     assert "timeouts" not in legend and endings_legend({"small": SizeTally(rows=4, successes=4)}) == ""
+
+
+def test_progress_in_stages_estimates_each_stage_from_what_it_needs():
+    out, clock = io.StringIO(), _Clock()
+    with Progress(0, file=out, interval=30, clock=clock) as bar:
+        bar.set_total(200, " (a first look)")
+        clock.now = 1.0
+        bar.update(100)
+        clock.now = 2.0
+        bar.update(100)
+        bar.set_total(400)             # the look left something undecided: 200 more
+        clock.now = 3.0
+        bar.update(100)
+    assert out.getvalue().splitlines() == [
+        "labelling: the first 100 of 200 releases (a first look) took 1.0 s; about 1.0 s left",
+        "labelling: 300 of 400 releases took 3.0 s; about 1.0 s left"]

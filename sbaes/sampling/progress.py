@@ -49,6 +49,7 @@ class Progress:
         self._done = 0
         self._successes = 0
         self._estimated = False
+        self._note = ""
         self._bar = tqdm(total=total, desc=desc, unit=" releases", unit_scale=True, file=file,
                          disable=not self._bar_on, dynamic_ncols=True, smoothing=0.1)
 
@@ -77,14 +78,24 @@ class Progress:
         elapsed = now - self._start
         if not self._estimated and self._done < self._total:
             self._estimated = True
-            self._say(f"{self._desc}: the first {self._done:,} of {self._total:,} releases took "
-                      f"{duration(elapsed)}; about {duration(self._left(elapsed))} left")
+            first = "the first " if self._done == releases else ""
+            self._say(f"{self._desc}: {first}{self._done:,} of {self._total:,} releases{self._note} "
+                      f"took {duration(elapsed)}; about {duration(self._left(elapsed))} left")
         elif self._lines_on and now - self._last_line >= self._interval and self._done < self._total:
             self._last_line = now
             self._say(f"{self._desc}: {self._done:,}/{self._total:,} releases "
                       f"({self._done / self._total:.0%}), {self._done / max(elapsed, 1e-9):,.0f} "
                       f"releases/s, success {self._successes / self._done:.1%}, "
                       f"about {duration(self._left(elapsed))} left")
+
+    def set_total(self, total: int, note: str = "") -> None:
+        """A new total (work planned in stages: each stage adds what it turned out to need);
+        the time left is estimated again, ``note`` saying why."""
+        self._total = total
+        self._bar.total = total
+        self._bar.refresh()
+        self._estimated = False
+        self._note = note
 
     def close(self) -> None:
         self._bar.close()

@@ -99,11 +99,17 @@ def validate_many(requests: list[Request], config: LabelConfig, *, n: int, thres
     successes = dict.fromkeys(pending, 0)
     done = dict.fromkeys(pending, 0)
     workers = max(1, getattr(executor, "workers", 1))
-    with Progress(n * len(pending), desc=desc) as bar:
+    # The bar's total is what the looks so far need: the staged validation of a region far
+    # from the threshold stops at n / 8, and an estimate for all n would be eight times off.
+    with Progress(0, desc=desc) as bar:
+        simulated = 0
         for upto in looks(n):
             if not pending:
                 break
             need = sum(upto - done[p] for p in pending)
+            bar.set_total(simulated + need, "" if upto >= n else
+                          f" (a look at {upto:,} per region and size; more where it is undecided)")
+            simulated += need
             chunk = int(min(CHUNK, max(MIN_CHUNK, -(-need // (2 * workers)))))
             jobs = []
             for r, k in pending:
