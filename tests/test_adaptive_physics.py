@@ -26,8 +26,9 @@ def test_adaptive_region_excludes_the_table_edge(setups, tmp_path):
     for box in region.all.boxes:
         assert -half <= box["x"][0] and box["x"][1] <= half
         assert -half <= box["y"][0] and box["y"][1] <= half
+    # z is the clearance above the top (die_on_table's target frame).
     probe = {"x": np.array([0.0, 0.31, -0.33, 0.0]), "y": np.array([0.0, 0.0, 0.0, -0.32]),
-             "z": np.full(4, 0.8), "roll": np.zeros(4), "pitch": np.zeros(4), "yaw": np.zeros(4)}
+             "z": np.full(4, 0.03), "roll": np.zeros(4), "pitch": np.zeros(4), "yaw": np.zeros(4)}
     assert list(region.all.contains(probe)) == [True, False, False, False]
     assert result.passed == doc["validation"]["all"]["passed"]
     assert 0 < doc["recall"]["middle"] <= 1

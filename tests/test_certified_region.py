@@ -7,6 +7,7 @@ import numpy as np
 import pytest
 
 from sbaes.errors import InputError, SbaesValueError
+from sbaes.model.frame import frame_of
 from sbaes.planning.certified import CertifiedRegion
 from sbaes.io.experiments import PROJECT_ROOT
 from sbaes.sampling.worker import LabelConfig, label_states
@@ -62,9 +63,11 @@ def test_draws_are_certified_seeded_and_succeed_when_simulated(region, setups):
     with pytest.raises(SbaesValueError, match="graspable"):
         region.draw(0.05, 1)
     setup = setups["die_on_table"]
-    labels = label_states(LabelConfig(simulation=setup.experiment.source,
-                                      end_atoms=("on(die,table)", "at_rest(die)")),
-                          0.01, poses[:20]).labels
+    exp = setup.experiment
+    # draws are world poses; the labeller takes the experiment's own (target-frame) parameters
+    params = frame_of(setup.world, exp.target, exp.frame).from_world(poses[:20], setup.world.geometry("die", 0.01))
+    labels = label_states(LabelConfig(simulation=exp.source, end_atoms=("on(die,table)", "at_rest(die)")),
+                          0.01, params).labels
     assert np.mean(labels == 1) >= 0.9
 
 
@@ -110,7 +113,6 @@ def test_the_documented_example_runs(setups, tmp_path, monkeypatch):
 
 
 def test_a_target_frame_document_is_asked_in_world_poses(setups, tmp_path):
-    from sbaes.model.frame import frame_of
     from support.export import pencil_document
     setup = setups["pencil_into_box"]
     exp = setup.experiment

@@ -8,14 +8,16 @@ labels from the scene block; validation draws releases at random sizes.
 from __future__ import annotations
 
 import json
+from pathlib import Path
 
 import numpy as np
 import pytest
 
 from sbaes.errors import StoreError
+from sbaes.io.experiments import PROJECT_ROOT
 from sbaes.logic.postconditions import required_end_atoms
 from sbaes.model.constants import PARAMETERS, RANGE
-from sbaes.model.frame import Frame
+from sbaes.model.frame import WORLD, Frame
 from sbaes.model.region import Box, Region
 from sbaes.model.size_range import SIZE_STREAM, SizeRange
 from sbaes.sampling import LocalExecutor, SampleStore
@@ -39,6 +41,20 @@ def die(setups, tmp_path_factory):
     description = ensure_description(setup, run)
     end = required_end_atoms(setup.experiment, description.end)
     return setup, LabelConfig(str(setup.experiment.source), end), description
+
+
+@pytest.fixture(scope="module")
+def world_die(die, tmp_path_factory):
+    """die_on_table in the world frame, where z is the centre's height: there a release's
+    size decides whether the die starts inside the table (the target frame's clearance
+    never does)."""
+    setup, config, _ = die
+    text = Path(setup.experiment.source).read_text().replace("frame: target", "frame: world")
+    assert "frame: world" in text
+    path = tmp_path_factory.mktemp("world") / "die_on_table.yaml"
+    path.write_text(f"{text}domain: {PROJECT_ROOT / 'domain'}\n"
+                    f"operators: {PROJECT_ROOT / 'operators'}\n")
+    return LabelConfig(str(path), config.end_atoms, sizes=SizeRange(0.005, 0.015))
 
 
 def _releases(n, seed=3, spread=0.32):
@@ -174,7 +190,7 @@ def test_the_store_refuses_samples_of_the_other_size_mode(continuous_run, die, t
         _label(setup, tmp_path)
 
 
-def test_plain_pybullet_reproduces_the_labels_of_a_continuous_run(continuous_run, die):
+def test_plain_pybullet_reproduces_the_labels_of_a_continuous_run(continuous_run, die, world_die):
     setup, config, description = die
     post = postcondition(setup, description)
     success = {"required": list(post.required), "forbidden": list(post.forbidden)}
@@ -188,21 +204,21 @@ def test_plain_pybullet_reproduces_the_labels_of_a_continuous_run(continuous_run
     again = np.array(resimulate.labels(scene, "middle", states, extents))
     assert np.mean(again == stored) >= 0.97
     assert (stored == 1).sum() >= 10
-    # Releases whose outcome the size decides: flat, the centre 2.6-7.4 mm above the top.
+    # Releases whose outcome the size decides (world frame): flat, the centre 2.6-7.4 mm
+    # above the top.
     rng = np.random.default_rng(8)
     low = np.column_stack([rng.uniform(-0.25, 0.25, (30, 2)), TOP + rng.uniform(0.0026, 0.0074, 30),
                            np.zeros((30, 2)), rng.uniform(-3, 3, 30)])
     sizes = SizeRange.graspable(setup.world, "die").draw(5, (SIZE_STREAM, 3), np.arange(30))
-    sized = LabelConfig(config.simulation, config.end_atoms, sizes=SizeRange(0.005, 0.015))
-    labelled = label_states(sized, "middle", low, extents=sizes).labels
+    labelled = label_states(world_die, "middle", low, extents=sizes).labels
     assert 5 <= (labelled == 1).sum() <= 25
-    assert np.array_equal(resimulate.labels(scene, "middle", low, sizes), labelled)
-    assert not np.array_equal(resimulate.labels(scene, "middle", low), labelled)
+    world_scene = {**scene, "release": {**scene["release"], "frame": WORLD.to_dict()}}
+    assert np.array_equal(resimulate.labels(world_scene, "middle", low, sizes), labelled)
+    assert not np.array_equal(resimulate.labels(world_scene, "middle", low), labelled)
 
 
-def test_validation_at_random_sizes_fails_a_region_safe_only_for_small_dice(die):
-    setup, config, _ = die
-    sized = LabelConfig(config.simulation, config.end_atoms, sizes=SizeRange(0.005, 0.015))
+def test_validation_at_random_sizes_fails_a_region_safe_only_for_small_dice(world_die):
+    sized = world_die
     limits = {"x": (-0.4, 0.4), "y": (-0.4, 0.4), "z": (0.74, 1.2),
               "roll": (-0.001, 0.001), "pitch": (-0.001, 0.001), "yaw": (-3.14, 3.14)}
     # Flat, centre 2.6-3.4 mm above the top: only dice under about 6.8 mm fit there.

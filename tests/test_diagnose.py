@@ -54,7 +54,7 @@ def test_release_off_the_edge_is_explained_and_repaired(run, capsys):
     assert result["facts"][0] == f"safe_box(release_on,die,table,{b})."
     assert f"safe_interval({b},x,-250,250)." in result["facts"]
     assert f"safe_interval({b},y,-250,250)." in result["facts"]
-    assert "release_limit(release_on,die,table,z,750,1200)." in result["facts"]
+    assert "release_limit(release_on,die,table,z,0,300)." in result["facts"]   # clearance (mm)
     assert result["given"]["success_rate"] < 0.5       # the failed release is not a fluke
 
 

@@ -94,7 +94,8 @@ def test_free_fall_shortcut_keeps_the_outcome(die):
 def test_release_starting_inside_the_table_is_an_overlap_failure(die):
     setup, description, _ = die
     config = LabelConfig(simulation=setup.experiment.source, end_atoms=description.end)
-    labels, result, _ = _triple(label_states(config, "middle", np.array([[0.0, 0.0, 0.735, 0, 0, 0]])))
+    # die_on_table's parameters are in the target frame: z is the clearance, here 5 mm below the top.
+    labels, result, _ = _triple(label_states(config, "middle", np.array([[0.0, 0.0, -0.005, 0, 0, 0]])))
     assert result.status == ["overlap"] and labels[0] == -1
 
 

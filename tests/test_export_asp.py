@@ -4,7 +4,7 @@ from __future__ import annotations
 import numpy as np
 import pytest
 from clingo import Function, Number
-from support.export import DIE_LIMITS, die_document, document, release_from, write_run
+from support.export import DIE_LIMITS, DIE_TABLE_FRAME, die_document, document, release_from, write_run
 
 from sbaes.logic.solver import solve
 from sbaes.planning import RULES, export_release, inward, write_asp
@@ -32,9 +32,9 @@ def _random_document(rng: np.random.Generator) -> dict:
     lo, hi = DIE_LIMITS[dims[0]]
     small = ((dims[0],), [{dims[0]: [lo, (lo + hi) / 2 + 0.0001234]}])
     doc = document("die_on_table", "release_on", "die", "table", DIE_LIMITS,
-                   (dims, boxes), sizes={"small": small})
+                   (dims, boxes), sizes={"small": small}, frame=DIE_TABLE_FRAME)
     # The small size has its own (narrower) limits, which its membership must use.
-    doc["limits_by_size"] = {"small": {**DIE_LIMITS, "z": [0.744, 0.9], "yaw": [-1.0, 1.0]}}
+    doc["limits_by_size"] = {"small": {**DIE_LIMITS, "z": [0.004, 0.2], "yaw": [-1.0, 1.0]}}
     return doc
 
 
@@ -87,7 +87,7 @@ def test_facts_are_integers_and_name_every_box(tmp_path):
     body = [line for line in text.splitlines() if line and not line.startswith("%")]
     assert not any("." in line[:-1] for line in body)            # no float anywhere
     assert "safe_interval(box(release_on,die,table,all,1),x,-200,200)." in body
-    assert "release_limit(release_on,die,table,z,753,1044)." in body
+    assert "release_limit(release_on,die,table,z,0,300)." in body
     assert sum(line.startswith("safe_box(") for line in body) == 2
     assert "safe_region_status(release_on,die,table,passed)." in body
 

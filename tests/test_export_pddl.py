@@ -10,7 +10,7 @@ from pathlib import Path
 
 import numpy as np
 import pytest
-from support.export import DIE_LIMITS, die_document, document, release_from, write_run
+from support.export import DIE_LIMITS, DIE_TABLE_FRAME, die_document, document, release_from, write_run
 
 from sbaes.io.safe_region import load_safe_region
 from sbaes.planning import PDDLWriter, export_release, numeric_domain
@@ -173,7 +173,8 @@ def test_empty_region_allows_no_release(tmp_path):
     from unified_planning.io import PDDLReader
     from unified_planning.shortcuts import SequentialSimulator
 
-    doc = document("die_on_table", "release_on", "die", "table", DIE_LIMITS, (("x",), []))
+    doc = document("die_on_table", "release_on", "die", "table", DIE_LIMITS, (("x",), []),
+                   frame=DIE_TABLE_FRAME)
     run = write_run(tmp_path, doc)
     export_release(release_from(run, "die_on_table"), run)
     problem = PDDLReader().parse_problem(str(run / "pddl" / "numeric_domain.pddl"),

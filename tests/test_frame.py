@@ -115,7 +115,7 @@ def test_origins_of_a_surface_and_a_container(setups):
 def _doc(**kw):
     sys.path.insert(0, str(Path(__file__).parent))
     from support.documents import region_document
-    return region_document(**kw)
+    return region_document(**{"frame": WORLD, **kw})
 
 
 def test_safe_region_format_2_carries_the_frame_and_format_1_still_loads(tmp_path):

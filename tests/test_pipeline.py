@@ -55,8 +55,9 @@ def test_limits_json_prints_si_limits_per_size(tmp_path, capsys):
     assert set(limits) == {"small", "middle", "large"}
     for size, per in limits.items():
         assert per["x"][0] < -0.3 and per["x"][1] > 0.3      # reaches past the table edge
-        assert per["z"][0] > 0.74
-    assert limits["small"]["z"][0] < limits["large"]["z"][0]
+        assert per["z"][0] == 0.0 < per["z"][1]             # clearance: from touching the top up
+    # In the target frame the clearance is the same whatever the die's size.
+    assert limits["small"]["z"] == limits["middle"]["z"] == limits["large"]["z"]
 
 
 @pytest.fixture(scope="module")
@@ -73,7 +74,7 @@ def test_learned_region_excludes_the_edge_and_includes_the_centre(learned):
     region = load_safe_region(run_dir / "safe_region.json")
     assert set(region.all.dims) >= {"x", "y"}
     probe = {"x": np.array([0.0, 0.35, -0.35, 0.0]), "y": np.array([0.0, 0.0, 0.0, 0.36]),
-             "z": np.full(4, 0.8), "roll": np.zeros(4), "pitch": np.zeros(4), "yaw": np.zeros(4)}
+             "z": np.full(4, 0.03), "roll": np.zeros(4), "pitch": np.zeros(4), "yaw": np.zeros(4)}
     assert list(region.all.contains(probe)) == [True, False, False, False]
 
 
@@ -81,7 +82,7 @@ def test_learned_document_follows_the_contract(learned):
     run_dir, result = learned
     doc = json.loads((run_dir / "safe_region.json").read_text())
     assert doc["format"] == "sbaes.safe_region/2"
-    assert doc["frame"] == {"name": "world", "origin": [0.0, 0.0, 0.0], "height": "centre"}
+    assert doc["frame"] == {"name": "target", "origin": [0.0, 0.0, 0.74], "height": "clearance"}
     assert doc["parameters"] == ["x", "y", "z", "roll", "pitch", "yaw"]
     assert set(doc["regions"]) == {"small", "middle", "large", "all"}
     assert doc["regions"]["all"]["boxes"]
@@ -130,7 +131,13 @@ def test_diagnose_prints_exactly_the_facts_export_writes(learned, capsys):
     assert code == 1 and result["facts"]
     assert set(result["facts"]) <= exported
     from sbaes.io.experiments import load_setup
+    from sbaes.model.frame import frame_of
     from sbaes.stages import load_release
-    quantised = load_release(load_setup("die_on_table"), run_dir).region
+    setup = load_setup("die_on_table")
+    quantised = load_release(setup, run_dir).region
+    # The proposal is a world pose; the region holds the target frame's clearance.
     proposal = result["suggestion"]["release"]
-    assert quantised.contains({p: round(v * 1000) for p, v in proposal.items()})
+    pose = np.array([[proposal[p] for p in PARAMETERS]])
+    params = frame_of(setup.world, "table", "target").from_world(
+        pose, setup.world.geometry("die", "middle"))[0]
+    assert quantised.contains({p: round(v * 1000) for p, v in zip(PARAMETERS, params)})

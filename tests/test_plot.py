@@ -80,7 +80,7 @@ def test_top_view_puts_the_region_where_it_is(tmp_path):
 
 def test_a_three_dim_region_gets_slices(tmp_path):
     doc = region_document()
-    box = {"x": [-0.2, 0.2], "y": [-0.25, 0.25], "z": [0.76, 0.9]}
+    box = {"x": [-0.2, 0.2], "y": [-0.25, 0.25], "z": [0.02, 0.16]}
     doc["regions"] = {n: {"dims": ["x", "y", "z"], "boxes": [box]} for n in doc["regions"]}
     doc["weights"] = {"x": 0.4, "y": 0.2, "z": 0.3, "roll": 0.1, "pitch": 0.0, "yaw": 0.0}
     run = tmp_path / "run3"
@@ -89,7 +89,7 @@ def test_a_three_dim_region_gets_slices(tmp_path):
     file = load_safe_region(run / "safe_region.json")
     assert plot_axes(file) == (("x", "z"), ("y",))
     assert slice_rects(file.all, "x", "z", {"y": 0.3}) == []
-    assert slice_rects(file.all, "x", "z", {"y": 0.0}) == [((-0.2, 0.2), (0.76, 0.9))]
+    assert slice_rects(file.all, "x", "z", {"y": 0.0}) == [((-0.2, 0.2), (0.02, 0.16))]
     assert footprint(file.all) == [((-0.2, 0.2), (-0.25, 0.25))]
     paths = plot_run(load_setup(SIMULATION), run)
     assert [p.name for p in paths] == ["safe_region.png", "safe_region_slices.png", "scene.png"]

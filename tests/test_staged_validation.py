@@ -12,8 +12,8 @@ from sbaes.sampling.worker import LabelConfig
 from sbaes.stages import ensure_description
 from sbaes.stages.validate import Request, validate, validate_many
 
-TOP = 0.74          # the table's top (world z)
-LIMITS = {"x": (-0.4, 0.4), "y": (-0.4, 0.4), "z": (0.74, 1.2),
+# die_on_table's target frame: z is the die's clearance above the table's top.
+LIMITS = {"x": (-0.4, 0.4), "y": (-0.4, 0.4), "z": (0.0, 0.3),
           "roll": (-3.14, 3.14), "pitch": (-3.14, 3.14), "yaw": (-3.14, 3.14)}
 
 
@@ -54,9 +54,9 @@ def config(setups, tmp_path_factory):
 
 def test_a_die_region_in_the_table_centre_stops_early_and_one_past_the_edge_fails(config):
     centre = Region(("x", "y", "z"), [Box({"x": (-0.1, 0.1), "y": (-0.1, 0.1),
-                                          "z": (TOP + 0.01, TOP + 0.05)})], LIMITS)
+                                          "z": (0.005, 0.045)})], LIMITS)
     edge = Region(("x", "y", "z"), [Box({"x": (0.31, 0.4), "y": (-0.1, 0.1),
-                                        "z": (TOP + 0.01, TOP + 0.05)})], LIMITS)
+                                        "z": (0.005, 0.045)})], LIMITS)
     with LocalExecutor(1) as pool:
         inside = validate(centre, ["middle"], config, n=800, threshold=0.9, seed=1, executor=pool)
         past = validate(edge, ["middle"], config, n=800, threshold=0.9, seed=1, executor=pool)
@@ -68,9 +68,9 @@ def test_a_die_region_in_the_table_centre_stops_early_and_one_past_the_edge_fail
 def test_the_verdicts_are_the_same_for_one_worker_and_two(config):
     # Chunks follow the number of workers; every release keeps its state and its outcome.
     near_edge = Region(("x", "y", "z"), [Box({"x": (0.25, 0.31), "y": (-0.1, 0.1),
-                                             "z": (TOP + 0.05, TOP + 0.25)})], LIMITS)
+                                             "z": (0.045, 0.245)})], LIMITS)
     centre = Region(("x", "y", "z"), [Box({"x": (-0.1, 0.1), "y": (-0.1, 0.1),
-                                          "z": (TOP + 0.01, TOP + 0.05)})], LIMITS)
+                                          "z": (0.005, 0.045)})], LIMITS)
     requests = [Request(near_edge, ("middle", "large"), 3), Request(centre, ("small",), 4)]
     with LocalExecutor(1) as one, LocalExecutor(2) as two:
         a = validate_many(requests, config, n=120, threshold=0.9, executor=one)

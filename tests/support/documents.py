@@ -37,18 +37,21 @@ def write_run(run_dir: Path, doc: dict) -> Path:
     return run_dir
 
 
-DIE_TABLE_LIMITS = {"x": [-0.4, 0.4], "y": [-0.4, 0.4], "z": [0.75, 1.2],
+# die_on_table's frame: x, y from the table top's centre, z the die's clearance above it.
+DIE_TABLE_FRAME = Frame("target", (0.0, 0.0, 0.74))
+DIE_TABLE_LIMITS = {"x": [-0.4, 0.4], "y": [-0.4, 0.4], "z": [0.0, 0.3],
                     "roll": [-3.1416, 3.1416], "pitch": [-3.1416, 3.1416],
                     "yaw": [-3.1416, 3.1416]}
 DIE_TABLE_BOX = {"x": [-0.25, 0.25], "y": [-0.25, 0.25]}
 
 
-def region_document(boxes=(DIE_TABLE_BOX,), experiment: str = "die_on_table") -> dict:
+def region_document(boxes=(DIE_TABLE_BOX,), experiment: str = "die_on_table",
+                    frame: Frame = DIE_TABLE_FRAME) -> dict:
     """die_on_table with one region over (x, y) for every size, not validated."""
     return document(experiment, "release_on", "die", "table", DIE_TABLE_LIMITS,
                     (("x", "y"), [dict(b) for b in boxes]), passed=False, n=0,
                     weights={"x": 0.45, "y": 0.35, "z": 0.2, "roll": 0.0, "pitch": 0.0,
-                             "yaw": 0.0})
+                             "yaw": 0.0}, frame=frame)
 
 
 def write_region_run(path: Path, **kw) -> Path:

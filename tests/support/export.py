@@ -7,14 +7,16 @@ from pathlib import Path
 from sbaes.io.experiments import load_setup
 from sbaes.io.safe_region import load_safe_region
 from sbaes.planning import SafeRelease
-from support.documents import document, write_run  # noqa: F401  (re-exported for the export tests)
+from support.documents import DIE_TABLE_FRAME, document, write_run  # noqa: F401  (re-exported for the export tests)
 
 PI = 3.142
-DIE_LIMITS = {"x": [-0.4, 0.4], "y": [-0.4, 0.4], "z": [0.753, 1.044],
+DIE_LIMITS = {"x": [-0.4, 0.4], "y": [-0.4, 0.4], "z": [0.0, 0.3],
               "roll": [-PI, PI], "pitch": [-PI, PI], "yaw": [-PI, PI]}
-# The table's centre, low enough that a die lands gently (it stays there).
-DIE_REGION = (("x", "y", "z"), [{"x": [-0.2, 0.2], "y": [-0.2, 0.2], "z": [0.755, 0.8]},
-                                {"x": [0.2, 0.24], "y": [-0.1, 0.1], "z": [0.755, 0.79]}])
+# The table's centre, low enough that a die lands gently (it stays there); z is the
+# clearance (die_on_table's target frame): an upright 10 mm die at z = 0.005 has its centre
+# at 0.74 + 0.005 + 0.005 m.
+DIE_REGION = (("x", "y", "z"), [{"x": [-0.2, 0.2], "y": [-0.2, 0.2], "z": [0.005, 0.05]},
+                                {"x": [0.2, 0.24], "y": [-0.1, 0.1], "z": [0.005, 0.04]}])
 PENCIL_LIMITS = {"x": [-0.045, 0.045], "y": [-0.045, 0.045], "z": [0.8, 0.95],
                  "roll": [-0.6, 0.6], "pitch": [-0.6, 0.6], "yaw": [-math.pi / 2, math.pi / 2]}
 # Over the box's opening, nearly upright.
@@ -24,7 +26,8 @@ PENCIL_REGION = (("x", "y", "roll", "pitch"),
 
 
 def die_document(**kw) -> dict:
-    return document("die_on_table", "release_on", "die", "table", DIE_LIMITS, DIE_REGION, **kw)
+    return document("die_on_table", "release_on", "die", "table", DIE_LIMITS, DIE_REGION,
+                    **{"frame": DIE_TABLE_FRAME, **kw})
 
 
 def pencil_document(**kw) -> dict:
