@@ -52,8 +52,9 @@ def test_labeller_error_propagates_and_keeps_finished_chunks(tmp_path):
     with pytest.raises(RuntimeError, match="simulated failure") as info:
         run(tmp_path, labeller=failing_labeller)
     assert any("small chunk 2" in note for note in getattr(info.value, "__notes__", []))
-    assert SampleStore(tmp_path).counts()["small"] == 600
-    assert run(tmp_path).chunks_labelled == 10
+    # The sizes take turns, so chunks 0 and 1 of every size were done before small's chunk 2.
+    assert SampleStore(tmp_path).counts() == {"small": 600, "middle": 600, "large": 600}
+    assert run(tmp_path).chunks_labelled == 6
 
 
 def test_pool_error_propagates(tmp_path):

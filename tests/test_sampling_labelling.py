@@ -56,18 +56,35 @@ class _Clock:
 def test_progress_off_a_terminal_prints_an_estimate_then_periodic_lines():
     out, clock = io.StringIO(), _Clock()
     with Progress(1000, file=out, interval=30, clock=clock) as bar:
-        clock.now = 2.0
-        bar.update(100, 50)            # first chunk: the estimate of what is left
+        clock.now = 3.0
+        bar.update(100, 50)            # first chunk, after 2 s of start-up: no estimate yet
+        clock.now = 3.5
+        bar.update(50, 25)             # half a second of steady rate: still too little
+        clock.now = 5.0
+        bar.update(150, 75)            # 200 in 2 s since the first: the estimate, 7 s
         clock.now = 10.0
         bar.update(100, 50)            # within the interval: quiet
         clock.now = 40.0
-        bar.update(300, 150)           # past it: a line
+        bar.update(100, 50)            # past it: a line
         clock.now = 80.0
         bar.update(500, 250)           # done: the summary line follows elsewhere
     lines = out.getvalue().splitlines()
-    assert lines == ["labelling: the first 100 of 1,000 releases took 2.0 s; about 18 s left",
+    # From the start the estimate would be 5 s / 300 x 700 = 12 s: the start-up counted in.
+    assert lines == ["labelling: 300 of 1,000 releases took 5.0 s; about 7.0 s left",
                      "labelling: 500/1,000 releases (50%), 12 releases/s, success 50.0%, "
-                     "about 40 s left"]
+                     "about 46 s left"]
+
+
+def test_progress_estimate_counts_no_start_up_in_the_rate():
+    out, clock = io.StringIO(), _Clock()
+    with Progress(10_000, file=out, clock=clock) as bar:
+        clock.now = 4.0                # 3 s of start-up, then 1 s per 500 releases
+        bar.update(500)
+        for k in range(1, 4):
+            clock.now = 4.0 + k
+            bar.update(500)
+    assert out.getvalue().splitlines() == [
+        "labelling: 1,000 of 10,000 releases took 5.0 s; about 18 s left"]
 
 
 def test_progress_disabled_prints_nothing():
@@ -103,14 +120,16 @@ def test_summary_shows_overlap_and_the_legend_explains_skipped():
 def test_progress_in_stages_estimates_each_stage_from_what_it_needs():
     out, clock = io.StringIO(), _Clock()
     with Progress(0, file=out, interval=30, clock=clock) as bar:
-        bar.set_total(200, " (a first look)")
-        clock.now = 1.0
+        bar.set_total(400, " (a first look)")
+        for t in (1.0, 2.0, 3.0):
+            clock.now = t
+            bar.update(100)
+        clock.now = 4.0
         bar.update(100)
-        clock.now = 2.0
-        bar.update(100)
-        bar.set_total(400)             # the look left something undecided: 200 more
-        clock.now = 3.0
-        bar.update(100)
+        bar.set_total(800)             # the look left something undecided: 400 more
+        for t in (5.0, 6.0, 7.0):
+            clock.now = t
+            bar.update(100)
     assert out.getvalue().splitlines() == [
-        "labelling: the first 100 of 200 releases (a first look) took 1.0 s; about 1.0 s left",
-        "labelling: 300 of 400 releases took 3.0 s; about 1.0 s left"]
+        "labelling: 200 of 400 releases (a first look) took 2.0 s; about 2.0 s left",
+        "labelling: 600 of 800 releases took 6.0 s; about 2.0 s left"]

@@ -163,8 +163,10 @@ def label_run(run_dir: str | Path, *, run_id: str, experiment: str,
         store.prepare(config, seed=seed, chunk_size=chunk_size,
                       samples_per_size={size: samples_per_size for size in sizes})
         todo = []
-        for size in sizes:
-            for index, start_id, count in chunk_layout(samples_per_size, chunk_size):
+        # Sizes take turns: their releases cost differently (the small die's finer step),
+        # so the rate, and the estimate of the time left, stays steady through the run.
+        for index, start_id, count in chunk_layout(samples_per_size, chunk_size):
+            for size in sizes:
                 task = ChunkTask(run_id=run_id, experiment=experiment, size=size,
                                  size_index=size_index(size), chunk_index=index, start_id=start_id,
                                  count=count, seed=seed, limits=limits[size], config=labeller_config)

@@ -13,6 +13,9 @@ from sbaes.sampling.store import SizeTally
 
 # Off a terminal (a log file, a pipe), one progress line at most this often.
 LOG_INTERVAL = 30.0
+# The time left is estimated from the results after the first, once they span this long:
+# the first result also carries the workers' start-up (a few seconds of imports).
+ESTIMATE_WINDOW = 1.0
 
 
 def duration(seconds: float) -> str:
@@ -29,8 +32,8 @@ def duration(seconds: float) -> str:
 
 class Progress:
     """Counts releases: a tqdm bar with releases/s, ETA and success rate on a terminal;
-    off one, a plain line every ``interval`` seconds; on both, after the first result,
-    one line estimating the time left.
+    off one, a plain line every ``interval`` seconds; on both, once the results after the
+    first span ``ESTIMATE_WINDOW``, one line estimating the time left from their rate.
 
     ``enabled=None`` chooses by whether ``file`` (stderr by default) is a terminal;
     ``enabled=False`` prints nothing (``--json``, tests), ``True`` forces the bar.
@@ -49,6 +52,7 @@ class Progress:
         self._done = 0
         self._successes = 0
         self._estimated = False
+        self._first: tuple[float, int] | None = None     # (time, releases) at the first result
         self._note = ""
         self._bar = tqdm(total=total, desc=desc, unit=" releases", unit_scale=True, file=file,
                          disable=not self._bar_on, dynamic_ncols=True, smoothing=0.1)
@@ -63,8 +67,16 @@ class Progress:
         elif self._lines_on:
             print(text, file=self._file, flush=True)
 
-    def _left(self, elapsed: float) -> float:
-        return elapsed / self._done * (self._total - self._done)
+    def _left(self, now: float) -> float:
+        """Seconds left at the rate since the first result (before it: since the start)."""
+        t1, d1 = self._first if self._first is not None else (self._start, 0)
+        if self._done <= d1 or now <= t1:
+            t1, d1 = self._start, 0
+        return (now - t1) / max(self._done - d1, 1) * (self._total - self._done)
+
+    def _settled(self, now: float) -> bool:
+        return self._first is not None and self._done > self._first[1] \
+            and now - self._first[0] >= ESTIMATE_WINDOW
 
     def update(self, releases: int, successes: int = 0) -> None:
         self._done += releases
@@ -75,18 +87,20 @@ class Progress:
         if self.silent or not self._done:
             return
         now = self._clock()
+        if self._first is None:
+            self._first = (now, self._done)
+            return
         elapsed = now - self._start
-        if not self._estimated and self._done < self._total:
+        if not self._estimated and self._done < self._total and self._settled(now):
             self._estimated = True
-            first = "the first " if self._done == releases else ""
-            self._say(f"{self._desc}: {first}{self._done:,} of {self._total:,} releases{self._note} "
-                      f"took {duration(elapsed)}; about {duration(self._left(elapsed))} left")
+            self._say(f"{self._desc}: {self._done:,} of {self._total:,} releases{self._note} "
+                      f"took {duration(elapsed)}; about {duration(self._left(now))} left")
         elif self._lines_on and now - self._last_line >= self._interval and self._done < self._total:
             self._last_line = now
             self._say(f"{self._desc}: {self._done:,}/{self._total:,} releases "
                       f"({self._done / self._total:.0%}), {self._done / max(elapsed, 1e-9):,.0f} "
                       f"releases/s, success {self._successes / self._done:.1%}, "
-                      f"about {duration(self._left(elapsed))} left")
+                      f"about {duration(self._left(now))} left")
 
     def set_total(self, total: int, note: str = "") -> None:
         """A new total (work planned in stages: each stage adds what it turned out to need);
@@ -95,6 +109,7 @@ class Progress:
         self._bar.total = total
         self._bar.refresh()
         self._estimated = False
+        self._first = None
         self._note = note
 
     def close(self) -> None:

@@ -20,6 +20,7 @@ from __future__ import annotations
 import time
 from collections.abc import Mapping
 from dataclasses import dataclass
+from itertools import zip_longest
 from pathlib import Path
 from typing import Any
 
@@ -128,7 +129,9 @@ def _rounds(store: SampleStore, refinements: dict[str, Refinement], *, run_id: s
                         limits=limits[size], config=labeller_config, parts=parts))
                     next_chunk[size] += 1
                     next_id[size] += count
-            todo = [t for size in tasks for t in tasks[size] if not store.chunk_complete(t)]
+            # Sizes take turns, as in label_run (a steady rate for the progress estimate).
+            todo = [t for turn in zip_longest(*tasks.values()) for t in turn
+                    if t is not None and not store.chunk_complete(t)]
             if todo:
                 if executor is None:
                     raise StoreError(f"run directory {store.run_dir} holds an unfinished adaptive run "
