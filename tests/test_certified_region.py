@@ -65,7 +65,8 @@ def test_draws_are_certified_seeded_and_succeed_when_simulated(region, setups):
     setup = setups["die_on_table"]
     exp = setup.experiment
     # draws are world poses; the labeller takes the experiment's own (target-frame) parameters
-    params = frame_of(setup.world, exp.target, exp.frame).from_world(poses[:20], setup.world.geometry("die", 0.01))
+    params = frame_of(setup.world, exp.target, exp.frame).from_world(
+        poses[:20], setup.world.geometry("die", 0.01))
     labels = label_states(LabelConfig(simulation=exp.source, end_atoms=("on(die,table)", "at_rest(die)")),
                           0.01, params).labels
     assert np.mean(labels == 1) >= 0.9
