@@ -2,8 +2,8 @@
 
     python bench/sample_efficiency.py [--experiments die_on_table,...] [--uniform 6000,20000]
         [--adaptive 1500,3000,6000,20000] [--test 20000] [--reference 60000]
-        [--validation 1000] [--workers 2] [--seed 0] [--no-held-out] [--cache DIR]
-        [--figure PATH] [--json]
+        [--validation 1000] [--workers 2] [--seed 0] [--test-seed 0] [--no-held-out]
+        [--cache DIR] [--figure PATH] [--json]
 
 Per experiment and strategy, for each budget (simulations per size), a run is
 labelled (``sbaes label``'s ``label_step``) and learnt (``learn_step``: the
@@ -29,6 +29,9 @@ It is then scored on data it has never seen:
   die's centre starts higher): **the oracle of the intersection**, the bar for its recall,
   counts the successes whose local probability reaches the threshold at every size (each
   size's reference queried at the same releasing state, inside every size's limits).
+
+``--test-seed K`` draws other test sets (and held-out sets) than the default 0, to check a
+result again on releases it has never been scored on.
 
 Every labelled run is cached under ``--cache`` (default ``bench/.cache/sample_efficiency``)
 and resumed, so a rerun only computes what is missing. ``--json`` prints only JSON.
@@ -85,10 +88,15 @@ def _label_chunk(job) -> np.ndarray:
     return label_states(config, extent, states).labels == 1
 
 
-def held_out_tests(setup, cache: Path, n: int, workers: int) -> dict[str, tuple[np.ndarray, np.ndarray]]:
+def _test_dir(cache: Path, name: str, test_seed: int) -> Path:
+    return cache / name / ("test" + (f"-seed{test_seed}" if test_seed else ""))
+
+
+def held_out_tests(setup, cache: Path, n: int, workers: int,
+                   test_seed: int = 0) -> dict[str, tuple[np.ndarray, np.ndarray]]:
     """Uniform test releases at the held-out sizes (labelled once, cached as .npz)."""
     name = setup.experiment.name
-    test_dir = cache / name / "test"
+    test_dir = _test_dir(cache, name, test_seed)
     limits = json.loads((test_dir / "limits.json").read_text())
     common = shared_limits(limits)
     world = setup.world
@@ -97,9 +105,10 @@ def held_out_tests(setup, cache: Path, n: int, workers: int) -> dict[str, tuple[
     config = label_config(setup, ensure_description(setup, test_dir))
     out = {}
     for k, extent in enumerate(extents):
-        path = cache / name / f"held-out-{size_key(extent)}-{n}.npz"
+        tag = f"-seed{test_seed}" if test_seed else ""
+        path = cache / name / f"held-out-{size_key(extent)}-{n}{tag}.npz"
         if not path.exists():
-            rng = np.random.default_rng(np.random.SeedSequence(HELD_OUT_SEED, spawn_key=(k,)))
+            rng = np.random.default_rng(np.random.SeedSequence(HELD_OUT_SEED + test_seed, spawn_key=(k,)))
             X = np.column_stack([rng.uniform(*common[p], n) for p in PARAMETERS])
             jobs = [(config, extent, i, X[i:i + CHUNK]) for i in range(0, n, CHUNK)]
             y = np.zeros(n, dtype=bool)
@@ -128,7 +137,8 @@ def _local_success(Xr, yr, lim: dict, neighbours: int, leave_one_out: bool):
     return dims, local
 
 
-def oracle(setup, cache: Path, test: int, reference: int, neighbours: int, workers: int) -> dict:
+def oracle(setup, cache: Path, test: int, reference: int, neighbours: int, workers: int,
+           test_seed: int = 0) -> dict:
     """Local success probability from the dense reference; the oracle recall per size.
 
     ``oracle``: the share of a size's test successes whose local probability at that size
@@ -136,10 +146,11 @@ def oracle(setup, cache: Path, test: int, reference: int, neighbours: int, worke
     those inside every size's limits whose local probability reaches the threshold at every
     size (each size's reference queried at the same releasing state)."""
     name = setup.experiment.name
-    _uniform(setup, cache / name / "test", test, TEST_SEED, workers)
+    test_dir = _test_dir(cache, name, test_seed)
+    _uniform(setup, test_dir, test, TEST_SEED + test_seed, workers)
     if reference:
         _uniform(setup, cache / name / "reference", reference, REFERENCE_SEED, workers)
-    ref_dir = cache / name / ("reference" if reference else "test")
+    ref_dir = cache / name / "reference" if reference else test_dir
     limits = json.loads((ref_dir / "limits.json").read_text())
     lims = {size: {p: tuple(limits[size][p]) for p in PARAMETERS} for size in SIZE_CATEGORIES}
     models = {}
@@ -148,7 +159,7 @@ def oracle(setup, cache: Path, test: int, reference: int, neighbours: int, worke
         models[size] = (*_local_success(Xr, yr, lims[size], neighbours, not reference), len(yr))
     out = {}
     for size in SIZE_CATEGORIES:
-        Xt, yt = _load(cache / name / "test", size)
+        Xt, yt = _load(test_dir, size)
         successes = Xt[yt]
         dims, local, n_ref = models[size]
         own, radius = local(successes, True)
@@ -190,7 +201,7 @@ def score(setup, run_dir: Path, test_dir: Path, validation: int, workers: int,
 
 
 def curve(setup, cache: Path, strategy: str, budgets: list[int], validation: int, workers: int,
-          held_out: dict | None = None, seed: int = 0) -> list[dict]:
+          held_out: dict | None = None, seed: int = 0, test_seed: int = 0) -> list[dict]:
     name = setup.experiment.name
     points = []
     for budget in budgets:
@@ -203,7 +214,7 @@ def curve(setup, cache: Path, strategy: str, budgets: list[int], validation: int
         point = {"budget": budget, "simulations": simulations,
                  "simulations_total": sum(simulations.values()),
                  "label_seconds": label_seconds, "label_cached": summary.nothing_to_do}
-        point.update(score(setup, run_dir, cache / name / "test", validation, workers, held_out))
+        point.update(score(setup, run_dir, _test_dir(cache, name, test_seed), validation, workers, held_out))
         points.append(point)
     return points
 
@@ -286,6 +297,8 @@ def main() -> int:
     ap.add_argument("--validation", type=int, default=1000, help="fresh releases per size inside a region")
     ap.add_argument("--workers", type=int, default=2)
     ap.add_argument("--seed", type=int, default=0, help="seed of the runs (the test sets keep theirs)")
+    ap.add_argument("--test-seed", type=int, default=0,
+                    help="which test sets (0: the recorded ones; others to check again on unseen releases)")
     ap.add_argument("--cache", type=Path, default=Path("bench/.cache/sample_efficiency"))
     ap.add_argument("--figure", default="docs/figures/sample_efficiency.png",
                     help="where to draw the curves ('' for no figure)")
@@ -297,12 +310,13 @@ def main() -> int:
     for name in [n for n in args.experiments.split(",") if n]:
         setup = load_setup(name)
         with contextlib.redirect_stdout(sink):
-            orc = oracle(setup, args.cache, args.test, args.reference, args.neighbours, args.workers)
-            held = held_out_tests(setup, args.cache, args.test, args.workers) if args.held_out else None
-            curves = {"uniform": curve(setup, args.cache, "uniform", args.uniform, args.validation, args.workers,
-                                       held, args.seed),
-                      "adaptive": curve(setup, args.cache, "adaptive", args.adaptive, args.validation,
-                                        args.workers, held, args.seed)}
+            orc = oracle(setup, args.cache, args.test, args.reference, args.neighbours, args.workers,
+                         args.test_seed)
+            held = (held_out_tests(setup, args.cache, args.test, args.workers, args.test_seed)
+                    if args.held_out else None)
+            curves = {strategy: curve(setup, args.cache, strategy, budgets, args.validation, args.workers,
+                                      held, args.seed, args.test_seed)
+                      for strategy, budgets in (("uniform", args.uniform), ("adaptive", args.adaptive))}
         results[name] = {"oracle": orc, "curves": curves,
                          "ratio_at_equal_recall": ratio(curves["uniform"], curves["adaptive"])}
         if not args.json:
@@ -322,6 +336,7 @@ def main() -> int:
     if args.figure:
         figure(results, Path(args.figure))
     meta = {"test_per_size": args.test, "held_out": args.held_out, "seed": args.seed,
+            "test_seed": args.test_seed,
             "reference_per_size": args.reference, "neighbours": args.neighbours,
             "validation_per_size": args.validation, "workers": args.workers, "threshold": THRESHOLD}
     if args.json:
