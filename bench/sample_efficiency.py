@@ -88,8 +88,13 @@ def _label_chunk(job) -> np.ndarray:
     return label_states(config, extent, states).labels == 1
 
 
+def _seed_tag(test_seed: int) -> str:
+    """The cache names' suffix of a test seed (none for the recorded sets, seed 0)."""
+    return f"-seed{test_seed}" if test_seed else ""
+
+
 def _test_dir(cache: Path, name: str, test_seed: int) -> Path:
-    return cache / name / ("test" + (f"-seed{test_seed}" if test_seed else ""))
+    return cache / name / f"test{_seed_tag(test_seed)}"
 
 
 def held_out_tests(setup, cache: Path, n: int, workers: int,
@@ -105,8 +110,7 @@ def held_out_tests(setup, cache: Path, n: int, workers: int,
     config = label_config(setup, ensure_description(setup, test_dir))
     out = {}
     for k, extent in enumerate(extents):
-        tag = f"-seed{test_seed}" if test_seed else ""
-        path = cache / name / f"held-out-{size_key(extent)}-{n}{tag}.npz"
+        path = cache / name / f"held-out-{size_key(extent)}-{n}{_seed_tag(test_seed)}.npz"
         if not path.exists():
             rng = np.random.default_rng(np.random.SeedSequence(HELD_OUT_SEED + test_seed, spawn_key=(k,)))
             X = np.column_stack([rng.uniform(*common[p], n) for p in PARAMETERS])

@@ -67,16 +67,16 @@ class Progress:
         elif self._lines_on:
             print(text, file=self._file, flush=True)
 
+    # Both are called only once the first result is in (``update`` records it and returns).
     def _left(self, now: float) -> float:
-        """Seconds left at the rate since the first result (before it: since the start)."""
-        t1, d1 = self._first if self._first is not None else (self._start, 0)
+        """Seconds left at the rate since the first result (since the start if none came after)."""
+        t1, d1 = self._first
         if self._done <= d1 or now <= t1:
             t1, d1 = self._start, 0
         return (now - t1) / max(self._done - d1, 1) * (self._total - self._done)
 
     def _settled(self, now: float) -> bool:
-        return self._first is not None and self._done > self._first[1] \
-            and now - self._first[0] >= ESTIMATE_WINDOW
+        return self._done > self._first[1] and now - self._first[0] >= ESTIMATE_WINDOW
 
     def update(self, releases: int, successes: int = 0) -> None:
         self._done += releases
