@@ -64,7 +64,15 @@ from sbaes.sampling.store import SampleStore
 
 THRESHOLD = 0.9
 TEST_SEED, REFERENCE_SEED, HELD_OUT_SEED = 1_000_001, 1_000_002, 1_000_003
+# --test-seed K moves the test and held-out seeds by K strides: a stride of 1 would make
+# test set 1 the reference's own stream (TEST_SEED + 1 == REFERENCE_SEED), its first releases.
+TEST_SEED_STRIDE = 10
 CHUNK = 1000
+
+
+def _test_seeds(test_seed: int) -> tuple[int, int]:
+    """The seeds of the test sets and of the held-out sets of ``--test-seed``."""
+    return TEST_SEED + TEST_SEED_STRIDE * test_seed, HELD_OUT_SEED + TEST_SEED_STRIDE * test_seed
 
 
 def _ints(text: str) -> list[int]:
@@ -112,7 +120,7 @@ def held_out_tests(setup, cache: Path, n: int, workers: int,
     for k, extent in enumerate(extents):
         path = cache / name / f"held-out-{size_key(extent)}-{n}{_seed_tag(test_seed)}.npz"
         if not path.exists():
-            rng = np.random.default_rng(np.random.SeedSequence(HELD_OUT_SEED + test_seed, spawn_key=(k,)))
+            rng = np.random.default_rng(np.random.SeedSequence(_test_seeds(test_seed)[1], spawn_key=(k,)))
             X = np.column_stack([rng.uniform(*common[p], n) for p in PARAMETERS])
             jobs = [(config, extent, i, X[i:i + CHUNK]) for i in range(0, n, CHUNK)]
             y = np.zeros(n, dtype=bool)
@@ -151,7 +159,7 @@ def oracle(setup, cache: Path, test: int, reference: int, neighbours: int, worke
     size (each size's reference queried at the same releasing state)."""
     name = setup.experiment.name
     test_dir = _test_dir(cache, name, test_seed)
-    _uniform(setup, test_dir, test, TEST_SEED + test_seed, workers)
+    _uniform(setup, test_dir, test, _test_seeds(test_seed)[0], workers)
     if reference:
         _uniform(setup, cache / name / "reference", reference, REFERENCE_SEED, workers)
     ref_dir = cache / name / "reference" if reference else test_dir
@@ -308,6 +316,8 @@ def main() -> int:
                     help="where to draw the curves ('' for no figure)")
     ap.add_argument("--json", action="store_true")
     args = ap.parse_args()
+    if args.test_seed < 0:
+        ap.error(f"--test-seed: {args.test_seed} is negative (0 is the recorded test sets)")
 
     results = {}
     sink = sys.stderr if args.json else sys.stdout
