@@ -37,7 +37,7 @@ import numpy as np
 from sbaes.io.experiments import load_setup
 from sbaes.model.constants import PARAMETERS, RANGE
 from sbaes.sampling.store import SampleStore
-from sbaes.stages import LearnOptions, label_step, learn_step
+from sbaes.stages import LearnOptions, Run, label_step, learn_step
 
 TEST_SEED = 1_000_001
 QUARTERS = 4
@@ -45,7 +45,7 @@ QUARTERS = 4
 
 def _test_set(setup, cache: Path, n: int, workers: int) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     run = cache / "test"
-    label_step(setup, run, samples=n, seed=TEST_SEED, workers=workers, progress=False,
+    label_step(Run(setup, run), samples=n, seed=TEST_SEED, workers=workers, progress=False,
                size_mode="continuous")
     table = SampleStore(run).read(RANGE)
     X = np.column_stack([table.column(p).to_numpy() for p in PARAMETERS])
@@ -88,12 +88,14 @@ def throughput(setup, n: int) -> dict:
     giving every release its own body."""
     from sbaes.sampling.sampler import chunk_rng, sample_uniform
     from sbaes.sim.engine import BatchEngine
+    import tempfile
+
+    from sbaes.stages import Run
     from sbaes.stages.label import sample_limits
-    from sbaes.logic.limits import derive_limits
-    from sbaes.stages.describe import describe
 
     exp = setup.experiment
-    limits = sample_limits(derive_limits(setup, describe(setup).end), "continuous")[RANGE]
+    with tempfile.TemporaryDirectory() as tmp:
+        limits = sample_limits(Run(setup, tmp).limits, "continuous")[RANGE]
     states = sample_uniform(limits, n, chunk_rng(TEST_SEED, 3, 0))
     rng = np.random.default_rng(TEST_SEED)
     cases = {"small": None, "middle": None, "large": None,
@@ -141,10 +143,10 @@ def main() -> int:
         for mode, n in (("categories", args.categories), ("continuous", args.continuous)):
             run = cache / f"{mode}-{args.strategy}-{n}"
             t0 = time.perf_counter()
-            label_step(setup, run, samples=n, seed=0, workers=args.workers, progress=False,
+            label_step(Run(setup, run), samples=n, seed=0, workers=args.workers, progress=False,
                        strategy=args.strategy, size_mode=mode)
             t1 = time.perf_counter()
-            result = learn_step(setup, run, LearnOptions(validation_samples=args.validation,
+            result = learn_step(Run(setup, run), LearnOptions(validation_samples=args.validation,
                                                          workers=args.workers, seed=0))
             t2 = time.perf_counter()
             total = sum(SampleStore(run).counts().values())

@@ -52,14 +52,14 @@ from pathlib import Path
 
 import numpy as np
 
-from sbaes.diagnosis.core import diagnose, estimate, expected_end, label_config
+from sbaes.diagnosis.core import diagnose, estimate, label_config
 from sbaes.diagnosis.repair import ALONG, ExportedRegions, repair_nearest
 from sbaes.errors import InputError
 from sbaes.io.experiments import load_setup
 from sbaes.model.constants import PARAMETERS, SIZES
 from sbaes.model.experiment import Release
-from sbaes.model.frame import frame_of
 from sbaes.sampling.worker import label_states
+from sbaes.stages import Run
 
 # kind: what goes wrong, the parameters moved, which side of the start they go
 # (+1: up only, 0: either), the region held against and the object's size.
@@ -167,10 +167,10 @@ def _depth(d) -> str:
 
 
 def run_job(job: Job) -> list[dict]:
-    setup = load_setup(job.experiment)
-    run_dir = Path(job.run_dir)
-    file = ExportedRegions.load(setup, run_dir)
-    config = label_config(setup, expected_end(setup, run_dir))
+    run = Run(load_setup(job.experiment), job.run_dir, writable=False)
+    setup, run_dir = run.setup, run.dir
+    file = ExportedRegions.load(run)
+    config = label_config(run)
     rng = np.random.default_rng(np.random.SeedSequence(job.seed, spawn_key=(CASE_STREAM, job.index)))
     threshold = file.threshold
     exp = setup.experiment
@@ -179,7 +179,7 @@ def run_job(job: Job) -> list[dict]:
     if file.regions[region_name].is_empty():
         raise InputError(f"{run_dir / 'safe_region.json'}: region {region_name} is empty; "
                          f"pass --region {job.experiment}=small|middle|large")
-    frame = frame_of(setup.world, exp.target, exp.frame)
+    frame = run.frame
     geometry = setup.world.geometry(exp.object, size)
     records = []
     cases = _cases(setup, file.regions[region_name], rng, job.count, config, size)
@@ -187,7 +187,7 @@ def run_job(job: Job) -> list[dict]:
         # diagnose takes what a robot reports: the world pose (the region speaks the frame's)
         release = Release(*frame.to_world(np.array([params.as_tuple()]), geometry)[0])
         t0, c0 = time.perf_counter(), time.process_time()
-        d = diagnose(setup, release, size, run_dir, region_name=region_name, seed=job.seed + k)
+        d = diagnose(run, release, size, region_name=region_name, seed=job.seed + k)
         seconds, cpu = time.perf_counter() - t0, time.process_time() - c0
         named = d.region.violations[0].parameter if d.region and d.region.violations else None
         depth, cause_ok, margin_ok = None, False, False

@@ -40,10 +40,9 @@ from sbaes.model.constants import SIZES
 from sbaes.sampling.labelling import run_config
 from sbaes.sampling.store import SampleStore, config_hash
 from sbaes.sim.engine import EngineSettings
-from sbaes.stages.describe import ensure_description
 from sbaes.stages.label import label_config_hash
-from sbaes.stages.limits import limits_step, postcondition
 from sbaes.stages.report import size_label
+from sbaes.stages import Run
 
 FORMAT = "sbaes.experiment_record/1"
 RESULTS = PROJECT_ROOT / "docs" / "results"
@@ -77,13 +76,10 @@ def store_hash_today(experiment: str, seed: int, chunk_size: int) -> str:
     """The configuration hash a store of ``experiment`` labelled today would have."""
     setup = load_setup(experiment)
     with tempfile.TemporaryDirectory() as tmp:
-        run_dir = Path(tmp)
-        description = ensure_description(setup, run_dir)
-        limits = limits_step(setup, run_dir)
-        post = postcondition(setup, description)
-    return config_hash(run_config(run_id=experiment, experiment=experiment, limits_by_size=limits,
-                                  seed=seed, chunk_size=chunk_size,
-                                  config_for_hash=label_config_hash(setup, post, EngineSettings())))
+        run = Run(setup, tmp)
+        return config_hash(run_config(run_id=experiment, experiment=experiment,
+                                      limits_by_size=run.limits, seed=seed, chunk_size=chunk_size,
+                                      config_for_hash=label_config_hash(run, EngineSettings())))
 
 
 def record(run_dir: Path, *, command: str, commit: str) -> dict[str, Any]:

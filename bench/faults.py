@@ -57,10 +57,10 @@ def log(message: str) -> None:
 def child(run_dir: str, samples: int, chunk: int, workers: int, seed: int) -> int:
     from sbaes.errors import SbaesError
     from sbaes.io.experiments import load_setup
-    from sbaes.stages import label_step
+    from sbaes.stages import Run, label_step
 
     try:
-        label_step(load_setup(EXPERIMENT), Path(run_dir), samples=samples, seed=seed,
+        label_step(Run(load_setup(EXPERIMENT), Path(run_dir)), samples=samples, seed=seed,
                    workers=workers, chunk_size=chunk, progress=False)
     except SbaesError as exc:
         print(f"sbaes: error: {exc}", file=sys.stderr)

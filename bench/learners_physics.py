@@ -31,7 +31,7 @@ from sbaes.learn import (
 from sbaes.model.constants import PARAMETERS
 from sbaes.sampling.store import SampleStore
 from sbaes.sampling.worker import LabelConfig, label_states
-from sbaes.stages import ensure_description
+from sbaes.stages import Run
 
 THRESHOLD = 0.9
 
@@ -53,7 +53,7 @@ def main() -> int:
     ap.add_argument("--json", action="store_true")
     args = ap.parse_args()
     setup = load_setup(args.experiment)
-    description = ensure_description(setup, args.run_dir)
+    description = Run(setup, args.run_dir).description
     limits = {k: tuple(v) for k, v in
               json.loads((args.run_dir / "limits.json").read_text())[args.size].items()}
     Xs, ys = _load(SampleStore(args.run_dir), args.size)

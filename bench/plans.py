@@ -53,9 +53,9 @@ from sbaes.planning.certified import CertifiedRegion
 from sbaes.planning.household import Household, household
 from sbaes.planning.pddl import FLUENTS, named_poses
 from sbaes.sampling.worker import LabelConfig, label_states
-from sbaes.stages.describe import ensure_description
 from sbaes.stages.export import load_release
 from sbaes.units import from_fact, to_fact
+from sbaes.stages import Run
 
 EXPERIMENTS = {"die": "die_on_table", "pencil": "pencil_into_box"}
 EXECUTION_STREAM = 9_100_000        # perturbations of the executions: their own spawn keys
@@ -181,7 +181,7 @@ def execute(name: str, states: np.ndarray, key: tuple[int, ...], seed: int) -> n
         raise InputError("the domain defines no 'uncertainty' section to execute under",
                          path=setup.world.source)
     with tempfile.TemporaryDirectory() as tmp:
-        end = required_end_atoms(exp, ensure_description(setup, Path(tmp)).end)
+        end = required_end_atoms(exp, Run(setup, Path(tmp)).description.end)
     config = LabelConfig(simulation=str(Path(exp.source).resolve()), end_atoms=end, uncertainty=model)
     perturbation = draw(model, Nominal.of(setup.world, exp.object, exp.target), seed, key,
                         np.arange(len(states)))
@@ -208,7 +208,7 @@ def main() -> int:
 
     runs = {"die": Path(args.die), "pencil": Path(args.pencil)}
     try:
-        releases = [load_release(load_setup(EXPERIMENTS[k]), runs[k]) for k in ("die", "pencil")]
+        releases = [load_release(Run(load_setup(EXPERIMENTS[k]), runs[k])) for k in ("die", "pencil")]
         regions = {k: CertifiedRegion.load(runs[k] / "safe_region.json") for k in runs}
     except InputError as exc:
         print(f"error: {exc}\n(make the regions with: python bench/uncertainty_cost.py "

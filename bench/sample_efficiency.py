@@ -51,7 +51,6 @@ from scipy.spatial import cKDTree
 from sbaes.io.experiments import load_setup
 from sbaes.sampling.executors import make_executor
 from sbaes.sampling.worker import label_states
-from sbaes.stages.describe import ensure_description
 from sbaes.stages.label import label_config, shared_limits
 from sbaes.stages.validate import held_out_extents, size_key
 from sbaes.learn.validation import wilson
@@ -59,7 +58,7 @@ from sbaes.learn.weights import weight_indexes
 from sbaes.model.experiment import PARAMETERS
 from sbaes.model.constants import SIZES as SIZE_CATEGORIES
 from sbaes.model.region import Region
-from sbaes.stages import LearnOptions, label_step, learn_step
+from sbaes.stages import LearnOptions, Run, label_step, learn_step
 from sbaes.sampling.store import SampleStore
 
 THRESHOLD = 0.9
@@ -87,7 +86,7 @@ def _load(run_dir: Path, size: str) -> tuple[np.ndarray, np.ndarray]:
 
 def _uniform(setup, run_dir: Path, n: int, seed: int, workers: int) -> float:
     start = time.perf_counter()
-    label_step(setup, run_dir, samples=n, seed=seed, workers=workers, progress=False)
+    label_step(Run(setup, run_dir), samples=n, seed=seed, workers=workers, progress=False)
     return time.perf_counter() - start
 
 
@@ -115,7 +114,7 @@ def held_out_tests(setup, cache: Path, n: int, workers: int,
     world = setup.world
     extents = held_out_extents(*(world.geometry(setup.experiment.object, s).largest_extent
                                  for s in SIZE_CATEGORIES))
-    config = label_config(setup, ensure_description(setup, test_dir))
+    config = label_config(Run(setup, test_dir))
     out = {}
     for k, extent in enumerate(extents):
         path = cache / name / f"held-out-{size_key(extent)}-{n}{_seed_tag(test_seed)}.npz"
@@ -192,7 +191,7 @@ def score(setup, run_dir: Path, test_dir: Path, validation: int, workers: int,
           held_out: dict | None = None) -> dict:
     """Learn a labelled run (with validation) and score it on the test sets."""
     start = time.perf_counter()
-    result = learn_step(setup, run_dir, LearnOptions(threshold=THRESHOLD, validation_samples=validation,
+    result = learn_step(Run(setup, run_dir), LearnOptions(threshold=THRESHOLD, validation_samples=validation,
                                                      workers=workers, seed=77))
     learn_seconds = time.perf_counter() - start
     region = result.document.all
@@ -219,7 +218,7 @@ def curve(setup, cache: Path, strategy: str, budgets: list[int], validation: int
     for budget in budgets:
         run_dir = cache / name / (f"{strategy}-{budget}" + (f"-seed{seed}" if seed else ""))
         start = time.perf_counter()
-        summary = label_step(setup, run_dir, samples=budget, seed=seed, workers=workers, progress=False,
+        summary = label_step(Run(setup, run_dir), samples=budget, seed=seed, workers=workers, progress=False,
                              strategy=strategy)
         label_seconds = time.perf_counter() - start
         simulations = {s: t.rows for s, t in summary.sizes.items()}

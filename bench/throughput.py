@@ -33,7 +33,7 @@ from sbaes.sampling.worker import LabelConfig, label_states
 from sbaes.sim.engine import EngineSettings
 from sbaes.sim.physics import quaternion
 from sbaes.sim.scene import build_scene
-from sbaes.stages import ensure_description, label_step
+from sbaes.stages import Run, label_step
 
 SIZES = ("small", "middle", "large")
 EXPERIMENT = "die_on_table"
@@ -67,7 +67,7 @@ def engine_rates(setup, releases, workers, out: Path) -> dict[str, float]:
     for size in SIZES:
         run_dir = out / size
         start = time.perf_counter()
-        label_step(setup, run_dir, samples=releases, seed=11, workers=workers, progress=False,
+        label_step(Run(setup, run_dir), samples=releases, seed=11, workers=workers, progress=False,
                    sizes=(size,))
         rates[size] = releases / (time.perf_counter() - start)
     return rates
@@ -107,9 +107,8 @@ def main() -> int:
     setup = load_setup(EXPERIMENT)
     with tempfile.TemporaryDirectory() as tmp:
         tmp = Path(tmp)
-        description = ensure_description(setup, tmp / "ref")
-        from sbaes.stages import limits_step
-        limits = limits_step(setup, tmp / "ref")
+        description = Run(setup, tmp / "ref").description
+        limits = Run(setup, tmp / "ref").limits
         config = _Config(str(Path(setup.experiment.source).resolve()), description.end, tmp / "ref")
         rss_before = resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024
         engine = engine_rates(setup, args.releases, args.workers, tmp)

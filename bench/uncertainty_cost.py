@@ -31,10 +31,10 @@ from sbaes.model.constants import PARAMETERS, SIZES
 from sbaes.sampling.executors import make_executor
 from sbaes.sampling.store import SampleStore
 from sbaes.sampling.worker import LabelConfig
-from sbaes.stages.describe import ensure_description
 from sbaes.stages.label import label_step
 from sbaes.stages.learn import LearnOptions, learn_step
 from sbaes.stages.validate import held_out_extents, validate
+from sbaes.stages import Run
 
 EXPERIMENTS = ("die_on_table", "die_on_inclined_table", "pencil_into_box")
 
@@ -80,10 +80,10 @@ def measure(name: str, args) -> dict:
             continue
         run_dir = Path(args.out) / name / kind
         t0 = time.perf_counter()
-        label_step(setup, run_dir, samples=args.samples, seed=args.seed, workers=args.workers,
+        label_step(Run(setup, run_dir), samples=args.samples, seed=args.seed, workers=args.workers,
                    progress=False)
         t1 = time.perf_counter()
-        learn_step(setup, run_dir, options)
+        learn_step(Run(setup, run_dir), options)
         dirs[kind], files[kind] = run_dir, load_safe_region(run_dir / "safe_region.json")
         out[kind] = {"label_seconds": round(t1 - t0, 1),
                      "learn_and_validate_seconds": round(time.perf_counter() - t1, 1)}
@@ -102,7 +102,7 @@ def measure(name: str, args) -> dict:
         return out
 
     exp, world = nominal.experiment, nominal.world
-    description = ensure_description(nominal, dirs["nominal"])
+    description = Run(nominal, dirs["nominal"]).description
     config = LabelConfig(simulation=str(Path(exp.source).resolve()),
                          end_atoms=required_end_atoms(exp, description.end), uncertainty=model)
     geometries = world.sizes(exp.object)

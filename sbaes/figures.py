@@ -25,12 +25,11 @@ from matplotlib.patches import Patch, Rectangle  # noqa: E402
 from matplotlib.ticker import MaxNLocator  # noqa: E402
 
 from sbaes.errors import InputError  # noqa: E402
-from sbaes.io.safe_region import SafeRegionDocument, load_safe_region  # noqa: E402
-from sbaes.model.frame import frame_of  # noqa: E402
+from sbaes.io.safe_region import SafeRegionDocument  # noqa: E402
 from sbaes.model.constants import PARAMETERS, REGION_NAMES, SIZES  # noqa: E402
 from sbaes.model.region import Region  # noqa: E402
-from sbaes.model.setup import Setup  # noqa: E402
 from sbaes.sampling.store import SampleStore  # noqa: E402
+from sbaes.stages.run import Run  # noqa: E402
 
 REGION_COLOUR = "#d62728"           # the paper's red safe areas
 POSITIVE = "#4a90d9"
@@ -133,29 +132,29 @@ def _pooled(samples: Mapping[str, dict | None], n: int) -> dict[str, np.ndarray]
     return {c: a[::step] for c, a in pooled.items()}
 
 
-def _target_outline(ax, setup: Setup, h: str, v: str) -> list[tuple[float, float, float, float]]:
+def _target_outline(ax, run: Run, h: str, v: str) -> list[tuple[float, float, float, float]]:
     """Draw the scene's surfaces and containers projected onto (h, v); their (h, v) bounds."""
     if h in ANGLES or v in ANGLES:
         return []
     drawn = []
-    target = setup.experiment.target
+    target = run.experiment.target
 
     def draw(hs, vs, is_target=False):
         ax.plot(hs, vs, color=OUTLINE if is_target else SCENE_OUTLINE, lw=1.4 if is_target else 1.0,
                 zorder=3 if is_target else 2)
         drawn.append((min(hs), max(hs), min(vs), max(vs)))
 
-    world = setup.world
+    world = run.world
     j = ("x", "y", "z").index
     # Outlines are world geometry; a target-frame region is drawn relative to the origin.
-    origin = np.asarray(_origin(setup))
+    origin = np.asarray(run.frame.origin)
     shift = {"x": origin[0], "y": origin[1], "z": origin[2]}
     plain_draw = draw
 
     def draw(hs, vs, is_target=False):  # noqa: F811  (the same, in the region's frame)
         plain_draw([a - shift[h] for a in hs], [b - shift[v] for b in vs], is_target)
 
-    for name in setup.experiment.scene:
+    for name in run.experiment.scene:
         if name in world.surfaces:
             s = world.surfaces[name]
             sx, sy = s.size[0] / 2, s.size[1] / 2
@@ -171,10 +170,10 @@ def _target_outline(ax, setup: Setup, h: str, v: str) -> list[tuple[float, float
                 continue
             corners = np.array([[x0, y0, z1], [x1, y0, z1], [x1, y1, z1], [x0, y1, z1], [x0, y0, z1]])
         draw(list(corners[:, j(h)]), list(corners[:, j(v)]), name == target)
-    for item in setup.experiment.clutter:
+    for item in run.experiment.clutter:
         # Other objects on the surface: their footprint (a cylinder's circle) or side view.
         from sbaes.sim.clutter import clutter_pose
-        (cx, cy, cz), _ = clutter_pose(world, setup.experiment.scene, setup.experiment.clutter, item)
+        (cx, cy, cz), _ = clutter_pose(world, run.experiment.scene, run.experiment.clutter, item)
         g = world.objects[item.object].geometry
         centre = {"x": cx, "y": cy, "z": cz}
         if "z" in (h, v):
@@ -199,12 +198,7 @@ def _unit(d: str) -> str:
     return "rad" if d in ANGLES else "m"
 
 
-def _origin(setup: Setup) -> tuple[float, float, float]:
-    exp = setup.experiment
-    return frame_of(setup.world, exp.target, exp.frame).origin
-
-
-def _panel(ax, setup: Setup, region: Region, h: str, v: str, fixed: Mapping[str, float],
+def _panel(ax, run: Run, region: Region, h: str, v: str, fixed: Mapping[str, float],
            samples: dict[str, np.ndarray] | None, title: str,
            outlines: Mapping[str, Region] | None = None) -> None:
     lims = (region.limits[h], region.limits[v])
@@ -229,7 +223,7 @@ def _panel(ax, setup: Setup, region: Region, h: str, v: str, fixed: Mapping[str,
                        linestyles=[style], linewidths=1.3)
     # The view is the limits, widened to an outline just beyond them (a table top just below
     # the lowest release) but not to a body far outside (the table around a 5 cm holder).
-    bounds = _target_outline(ax, setup, h, v)
+    bounds = _target_outline(ax, run, h, v)
     view = []
     for (lo, hi), k in ((lims[0], 0), (lims[1], 2)):
         near = NEAR * (hi - lo)
@@ -241,7 +235,7 @@ def _panel(ax, setup: Setup, region: Region, h: str, v: str, fixed: Mapping[str,
     ax.set_ylim(*view[1])
     if {h, v} <= {"x", "y"}:
         ax.set_aspect("equal")
-    clearance = setup.experiment.frame == "target"
+    clearance = run.experiment.frame == "target"
     name = {d: ("z, clearance" if d == "z" and clearance else d) for d in (h, v)}
     ax.set_xlabel(f"{name[h]} ({_unit(h)})")
     ax.set_ylabel(f"{name[v]} ({_unit(v)})")
@@ -259,14 +253,14 @@ def _panel(ax, setup: Setup, region: Region, h: str, v: str, fixed: Mapping[str,
                  fontsize=9)
 
 
-def _legend(fig, setup: Setup, with_sizes: bool) -> None:
-    others = [n for n in setup.experiment.scene if n != setup.experiment.target]
-    if setup.experiment.clutter:
+def _legend(fig, run: Run, with_sizes: bool) -> None:
+    others = [n for n in run.experiment.scene if n != run.experiment.target]
+    if run.experiment.clutter:
         others.append("clutter")
     handles = [Patch(facecolor=REGION_COLOUR, alpha=0.6, label="safe region"),
                Line2D([], [], ls="", marker="o", ms=4, color=POSITIVE, label="training: success"),
                Line2D([], [], ls="", marker="o", ms=4, color=NEGATIVE, label="training: failure"),
-               Line2D([], [], color=OUTLINE, lw=1.4, label=f"target: {setup.experiment.target}")]
+               Line2D([], [], color=OUTLINE, lw=1.4, label=f"target: {run.experiment.target}")]
     if others:
         handles.append(Line2D([], [], color=SCENE_OUTLINE, label=", ".join(others)))
     if with_sizes:
@@ -287,12 +281,12 @@ def _fmt_cut(fixed: Mapping[str, float]) -> str:
     return ", ".join(f"{d} = {number(x)} {_unit(d)}" for d, x in fixed.items())
 
 
-def _size_name(setup: Setup, name: str) -> str:
-    extent = setup.world.geometry(setup.experiment.object, name).largest_extent
-    return f"{name} {setup.experiment.object} ({extent * 1000:.3g} mm)"
+def _size_name(run: Run, name: str) -> str:
+    extent = run.world.geometry(run.experiment.object, name).largest_extent
+    return f"{name} {run.experiment.object} ({extent * 1000:.3g} mm)"
 
 
-def region_figure(setup: Setup, file: SafeRegionDocument, samples: Mapping[str, dict | None],
+def region_figure(run: Run, file: SafeRegionDocument, samples: Mapping[str, dict | None],
                   path: Path, fixed: Mapping[str, float] | None = None,
                   points: int = 20000) -> Path:
     """Four panels: small, middle, large and their intersection."""
@@ -302,21 +296,21 @@ def region_figure(setup: Setup, file: SafeRegionDocument, samples: Mapping[str, 
     for ax, name in zip(axes.ravel(), REGION_NAMES):
         outlines = {s: file.regions[s] for s in SIZES} if name == "all" else None
         data = _pooled(samples, points) if name == "all" else samples.get(name)
-        title = "intersection of all sizes" if name == "all" else _size_name(setup, name)
-        _panel(ax, setup, file.regions[name], h, v, fixed, data, title, outlines)
+        title = "intersection of all sizes" if name == "all" else _size_name(run, name)
+        _panel(ax, run, file.regions[name], h, v, fixed, data, title, outlines)
     sup = (f"Safe region of {file.operator}({file.object}, {file.target}), "
            f"threshold {file.threshold}")
     if fixed:
         sup += f"\nslice at {_fmt_cut(fixed)} (training samples within ±{SLAB * 100:.0f} % of its span)"
     fig.suptitle(sup, fontsize=11)
-    _legend(fig, setup, with_sizes=True)
+    _legend(fig, run, with_sizes=True)
     fig.tight_layout(rect=(0, 0.03, 1, 0.97))
     fig.savefig(path, dpi=110, bbox_inches="tight")
     plt.close(fig)
     return path
 
 
-def slices_figure(setup: Setup, file: SafeRegionDocument, samples: Mapping[str, dict | None],
+def slices_figure(run: Run, file: SafeRegionDocument, samples: Mapping[str, dict | None],
                   path: Path, points: int = 20000) -> Path:
     """For regions over three or more dims: three cuts along the first further dim."""
     (h, v), cut = plot_axes(file)
@@ -329,9 +323,9 @@ def slices_figure(setup: Setup, file: SafeRegionDocument, samples: Mapping[str, 
         fixed = {**base, first: value}
         for ax, name in zip(row, REGION_NAMES):
             data = _pooled(samples, points) if name == "all" else samples.get(name)
-            _panel(ax, setup, file.regions[name], h, v, fixed, data, f"{name}: {_fmt_cut(fixed)}")
+            _panel(ax, run, file.regions[name], h, v, fixed, data, f"{name}: {_fmt_cut(fixed)}")
     fig.suptitle(f"Safe regions of {file.experiment} cut along {first}", fontsize=12)
-    _legend(fig, setup, with_sizes=False)
+    _legend(fig, run, with_sizes=False)
     fig.tight_layout(rect=(0, 0.03, 1, 0.97))
     fig.savefig(path, dpi=90, bbox_inches="tight")
     plt.close(fig)
@@ -346,22 +340,22 @@ def footprint(region: Region) -> list[tuple[tuple[float, float], tuple[float, fl
             for box in region.boxes]
 
 
-def scene_figure(setup: Setup, file: SafeRegionDocument, path: Path) -> Path:
+def scene_figure(run: Run, file: SafeRegionDocument, path: Path) -> Path:
     """The rendered scene from a corner and from above, the intersection painted in red."""
     from sbaes.sim.render import default_cameras, render
 
-    ox, oy, _ = _origin(setup)
+    ox, oy, _ = run.frame.origin
     rects = [((a + ox, b + ox), (c + oy, d + oy)) for (a, b), (c, d) in footprint(file.all)]
-    cameras = default_cameras(setup)
+    cameras = default_cameras(run.setup)
     fig, axes = plt.subplots(1, 2, figsize=(13, 6.2), gridspec_kw={"width_ratios": [4, 3]})
-    axes[0].imshow(render(setup, rects, cameras["perspective"]))
+    axes[0].imshow(render(run.setup, rects, cameras["perspective"]))
     axes[0].set_axis_off()
-    axes[0].set_title(f"from a corner (the {setup.experiment.object} at the example's release)",
+    axes[0].set_title(f"from a corner (the {run.experiment.object} at the example's release)",
                       fontsize=10)
     top = cameras["top"]
     half = math.dist(top.eye, top.target) * math.tan(math.radians(top.fov) / 2)
     cx, cy = top.target[0], top.target[1]
-    axes[1].imshow(render(setup, rects, top), extent=(cx - half, cx + half, cy - half, cy + half))
+    axes[1].imshow(render(run.setup, rects, top), extent=(cx - half, cx + half, cy - half, cy + half))
     axes[1].set_xlabel("x (m)")
     axes[1].set_ylabel("y (m)")
     axes[1].set_title("from above", fontsize=10)
@@ -377,22 +371,23 @@ def scene_figure(setup: Setup, file: SafeRegionDocument, path: Path) -> Path:
     return path
 
 
-def plot_run(setup: Setup, run_dir: Path, out_dir: Path | None = None, *, points: int = 20000,
+def plot_run(run: Run, out_dir: Path | None = None, *, points: int = 20000,
              seed: int = 0) -> list[Path]:
-    """Write the run's figures (PNG) to ``out_dir`` (default ``run_dir/figures``)."""
+    """Write the run's figures (PNG) to ``out_dir`` (default ``RUN/figures``)."""
+    run_dir = run.dir
     path = run_dir / "safe_region.json"
     if not path.exists():
-        raise InputError(f"no learned safe region to plot; run 'sbaes run {setup.experiment.name} "
+        raise InputError(f"no learned safe region to plot; run 'sbaes run {run.experiment.name} "
                          f"--samples 60000' first", path=run_dir)
-    file = load_safe_region(path)
+    file = run.region()
     out_dir = run_dir / "figures" if out_dir is None else out_dir
     out_dir.mkdir(parents=True, exist_ok=True)
     (h, v), cut = plot_axes(file)
     rng = np.random.default_rng(seed)
     samples = {s: load_samples(run_dir, s, (h, v, *cut), points, rng) for s in SIZES}
-    written = [region_figure(setup, file, samples, out_dir / "safe_region.png", points=points)]
+    written = [region_figure(run, file, samples, out_dir / "safe_region.png", points=points)]
     if cut:
-        written.append(slices_figure(setup, file, samples, out_dir / "safe_region_slices.png",
+        written.append(slices_figure(run, file, samples, out_dir / "safe_region_slices.png",
                                      points=points))
-    written.append(scene_figure(setup, file, out_dir / "scene.png"))
+    written.append(scene_figure(run, file, out_dir / "scene.png"))
     return written

@@ -8,16 +8,16 @@ import pytest
 
 from sbaes.io.safe_region import load_safe_region
 from sbaes.learn.adaptive import AdaptiveOptions
-from sbaes.stages import LearnOptions, label_step, learn_step
+from sbaes.stages import LearnOptions, Run, label_step, learn_step
 
 
 @pytest.mark.slow
 def test_adaptive_region_excludes_the_table_edge(setups, tmp_path):
     setup = setups["die_on_table"]
-    summary = label_step(setup, tmp_path, samples=1500, seed=2, workers=2, strategy="adaptive",
+    summary = label_step(Run(setup, tmp_path), samples=1500, seed=2, workers=2, strategy="adaptive",
                          adaptive=AdaptiveOptions())
     assert all(t.rows <= 1500 for t in summary.sizes.values())
-    result = learn_step(setup, tmp_path, LearnOptions(validation_samples=300, workers=2))
+    result = learn_step(Run(setup, tmp_path), LearnOptions(validation_samples=300, workers=2))
     doc = json.loads((tmp_path / "safe_region.json").read_text())
     assert doc["strategy"] == "adaptive" and set(doc["adaptive"]) == {"small", "middle", "large"}
     region = load_safe_region(tmp_path / "safe_region.json")

@@ -14,13 +14,15 @@ from sbaes.sampling.worker import LabelConfig, label_states
 from sbaes.sim.engine import EngineSettings
 from sbaes.sim.scene_spec import scene_block
 from support.export import die_document, write_run
+from support.frames import experiment_frame
 
 CENTRE = {"x": 0.0, "y": 0.0, "z": 0.76, "roll": 0.0, "pitch": 0.0, "yaw": 0.0}
 
 
 def _document(setup):
     doc = die_document()
-    doc["scene"] = scene_block(setup, {"required": ["on(die,table)"], "forbidden": []},
+    doc["scene"] = scene_block(setup, experiment_frame(setup),
+                               {"required": ["on(die,table)"], "forbidden": []},
                                EngineSettings(), {})
     by_size = {s: {"n": 500, "success_rate": r, "wilson95": [lo, 1.0], "passed": True}
                for s, r, lo in (("small", 0.97, 0.95), ("middle", 0.99, 0.975),
@@ -119,7 +121,8 @@ def test_a_target_frame_document_is_asked_in_world_poses(setups, tmp_path):
     exp = setup.experiment
     assert exp.frame == "target"
     doc = pencil_document()
-    doc["scene"] = scene_block(setup, {"required": ["inside(pencil,box)"], "forbidden": []},
+    doc["scene"] = scene_block(setup, experiment_frame(setup),
+                               {"required": ["inside(pencil,box)"], "forbidden": []},
                                EngineSettings(), {})
     region = CertifiedRegion.load(write_run(tmp_path / "p", doc) / "safe_region.json")
     frame = frame_of(setup.world, exp.target, exp.frame)

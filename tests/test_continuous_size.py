@@ -24,10 +24,10 @@ from sbaes.sampling import LocalExecutor, SampleStore
 from sbaes.sampling.worker import LabelConfig, label_states
 from sbaes.sim.engine import BatchEngine, EngineSettings
 from sbaes.sim.scene_spec import scene_block
-from sbaes.stages import ensure_description, postcondition
 from sbaes.stages.label import label_step
 from sbaes.stages.learn import LearnOptions, learn_step
 from sbaes.stages.validate import validate
+from sbaes.stages import Run
 
 from support import resimulate
 
@@ -38,7 +38,7 @@ TOP = 0.74          # the table's top (world z)
 def die(setups, tmp_path_factory):
     setup = setups["die_on_table"]
     run = tmp_path_factory.mktemp("describe")
-    description = ensure_description(setup, run)
+    description = Run(setup, run).description
     end = required_end_atoms(setup.experiment, description.end)
     return setup, LabelConfig(str(setup.experiment.source), end), description
 
@@ -140,7 +140,7 @@ def test_a_release_size_depends_only_on_seed_key_and_id():
 
 
 def _label(setup, run, *, workers=1, executor="local", samples=90):
-    return label_step(setup, run, samples=samples, seed=5, workers=workers, executor=executor,
+    return label_step(Run(setup, run), samples=samples, seed=5, workers=workers, executor=executor,
                       chunk_size=40, progress=False, size_mode="continuous")
 
 
@@ -183,8 +183,8 @@ def test_ray_gives_the_same_store(continuous_run, die, tmp_path):
 def test_the_store_refuses_samples_of_the_other_size_mode(continuous_run, die, tmp_path):
     setup, _, _ = die
     with pytest.raises(StoreError, match="another configuration"):
-        label_step(setup, continuous_run, samples=90, seed=5, chunk_size=40, progress=False)
-    label_step(setup, tmp_path, samples=40, seed=5, chunk_size=40, progress=False,
+        label_step(Run(setup, continuous_run), samples=90, seed=5, chunk_size=40, progress=False)
+    label_step(Run(setup, tmp_path), samples=40, seed=5, chunk_size=40, progress=False,
                sizes=("middle",))
     with pytest.raises(StoreError, match="another configuration"):
         _label(setup, tmp_path)
@@ -192,9 +192,10 @@ def test_the_store_refuses_samples_of_the_other_size_mode(continuous_run, die, t
 
 def test_plain_pybullet_reproduces_the_labels_of_a_continuous_run(continuous_run, die, world_die):
     setup, config, description = die
-    post = postcondition(setup, description)
+    run = Run(setup, continuous_run)
+    post = run.postcondition
     success = {"required": list(post.required), "forbidden": list(post.forbidden)}
-    scene = json.loads(json.dumps(scene_block(setup, success, EngineSettings(), {},
+    scene = json.loads(json.dumps(scene_block(setup, run.frame, success, EngineSettings(), {},
                                               SizeRange.graspable(setup.world, "die")),
                                   allow_nan=False))
     table = _table(continuous_run)
@@ -235,9 +236,9 @@ def test_validation_at_random_sizes_fails_a_region_safe_only_for_small_dice(worl
 @pytest.mark.slow
 def test_a_continuous_run_learns_one_region_validated_at_random_sizes(die, tmp_path):
     setup, _, _ = die
-    label_step(setup, tmp_path, samples=1200, seed=0, chunk_size=400, workers=2,
+    label_step(Run(setup, tmp_path), samples=1200, seed=0, chunk_size=400, workers=2,
                progress=False, size_mode="continuous")
-    result = learn_step(setup, tmp_path, LearnOptions(validation_samples=150, workers=2))
+    result = learn_step(Run(setup, tmp_path), LearnOptions(validation_samples=150, workers=2))
     doc = json.loads(result.path.read_text())
     assert doc["size_mode"] == "continuous"
     assert doc["samples"] == {RANGE: 1200}
@@ -253,7 +254,7 @@ def test_a_continuous_run_learns_one_region_validated_at_random_sizes(die, tmp_p
 @pytest.mark.slow
 def test_adaptive_rounds_learn_the_range_as_one_set(die, tmp_path):
     setup, _, _ = die
-    label_step(setup, tmp_path, samples=800, seed=0, workers=2, progress=False,
+    label_step(Run(setup, tmp_path), samples=800, seed=0, workers=2, progress=False,
                strategy="adaptive", size_mode="continuous")
     table = _table(tmp_path)
     rows = table.num_rows
@@ -261,7 +262,7 @@ def test_adaptive_rounds_learn_the_range_as_one_set(die, tmp_path):
     ids = table.column("sample_id").to_numpy()
     assert np.array_equal(table.column("extent").to_numpy(),
                           SizeRange(0.005, 0.015).draw(0, (SIZE_STREAM, 3), ids))
-    result = learn_step(setup, tmp_path, LearnOptions(validation_samples=60, workers=2))
+    result = learn_step(Run(setup, tmp_path), LearnOptions(validation_samples=60, workers=2))
     doc = json.loads(result.path.read_text())
     assert doc["strategy"] == "adaptive" and set(doc["adaptive"]) == {RANGE}
     assert doc["samples"] == {RANGE: rows}
@@ -271,7 +272,7 @@ def test_adaptive_rounds_learn_the_range_as_one_set(die, tmp_path):
 
 def test_a_target_frame_release_converts_with_its_own_size(setups, tmp_path):
     setup = setups["can_on_table"]
-    description = ensure_description(setup, tmp_path)
+    description = Run(setup, tmp_path).description
     end = required_end_atoms(setup.experiment, description.end)
     config = LabelConfig(str(setup.experiment.source), end)
     # Upright, 2 mm clearance: the smallest and the largest graspable can both stand; with

@@ -12,7 +12,9 @@ from sbaes.model.experiment import Release
 from sbaes.model.region import Region
 from sbaes.sim.engine import EngineSettings
 from sbaes.sim.scene_spec import scene_block
+from sbaes.stages import Run
 from support.documents import document, region_document, write_run
+from support.frames import experiment_frame
 
 INSIDE = Release(0.0, 0.0, 0.8)
 OUTSIDE = Release(0.35, 0.0, 0.8)
@@ -21,8 +23,9 @@ OUTSIDE = Release(0.35, 0.0, 0.8)
 @pytest.fixture()
 def run(setups, tmp_path):
     doc = region_document()
+    setup = setups["die_on_table"]
     doc["scene"] = json.loads(json.dumps(scene_block(
-        setups["die_on_table"], {"required": ["on(die,table)"], "forbidden": []},
+        setup, experiment_frame(setup), {"required": ["on(die,table)"], "forbidden": []},
         EngineSettings(), {})))
     return write_run(tmp_path / "run", doc)
 
@@ -36,25 +39,25 @@ def _changed_table(setup):
 
 
 def test_outside_the_region_says_so(setups, run):
-    d = diagnose(setups["die_on_table"], OUTSIDE, "middle", run, trials=40)
+    d = diagnose(Run(setups["die_on_table"], run, writable=False), OUTSIDE, "middle", trials=40)
     assert d.verdict == "outside_region" and d.world_reasons == ()
     assert "outside the safe region" in diagnosis_text(d)
     assert d.to_json()["verdict"] == "outside_region"
 
 
 def test_inside_the_region_in_the_same_world_is_bad_luck(setups, run):
-    d = diagnose(setups["die_on_table"], INSIDE, "middle", run, trials=40,
+    d = diagnose(Run(setups["die_on_table"], run, writable=False), INSIDE, "middle", trials=40,
                  observed=("on_floor(die)",))
     assert d.region.inside and not d.reproduced
     # the robot saw the die on the floor, which this release never does in simulation:
     assert d.verdict == "changed_world"
-    plain = diagnose(setups["die_on_table"], INSIDE, "middle", run, trials=40)
+    plain = diagnose(Run(setups["die_on_table"], run, writable=False), INSIDE, "middle", trials=40)
     assert plain.verdict == "bad_luck" and plain.world_reasons == ()
     assert "bad luck" in diagnosis_text(plain)
 
 
 def test_inside_the_region_in_another_world_is_a_changed_world(setups, run):
-    d = diagnose(_changed_table(setups["die_on_table"]), INSIDE, "middle", run, trials=40)
+    d = diagnose(Run(_changed_table(setups["die_on_table"]), run, writable=False), INSIDE, "middle", trials=40)
     assert d.verdict == "changed_world"
     assert any("table" in r and "lateral_friction" in r for r in d.world_reasons)
     assert "changed_world" == d.to_json()["verdict"] and d.to_json()["world_reasons"]
@@ -93,7 +96,7 @@ def test_a_margin_inside_a_box_on_the_slope_is_not_enough_the_middle_is(setups, 
     run = _slope_run(tmp_path, box)
     example = setups["die_on_inclined_table"].experiment.release
     release = dataclasses.replace(example, x=-0.10, z=0.70)        # inside the slope
-    d = diagnose(setups["die_on_inclined_table"], release, "small", run, trials=40)
+    d = diagnose(Run(setups["die_on_inclined_table"], run, writable=False), release, "small", trials=40)
     assert d.verdict == "outside_region" and d.reproduced
     assert [v.parameter for v in d.region.violations] == ["z"]
     kinds = [s.kind for s in d.suggestions]
@@ -109,7 +112,7 @@ def test_a_margin_inside_a_box_on_the_slope_is_not_enough_the_middle_is(setups, 
 
 
 def test_the_middle_is_not_tried_when_the_margin_is_enough(setups, run):
-    d = diagnose(setups["die_on_table"], OUTSIDE, "middle", run, trials=40)
+    d = diagnose(Run(setups["die_on_table"], run, writable=False), OUTSIDE, "middle", trials=40)
     assert [s.kind for s in d.suggestions] == ["nearest", "safest"]
     assert d.suggestion.kind == "nearest"
 
@@ -122,7 +125,7 @@ def test_the_repair_goes_on_to_the_far_face_when_the_middle_is_not_enough(setups
     run = _slope_run(tmp_path, box)
     example = setups["die_on_inclined_table"].experiment.release
     release = dataclasses.replace(example, x=-0.10, z=0.65)
-    d = diagnose(setups["die_on_inclined_table"], release, "small", run, trials=40)
+    d = diagnose(Run(setups["die_on_inclined_table"], run, writable=False), release, "small", trials=40)
     assert [s.kind for s in d.suggestions] == ["nearest", "middle", "far", "safest"]
     nearest, middle, far = d.suggestions[:3]
     assert (nearest.release.z, middle.release.z, far.release.z) == pytest.approx((0.71, 0.785, 0.86))

@@ -8,8 +8,8 @@ from sbaes.model.experiment import Release
 from sbaes.sampling.worker import LabelConfig, label_states
 from sbaes.sim.engine import BatchEngine, EngineSettings
 from sbaes.sim.example import simulate_release
-from sbaes.stages import ensure_description, postcondition
 from sbaes.stages.describe import sentences
+from sbaes.stages import Run
 
 
 def _triple(out):
@@ -25,8 +25,8 @@ def _releases(n, seed=5, spread=0.38):
 @pytest.fixture(scope="module")
 def die(setups, tmp_path_factory):
     setup = setups["die_on_table"]
-    description = ensure_description(setup, tmp_path_factory.mktemp("run"))
-    return setup, description, postcondition(setup, description)
+    run = Run(setup, tmp_path_factory.mktemp("run"))
+    return setup, run.description, run.postcondition
 
 
 def test_a_release_ends_the_same_in_any_cell_and_after_any_history(die):
@@ -110,18 +110,19 @@ def test_release_missing_every_body_is_skipped_as_a_failure(die):
 def cluttered(tmp_path_factory):
     from sbaes.io.experiments import load_setup
     setup = load_setup("die_on_cluttered_table")
-    description = ensure_description(setup, tmp_path_factory.mktemp("clutter"))
-    return setup, description
+    run = Run(setup, tmp_path_factory.mktemp("clutter"))
+    return run, run.description
 
 
 def test_cluttered_table_needs_the_can_to_stay(cluttered):
-    setup, description = cluttered
+    run, description = cluttered
     assert "stays(crisp_can)" in description.end
-    assert "stays(crisp_can)" in postcondition(setup, description).required
+    assert "stays(crisp_can)" in run.postcondition.required
 
 
 def test_die_released_over_the_can_fails_and_beside_it_succeeds(cluttered):
-    setup, description = cluttered
+    run, description = cluttered
+    setup = run.setup
     config = LabelConfig(simulation=setup.experiment.source, end_atoms=description.end)
     can_x, can_y = setup.experiment.clutter[0].position
     states = np.array([[can_x, can_y, 1.0, 0.3, 0.2, 0.1],        # onto the can's top
@@ -131,9 +132,9 @@ def test_die_released_over_the_can_fails_and_beside_it_succeeds(cluttered):
     assert list(labels) == [-1, -1, 1]
 
 
-def test_keep_others_false_drops_stays(cluttered):
+def test_keep_others_false_drops_stays(cluttered, tmp_path):
     import dataclasses
-    setup, description = cluttered
-    loose = dataclasses.replace(setup, experiment=dataclasses.replace(setup.experiment,
-                                                                      keep_others=False))
-    assert "stays(crisp_can)" not in postcondition(loose, description).required
+    run, description = cluttered
+    loose = dataclasses.replace(run.setup, experiment=dataclasses.replace(run.setup.experiment,
+                                                                          keep_others=False))
+    assert "stays(crisp_can)" not in Run(loose, tmp_path, writable=False).postcondition_for(description.end).required

@@ -26,6 +26,7 @@ from sbaes.io.safe_region import load_safe_region  # noqa: E402
 from sbaes.planning import PDDLWriter  # noqa: E402
 from sbaes.planning.household import Household, household  # noqa: E402
 from sbaes.planning.pddl import FLUENTS, named_poses  # noqa: E402
+from sbaes.stages import Run
 
 pytestmark = pytest.mark.planning
 get_environment().credits_stream = None
@@ -61,10 +62,9 @@ def _household(runs, form, tmp_path):
 def _simulate_die(runs, poses: np.ndarray, tmp_path: Path) -> np.ndarray:
     from sbaes.io.experiments import load_setup
     from sbaes.sampling.worker import LabelConfig, label_states
-    from sbaes.stages import ensure_description
 
     setup = load_setup("die_on_table")
-    end = ensure_description(setup, tmp_path / "describe").end
+    end = Run(setup, tmp_path / "describe").description.end
     labels = label_states(LabelConfig(simulation=setup.experiment.source,
                                       end_atoms=tuple(end)), "middle", poses)
     return labels.labels

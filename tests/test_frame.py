@@ -14,6 +14,7 @@ from sbaes.model.constants import PARAMETERS
 from sbaes.model.frame import WORLD, Frame, centre_height, frame_of, target_origin
 from sbaes.model.world import Geometry, Material
 from sbaes.sim.physics import Physics, quaternion
+from support.frames import experiment_frame
 
 BOX = Geometry("box", (0.004, 0.011, 0.027))
 CYLINDER = Geometry("cylinder", (0.0035, 0.0035, 0.0875))
@@ -171,7 +172,7 @@ def test_limits_in_the_target_frame(setups):
     import math
     pencil = setups["pencil_into_box"]
     end = ("inside(pencil,box)", "at_rest(pencil)", "upright(pencil)")
-    limits = derive_limits(pencil, end)
+    limits = derive_limits(pencil, experiment_frame(pencil), end)
     box = pencil.world.containers["box"]
     for size, g in pencil.world.sizes("pencil").items():
         lim = limits[size]
@@ -184,7 +185,8 @@ def test_limits_in_the_target_frame(setups):
         # (facts are whole mm: the small radius 2.4 mm counts as 2 mm)
         assert lim["roll"][1] == pytest.approx(fit, abs=6e-3) and lim["roll"] == lim["pitch"]
     can = setups["can_on_table"]
-    limits = derive_limits(can, ("on(crisp_can,table)", "upright(crisp_can)"))
+    limits = derive_limits(can, experiment_frame(can),
+                           ("on(crisp_can,table)", "upright(crisp_can)"))
     for size, g in can.world.sizes("crisp_can").items():
         lim = limits[size]
         assert lim["z"] == pytest.approx(can.world.robot.release_clearance)

@@ -13,6 +13,7 @@ from sbaes.logic.limits import derive_limits
 from sbaes.model.experiment import PARAMETERS
 from sbaes.model.frame import frame_of
 from sbaes.sampling.sampler import sample_uniform
+from support.frames import experiment_frame
 
 MOVE = (0.03, -0.02, 0.06)
 
@@ -52,7 +53,8 @@ def moved(project_copy):
 def test_moving_the_table_keeps_limits_and_moves_the_origin(moved):
     before, after = moved
     end = ("on(die,table)", "at_rest(die)")
-    assert derive_limits(before, end) == derive_limits(after, end)
+    assert derive_limits(before, experiment_frame(before), end) == \
+        derive_limits(after, experiment_frame(after), end)
     o1 = frame_of(before.world, "table", "target").origin
     o2 = frame_of(after.world, "table", "target").origin
     np.testing.assert_allclose(np.subtract(o2, o1), MOVE, atol=1e-12)
@@ -61,7 +63,7 @@ def test_moving_the_table_keeps_limits_and_moves_the_origin(moved):
 def test_a_region_learned_at_one_table_position_holds_after_moving_it(moved):
     before, after = moved
     end = ("on(die,table)", "at_rest(die)", "upright(die)")
-    limits = derive_limits(before, end)["middle"]
+    limits = derive_limits(before, experiment_frame(before), end)["middle"]
     rng = np.random.default_rng(11)
     train = sample_uniform(limits, 3000, rng)
     y = _labels(before.experiment.source, "middle", train, end)

@@ -11,7 +11,7 @@ from sbaes.cli import main
 from sbaes.io.safe_region import load_safe_region
 from sbaes.model.constants import PARAMETERS
 from sbaes.sampling.store import SampleStore
-from sbaes.stages import LearnOptions, label_step, learn_step
+from sbaes.stages import LearnOptions, Run, label_step, learn_step
 
 
 def _table(run_dir):
@@ -21,8 +21,8 @@ def _table(run_dir):
 
 def test_one_seed_gives_identical_samples_with_one_and_two_workers(setups, tmp_path):
     setup = setups["die_on_table"]
-    label_step(setup, tmp_path / "one", samples=240, seed=4, workers=1, chunk_size=80)
-    label_step(setup, tmp_path / "two", samples=240, seed=4, workers=2, chunk_size=80)
+    label_step(Run(setup, tmp_path / "one"), samples=240, seed=4, workers=1, chunk_size=80)
+    label_step(Run(setup, tmp_path / "two"), samples=240, seed=4, workers=2, chunk_size=80)
     one, two = _table(tmp_path / "one"), _table(tmp_path / "two")
     assert one.num_rows == 720
     assert one.equals(two)
@@ -34,8 +34,8 @@ def test_one_seed_gives_identical_samples_with_one_and_two_workers(setups, tmp_p
 def test_ray_gives_the_same_samples(setups, tmp_path):
     pytest.importorskip("ray")
     setup = setups["die_on_table"]
-    label_step(setup, tmp_path / "local", samples=120, seed=9, workers=1, chunk_size=60)
-    label_step(setup, tmp_path / "ray", samples=120, seed=9, workers=2, executor="ray",
+    label_step(Run(setup, tmp_path / "local"), samples=120, seed=9, workers=1, chunk_size=60)
+    label_step(Run(setup, tmp_path / "ray"), samples=120, seed=9, workers=2, executor="ray",
                chunk_size=60)
     assert _table(tmp_path / "local").equals(_table(tmp_path / "ray"))
 
@@ -64,8 +64,8 @@ def test_limits_json_prints_si_limits_per_size(tmp_path, capsys):
 def learned(setups, tmp_path_factory):
     setup = setups["die_on_table"]
     run_dir = tmp_path_factory.mktemp("learned")
-    label_step(setup, run_dir, samples=4000, seed=3, workers=2)
-    result = learn_step(setup, run_dir, LearnOptions(validation_samples=300, workers=2))
+    label_step(Run(setup, run_dir), samples=4000, seed=3, workers=2)
+    result = learn_step(Run(setup, run_dir), LearnOptions(validation_samples=300, workers=2))
     return run_dir, result
 
 
@@ -134,7 +134,7 @@ def test_diagnose_prints_exactly_the_facts_export_writes(learned, capsys):
     from sbaes.model.frame import frame_of
     from sbaes.stages import load_release
     setup = load_setup("die_on_table")
-    quantised = load_release(setup, run_dir).region
+    quantised = load_release(Run(setup, run_dir)).region
     # The proposal is a world pose; the region holds the target frame's clearance.
     proposal = result["suggestion"]["release"]
     pose = np.array([[proposal[p] for p in PARAMETERS]])

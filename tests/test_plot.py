@@ -14,7 +14,7 @@ from sbaes.figures import footprint, plot_axes, plot_run, slice_rects
 from sbaes.io.experiments import PROJECT_ROOT, load_setup
 from sbaes.io.safe_region import load_safe_region
 from sbaes.sim.render import REGION, default_cameras, render
-from sbaes.stages import label_step
+from sbaes.stages import Run, label_step
 
 SIMULATION = str(PROJECT_ROOT / "simulations" / "die_on_table.yaml")
 
@@ -23,7 +23,7 @@ SIMULATION = str(PROJECT_ROOT / "simulations" / "die_on_table.yaml")
 def store_run(tmp_path_factory) -> Path:
     """A tiny real store (300 releases per size) with a known region next to it."""
     run = tmp_path_factory.mktemp("plot") / "run"
-    label_step(load_setup(SIMULATION), run, samples=300, seed=1, workers=1, progress=False)
+    label_step(Run(load_setup(SIMULATION), run), samples=300, seed=1, workers=1, progress=False)
     return write_run(run)
 
 
@@ -52,16 +52,16 @@ def test_an_empty_region_draws_no_red(store_run, tmp_path):
     run = tmp_path / "empty"
     run.mkdir()
     (run / "safe_region.json").write_text(json.dumps(region_document(boxes=())), encoding="utf-8")
-    paths = plot_run(load_setup(SIMULATION), run)
+    paths = plot_run(Run(load_setup(SIMULATION), run))
     assert red_share(paths[0], alpha=0.6) < 0.001
     assert red_share(paths[1], colour=REGION[:3]) < 0.001
 
 
 def test_training_samples_are_drawn(store_run, tmp_path):
-    with_samples = plot_run(load_setup(SIMULATION), store_run, tmp_path / "a")[0]
+    with_samples = plot_run(Run(load_setup(SIMULATION), store_run), tmp_path / "a")[0]
     bare = tmp_path / "bare"
     write_run(bare)
-    without = plot_run(load_setup(SIMULATION), bare, tmp_path / "b")[0]
+    without = plot_run(Run(load_setup(SIMULATION), bare), tmp_path / "b")[0]
     blue = (0.29, 0.56, 0.85)   # POSITIVE, faint over white
     assert red_share(with_samples, blue, alpha=0.35, tol=0.12) > red_share(without, blue, alpha=0.35,
                                                                            tol=0.12)
@@ -91,7 +91,7 @@ def test_a_three_dim_region_gets_slices(tmp_path):
     assert slice_rects(file.all, "x", "z", {"y": 0.3}) == []
     assert slice_rects(file.all, "x", "z", {"y": 0.0}) == [((-0.2, 0.2), (0.02, 0.16))]
     assert footprint(file.all) == [((-0.2, 0.2), (-0.25, 0.25))]
-    paths = plot_run(load_setup(SIMULATION), run)
+    paths = plot_run(Run(load_setup(SIMULATION), run))
     assert [p.name for p in paths] == ["safe_region.png", "safe_region_slices.png", "scene.png"]
     assert all(p.stat().st_size > 20_000 for p in paths)
     assert red_share(paths[1], alpha=0.6) > 0.01

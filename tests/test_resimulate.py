@@ -29,6 +29,7 @@ from sbaes.sim.engine import BatchEngine, EngineSettings
 from sbaes.sim.scene_spec import scene_block
 
 from support import resimulate  # noqa: E402
+from support.frames import experiment_frame
 
 EXPERIMENTS = sorted(p.stem for p in (PROJECT_ROOT / "simulations").glob("*.yaml"))
 SIZES = ("small", "middle", "large")
@@ -50,9 +51,10 @@ class Case:
         extent = math.sqrt(sizes["small"].largest_extent * sizes["middle"].largest_extent)
         extra = {HELD_OUT: world.geometry(exp.object, extent)}
         success = {"required": list(post.required), "forbidden": list(post.forbidden)}
-        self.text = json.dumps(scene_block(setup, success, EngineSettings(), extra),
+        self.text = json.dumps(scene_block(setup, experiment_frame(setup), success,
+                                           EngineSettings(), extra),
                                allow_nan=False)
-        limits = derive_limits(setup, description.end)
+        limits = derive_limits(setup, experiment_frame(setup), description.end)
         config = LabelConfig(str(exp.source), end)
         single = LabelConfig(str(exp.source), end, EngineSettings(cells=1))
         self.setup, self.extent = setup, extent
@@ -128,7 +130,7 @@ def test_the_block_holds_what_pybullet_holds_in_the_engine(name):
     import pybullet as p
     setup = load_setup(name)
     exp = setup.experiment
-    block = json.loads(json.dumps(scene_block(setup, {"required": [], "forbidden": []},
+    block = json.loads(json.dumps(scene_block(setup, experiment_frame(setup), {"required": [], "forbidden": []},
                                               EngineSettings(), {})))
     for size in SIZES:
         with BatchEngine(setup.world, exp.scene, exp.object, size, EngineSettings(cells=1),

@@ -9,8 +9,8 @@ from sbaes.logic.postconditions import required_end_atoms
 from sbaes.model.region import Box, Region
 from sbaes.sampling import LocalExecutor
 from sbaes.sampling.worker import LabelConfig
-from sbaes.stages import ensure_description
 from sbaes.stages.validate import Request, validate, validate_many
+from sbaes.stages import Run
 
 # die_on_table's target frame: z is the die's clearance above the table's top.
 LIMITS = {"x": (-0.4, 0.4), "y": (-0.4, 0.4), "z": (0.0, 0.3),
@@ -48,7 +48,7 @@ def test_a_region_far_above_the_threshold_is_decided_at_the_first_look():
 @pytest.fixture(scope="module")
 def config(setups, tmp_path_factory):
     setup = setups["die_on_table"]
-    description = ensure_description(setup, tmp_path_factory.mktemp("describe"))
+    description = Run(setup, tmp_path_factory.mktemp("describe")).description
     return LabelConfig(str(setup.experiment.source), required_end_atoms(setup.experiment, description.end))
 
 

@@ -87,6 +87,27 @@ def workers_option(parser: argparse.ArgumentParser, what: str = "") -> None:
                         help=f"{what}worker processes (default: one per core)")
 
 
+def executor_options(parser: argparse.ArgumentParser, what: str = "chunks") -> None:
+    parser.add_argument("--executor", choices=("local", "ray"), default="local",
+                        help=f"where {what} run: a local process pool or a Ray cluster")
+    parser.add_argument("--address", help="address of a running Ray cluster (with --executor ray)")
+
+
+def threshold_option(parser: argparse.ArgumentParser) -> None:
+    """``--threshold``: the success probability a region must reach (labelling's adaptive
+    rounds certify it, learning keeps the cells that reach it)."""
+    parser.add_argument("--threshold", type=probability, default=0.9,
+                        help="desired success probability inside the region (default 0.9); "
+                             "with --strategy adaptive the rounds certify it while labelling, "
+                             "so learn with the same")
+
+
+def open_run(args: argparse.Namespace, *, writable: bool = True):
+    """The run of the command line's SIMULATION and ``--run DIR``."""
+    from sbaes.stages import Run
+    return Run.open(args.simulation, args.run, writable=writable)
+
+
 def region_option(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("--region", choices=REGION_NAMES, default="all",
                         help="which learned region to hold the release against (default all: "

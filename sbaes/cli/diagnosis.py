@@ -7,6 +7,7 @@ import sys
 
 from sbaes.cli.args import (
     json_option,
+    open_run,
     parse_atoms,
     parse_release,
     parse_size,
@@ -47,15 +48,13 @@ def _diagnose_args(parser: argparse.ArgumentParser) -> None:
 
 
 def _context(args: argparse.Namespace):
-    from sbaes.io.experiments import load_setup
-    from sbaes.stages import run_dir_for
-
+    """The release, its size and the run, opened for reading: nothing is written into it."""
     release = parse_release(args.release)
     size = parse_size(args.size)
-    setup = load_setup(args.simulation)
+    run = open_run(args, writable=False)
     if not isinstance(size, str):
-        _check_graspable(setup, size)
-    return setup, release, size, run_dir_for(setup, args.run)
+        _check_graspable(run.setup, size)
+    return run, release, size
 
 
 def _check_graspable(setup, extent: float) -> None:
@@ -70,16 +69,15 @@ def _check_graspable(setup, extent: float) -> None:
                          key="--size")
 
 
-def _learn_first(setup, run_dir, args: argparse.Namespace) -> None:
+def _learn_first(args: argparse.Namespace) -> None:
+    """``--learn``: label and learn a small region into the run (the one writing case)."""
     from sbaes.stages import LearnOptions, label_step, learn_step
 
-    print(f"sbaes: no safe region in {run_dir}; learning one from {args.samples} releases per "
-          f"size (for a precise one: sbaes run {setup.experiment.name} --samples 60000)",
-          file=sys.stderr)
-    label_step(setup, run_dir, samples=args.samples, seed=args.seed, workers=args.workers,
-               progress=False)
-    learn_step(setup, run_dir, LearnOptions(validation_samples=500, seed=args.seed,
-                                            workers=args.workers))
+    run = open_run(args)
+    print(f"sbaes: no safe region in {run.dir}; learning one from {args.samples} releases per "
+          f"size (for a precise one: sbaes run {run.name} --samples 60000)", file=sys.stderr)
+    label_step(run, samples=args.samples, seed=args.seed, workers=args.workers, progress=False)
+    learn_step(run, LearnOptions(validation_samples=500, seed=args.seed, workers=args.workers))
 
 
 @verb("diagnose", "explain a failed release by the safe region and propose a repaired one",
@@ -87,11 +85,12 @@ def _learn_first(setup, run_dir, args: argparse.Namespace) -> None:
 def _diagnose(args: argparse.Namespace) -> int:
     from sbaes.diagnosis import diagnose, diagnosis_text
 
-    setup, release, size, run_dir = _context(args)
+    run, release, size = _context(args)
     observed = parse_atoms(args.observed) if args.observed else ()
-    if args.learn and not (run_dir / "safe_region.json").exists():
-        _learn_first(setup, run_dir, args)
-    result = diagnose(setup, release, size, run_dir, observed=observed, region_name=args.region,
+    if args.learn and not run.path("safe_region.json").exists():
+        _learn_first(args)
+        run, release, size = _context(args)
+    result = diagnose(run, release, size, observed=observed, region_name=args.region,
                       trials=args.trials, seed=args.seed)
     print(json.dumps(result.to_json()) if args.json else diagnosis_text(result))
     return result.exit_code
@@ -102,7 +101,7 @@ def _diagnose(args: argparse.Namespace) -> int:
 def _predict(args: argparse.Namespace) -> int:
     from sbaes.diagnosis import predict, prediction_text
 
-    setup, release, size, run_dir = _context(args)
-    result = predict(setup, release, size, run_dir, region_name=args.region)
+    run, release, size = _context(args)
+    result = predict(run, release, size, region_name=args.region)
     print(json.dumps(result.to_json()) if args.json else prediction_text(result))
     return result.exit_code

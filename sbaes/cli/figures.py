@@ -5,18 +5,21 @@ import argparse
 import json
 from pathlib import Path
 
-from sbaes.cli.args import json_option, positive_int, run_option, simulation, verb
+from sbaes.cli.args import json_option, open_run, positive_int, run_option, simulation, verb
 from sbaes.errors import SbaesError
 
 
-def plot_run(*args, **kwargs):
-    """``sbaes.figures.plot_run``, or one clear error when the ``plot`` extra is missing."""
+NO_PLOT = "figures need matplotlib, the 'plot' extra: pip install 'sbaes[plot]'"
+
+
+def plotter():
+    """``(sbaes.figures.plot_run, "")``, or ``(None, why)`` when the ``plot`` extra is missing."""
     try:
         import matplotlib  # noqa: F401
     except ImportError:
-        raise SbaesError("figures need matplotlib, the 'plot' extra: pip install 'sbaes[plot]'") from None
-    from sbaes.figures import plot_run as plot
-    return plot(*args, **kwargs)
+        return None, NO_PLOT
+    from sbaes.figures import plot_run
+    return plot_run, ""
 
 
 def _plot_args(parser: argparse.ArgumentParser) -> None:
@@ -30,17 +33,15 @@ def _plot_args(parser: argparse.ArgumentParser) -> None:
 
 @verb("plot", "draw the safe regions over the training samples, and the scene", _plot_args)
 def _plot(args: argparse.Namespace) -> int:
-    from sbaes.io.experiments import load_setup
-    from sbaes.stages import run_dir_for
-
-    setup = load_setup(args.simulation)
-    run_dir = run_dir_for(setup, args.run)
-    paths = plot_run(setup, run_dir, Path(args.figures) if args.figures else None,
-                     points=args.points)
+    plot, no_plot = plotter()
+    if plot is None:
+        raise SbaesError(no_plot)
+    run = open_run(args)
+    paths = plot(run, Path(args.figures) if args.figures else None, points=args.points)
     if args.json:
         print(json.dumps([str(p) for p in paths]))
     else:
-        print(f"{setup.experiment.name}: {len(paths)} figures")
+        print(f"{run.name}: {len(paths)} figures")
         for p in paths:
             print(f"  {p}")
     return 0

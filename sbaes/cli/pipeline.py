@@ -2,18 +2,18 @@
 from __future__ import annotations
 
 import argparse
-import hashlib
 import json
 import sys
-from pathlib import Path
 
 from sbaes.cli.args import (
+    executor_options,
     json_option,
+    open_run,
     positive_int,
-    probability,
     run_option,
     seed,
     simulation,
+    threshold_option,
     verb,
     workers_option,
 )
@@ -31,52 +31,37 @@ def _printing(what: str):
 @verb("describe", "run the example simulation and print its start and end sentences",
       _printing("the description"))
 def _describe(args: argparse.Namespace) -> int:
-    from sbaes.io.experiments import load_setup
-    from sbaes.stages import describe, run_dir_for
-    from sbaes.stages.describe import write_description
-
-    from sbaes.stages.identity import claim_run
-
-    setup = load_setup(args.simulation)
-    run_dir = run_dir_for(setup, args.run)
-    claim_run(setup, run_dir)
-    description = describe(setup)
-    path = write_description(description, run_dir)
+    description, path = open_run(args).describe()
     if args.json:
         print(json.dumps(description.to_json()))
-    else:
-        tr = description.trajectory
-        print(f"{description.experiment}: example release {tr.status} after {tr.settle_time:.2f} s")
-        print("  start: " + ", ".join(description.start))
-        print("  end:   " + ", ".join(description.end))
-        print(f"  written to {path}")
+        return 0
+    tr = description.trajectory
+    print(f"{description.experiment}: example release {tr.status} after {tr.settle_time:.2f} s")
+    print("  start: " + ", ".join(description.start))
+    print("  end:   " + ", ".join(description.end))
+    print(f"  written to {path}")
     return 0
 
 
 @verb("limits", "derive the limits of the releasing state per size category",
       _printing("the limits (SI units)"))
 def _limits(args: argparse.Namespace) -> int:
-    from sbaes.io.experiments import load_setup
-    from sbaes.stages import ensure_description, limits_step, postcondition, run_dir_for
-
-    setup = load_setup(args.simulation)
-    run_dir = run_dir_for(setup, args.run)
-    limits = limits_step(setup, run_dir)
+    run = open_run(args)
+    limits = run.limits
     if args.json:
         print(json.dumps({size: {p: list(v) for p, v in per.items()} for size, per in limits.items()}))
         return 0
-    post = postcondition(setup, ensure_description(setup, run_dir))
-    print(f"{setup.experiment.name}: limits of the releasing state (m, rad)")
-    if setup.experiment.frame == "target":
-        from sbaes.model.frame import target_origin
-        origin = ", ".join(f"{v:.4g}" for v in target_origin(setup.world, setup.experiment.target))
-        print(f"  target frame: x, y from {setup.experiment.target}'s origin ({origin}), "
+    print(f"{run.name}: limits of the releasing state (m, rad)")
+    if run.frame.name == "target":
+        origin = ", ".join(f"{v:.4g}" for v in run.frame.origin)
+        print(f"  target frame: x, y from {run.experiment.target}'s origin ({origin}), "
               "z the clearance of the object's lowest point above it")
     for size, per in limits.items():
         print(f"  {size:<6} " + "  ".join(f"{p} [{lo:.4g}, {hi:.4g}]" for p, (lo, hi) in per.items()))
+    post = run.postcondition
     print("  success requires: " + ", ".join(post.required)
           + ("; and not " + ", ".join(post.forbidden) if post.forbidden else ""))
-    print(f"  written to {run_dir / 'limits.json'}")
+    print(f"  written to {run.path('limits.json')}")
     return 0
 
 
@@ -97,26 +82,22 @@ def _label_options(parser: argparse.ArgumentParser) -> None:
                              "(docs/sampling.md)")
     parser.add_argument("--seed", type=seed, default=0, help="the run's seed (default 0)")
     workers_option(parser)
-    parser.add_argument("--executor", choices=("local", "ray"), default="local",
-                        help="where chunks run: a local process pool or a Ray cluster")
-    parser.add_argument("--address", help="address of a running Ray cluster (with --executor ray)")
+    executor_options(parser)
     run_option(parser)
 
 
 def _label_args(parser: argparse.ArgumentParser) -> None:
     simulation(parser)
     _label_options(parser)
-    parser.add_argument("--threshold", type=probability, default=0.9,
-                        help="with --strategy adaptive: the success probability the rounds "
-                             "certify (default 0.9); learn with the same")
+    threshold_option(parser)
 
 
-def _label_into(setup, run_dir: Path, args: argparse.Namespace) -> None:
+def _label_into(run, args: argparse.Namespace) -> None:
     """Label with the command line's options and print the summary line."""
     from sbaes.learn.adaptive import AdaptiveOptions
     from sbaes.stages import label_step
 
-    summary = label_step(setup, run_dir, samples=args.samples, seed=args.seed,
+    summary = label_step(run, samples=args.samples, seed=args.seed,
                          workers=args.workers, executor=args.executor, address=args.address,
                          strategy=args.strategy, adaptive=AdaptiveOptions(threshold=args.threshold),
                          size_mode=args.sizes)
@@ -127,19 +108,13 @@ def _label_into(setup, run_dir: Path, args: argparse.Namespace) -> None:
 
 @verb("label", "simulate random releases and label them by the postconditions", _label_args)
 def _label(args: argparse.Namespace) -> int:
-    from sbaes.io.experiments import load_setup
-    from sbaes.stages import run_dir_for
-
-    setup = load_setup(args.simulation)
-    run_dir = run_dir_for(setup, args.run)
-    _label_into(setup, run_dir, args)
-    print(f"samples in {run_dir / 'samples'}")
+    run = open_run(args)
+    _label_into(run, args)
+    print(f"samples in {run.path('samples')}")
     return 0
 
 
 def _learn_options(parser: argparse.ArgumentParser) -> None:
-    parser.add_argument("--threshold", type=probability, default=0.9,
-                        help="desired success probability inside the region (default 0.9)")
     parser.add_argument("--certified", action="store_true",
                         help="a cell is safe only if the Wilson 95%% lower bound of its success "
                              "rate exceeds the threshold")
@@ -156,10 +131,9 @@ def _learn_args(parser: argparse.ArgumentParser) -> None:
     simulation(parser)
     run_option(parser)
     workers_option(parser, "validation: ")
-    parser.add_argument("--executor", choices=("local", "ray"), default="local",
-                        help="where validation releases run: a local process pool or Ray")
-    parser.add_argument("--address", help="address of a running Ray cluster (with --executor ray)")
+    executor_options(parser, "validation releases")
     parser.add_argument("--seed", type=seed, default=0, help="seed of the validation draws")
+    threshold_option(parser)
     _learn_options(parser)
 
 
@@ -221,16 +195,14 @@ def _options(args: argparse.Namespace):
 @verb("learn", "learn the safe region from the labelled samples (WEIGHT-INDEXES + FIND-HIST)",
       _learn_args)
 def _learn(args: argparse.Namespace) -> int:
-    from sbaes.io.experiments import load_setup
-    from sbaes.stages import learn_step, run_dir_for
-
-    setup = load_setup(args.simulation)
-    return _learn_report(learn_step(setup, run_dir_for(setup, args.run), _options(args)))
+    from sbaes.stages import learn_step
+    return _learn_report(learn_step(open_run(args), _options(args)))
 
 
 def _run_args(parser: argparse.ArgumentParser) -> None:
     simulation(parser)
     _label_options(parser)
+    threshold_option(parser)
     _learn_options(parser)
     parser.add_argument("--points", type=positive_int, default=20000, metavar="N",
                         help="training samples drawn behind each figure panel (default 20000)")
@@ -239,80 +211,42 @@ def _run_args(parser: argparse.ArgumentParser) -> None:
                              "unchanged (labelled samples are always kept)")
 
 
-def _setup_digest(*parts) -> str:
-    from sbaes.io.files import json_text, plain
-    return hashlib.sha256(json_text(plain(list(parts))).encode("utf-8")).hexdigest()
-
-
-def _step(stamps, name: str, inputs, force: bool, make):
-    """Run ``make() -> list[Path]`` unless the stamps say its outputs are up to date."""
-    kept = None if force else stamps.fresh(name, inputs)
-    if kept is not None:
-        return kept, False
-    stamps.forget(name)
-    paths = make()
-    stamps.record(name, inputs, paths)
-    return paths, True
+def _print_step(run, step) -> int:
+    """One line (or the learn report) per step of the incremental run; its exit status."""
+    if step.name == "learn":
+        if step.made:
+            return _learn_report(step.learned)
+        print(_region_line(step.document))
+        passed = step.document.passed
+        print(f"  learn: samples and options unchanged, kept {run.path('safe_region.json')} and "
+              f"report.md ({'passed' if passed else 'FAILED, see report.md'})")
+        return 0 if passed else 1
+    shown = ", ".join(str(p.relative_to(run.dir)) for p in step.paths)
+    if step.name == "export":
+        print(f"  {'exported' if step.made else 'unchanged, kept the exports'} for planners: {shown}")
+    elif step.skipped:
+        print(f"  figures: skipped, {step.skipped}")
+    else:
+        print(f"  {'figures' if step.made else 'unchanged, kept the figures'}: {shown}")
+    return 0
 
 
 @verb("run", "describe, limits, label, learn, export and plot in one go; a rerun redoes only "
              "what changed", _run_args)
 def _run(args: argparse.Namespace) -> int:
-    from sbaes.cli.figures import plot_run
-    from sbaes.errors import SbaesError
-    from sbaes.io.experiments import load_setup
-    from sbaes.io.safe_region import load_safe_region
-    from sbaes.stages import ensure_description, export_step, learn_step, run_dir_for
-    from sbaes.stages.stamps import Stamps, inputs_of
+    from sbaes.cli.figures import plotter
+    from sbaes.stages.incremental import learn_export_plot
 
-    setup = load_setup(args.simulation)
-    run_dir = run_dir_for(setup, args.run)
-    description = ensure_description(setup, run_dir)
-    print(f"{setup.experiment.name}: example ends in " + ", ".join(description.end))
-    _label_into(setup, run_dir, args)
-    stamps = Stamps(run_dir)
-    options = _options(args)
-    learned = {}
-
-    def learn():
-        learned["result"] = learn_step(setup, run_dir, options)
-        return [learned["result"].path, learned["result"].report_path]
-
-    learn_inputs = inputs_of(run_dir, ("samples/manifest.json", "limits.json", "description.lp"),
-                             {"threshold": options.threshold, "certified": options.certified,
-                              "grid": options.grid, "samples_per_bin": options.samples_per_bin,
-                              "min_count": options.min_count, "seed": options.seed,
-                              "validation_samples": options.validation_samples})
-    _, relearned = _step(stamps, "learn", learn_inputs, args.force, learn)
-    if relearned:
-        code = _learn_report(learned["result"])
-    else:
-        doc = load_safe_region(run_dir / "safe_region.json")
-        passed = doc.passed
-        print(_region_line(doc))
-        print(f"  learn: samples and options unchanged, kept {run_dir / 'safe_region.json'} and "
-              f"report.md ({'passed' if passed else 'FAILED, see report.md'})")
-        code = 0 if passed else 1
-    export_inputs = inputs_of(run_dir, ("safe_region.json",),
-                              {"setup": _setup_digest(setup.operator, setup.experiment.release)})
-    paths, exported = _step(stamps, "export", export_inputs, args.force,
-                            lambda: list(export_step(setup, run_dir).paths))
-    print(f"  {'exported' if exported else 'unchanged, kept the exports'} for planners: "
-          f"{', '.join(str(p.relative_to(run_dir)) for p in paths)}")
-    plot_inputs = inputs_of(run_dir, ("safe_region.json", "samples/manifest.json"),
-                            {"points": args.points,
-                             "setup": _setup_digest(setup.world, setup.experiment)})
-    try:
-        figures, plotted = _step(stamps, "plot", plot_inputs, args.force,
-                                 lambda: plot_run(setup, run_dir, points=args.points))
-        print(f"  {'figures' if plotted else 'unchanged, kept the figures'}: "
-              f"{', '.join(str(p.relative_to(run_dir)) for p in figures)}")
-    except SbaesError as exc:
-        if "'plot' extra" not in str(exc):
-            raise
-        plotted = False
-        print(f"  figures: skipped, {exc}")
-    if not (relearned or exported or plotted):
-        print(f"{setup.experiment.name}: already complete: nothing to do "
+    run = open_run(args)
+    print(f"{run.name}: example ends in " + ", ".join(run.description.end))
+    _label_into(run, args)
+    plot, no_plot = plotter()
+    codes, made = [], False
+    for step in learn_export_plot(run, _options(args), points=args.points, force=args.force,
+                                  plot=plot, no_plot=no_plot):
+        codes.append(_print_step(run, step))
+        made = made or step.made
+    if not made:
+        print(f"{run.name}: already complete: nothing to do "
               f"(--force learns, validates, exports and plots again)")
-    return code
+    return max(codes)

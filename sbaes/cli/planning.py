@@ -4,7 +4,7 @@ from __future__ import annotations
 import argparse
 import sys
 
-from sbaes.cli.args import run_option, simulation, verb
+from sbaes.cli.args import open_run, run_option, simulation, verb
 
 
 def _export_args(parser: argparse.ArgumentParser) -> None:
@@ -14,11 +14,9 @@ def _export_args(parser: argparse.ArgumentParser) -> None:
 
 @verb("export", "write ASP facts and PDDL for planners", _export_args)
 def _export(args: argparse.Namespace) -> int:
-    from sbaes.io.experiments import load_setup
-    from sbaes.stages import export_step, run_dir_for
+    from sbaes.stages import export_step
 
-    setup = load_setup(args.simulation)
-    result = export_step(setup, run_dir_for(setup, args.run))
+    result = export_step(open_run(args))
     if not result.passed:
         print("sbaes: warning: the safe region failed validation; exported anyway, marked "
               "in every file's header", file=sys.stderr)

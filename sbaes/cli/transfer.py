@@ -4,7 +4,16 @@ from __future__ import annotations
 import argparse
 import json
 
-from sbaes.cli.args import json_option, positive_int, run_option, seed, simulation, verb, workers_option
+from sbaes.cli.args import (
+    json_option,
+    open_run,
+    positive_int,
+    run_option,
+    seed,
+    simulation,
+    verb,
+    workers_option,
+)
 
 
 def _transfer_args(parser: argparse.ArgumentParser) -> None:
@@ -22,12 +31,9 @@ def _transfer_args(parser: argparse.ArgumentParser) -> None:
 @verb("transfer", "validate a run's safe region on another object of the same shape",
       _transfer_args)
 def _transfer(args: argparse.Namespace) -> int:
-    from sbaes.io.experiments import load_setup
-    from sbaes.stages import run_dir_for
     from sbaes.stages.transfer import transfer, transfer_text
 
-    setup = load_setup(args.simulation)
-    result = transfer(setup, run_dir_for(setup, args.run), args.object, n=args.samples,
-                      seed=args.seed, workers=args.workers)
+    result = transfer(open_run(args), args.object, n=args.samples, seed=args.seed,
+                      workers=args.workers)
     print(json.dumps(result.to_json(), indent=2) if args.json else transfer_text(result))
     return 0 if result.holds else 1

@@ -33,27 +33,15 @@ from sbaes.diagnosis.world import world_changes
 from sbaes.learn.validation import wilson
 from sbaes.model.constants import PARAMETERS
 from sbaes.model.experiment import Release
-from sbaes.model.frame import frame_of
-from sbaes.model.setup import Setup
 from sbaes.model.uncertainty import Uncertainty
 from sbaes.sampling.worker import LabelConfig, label_states, perturbations_for
 from sbaes.sim.example import simulate_release
-from sbaes.stages.describe import Description, describe, read_description, sentences
-from sbaes.stages.limits import postcondition
+from sbaes.stages.describe import sentences
+from sbaes.stages.run import Run
 
 DEFAULT_TRIALS = 200
 DIAGNOSIS_STREAM = 9_300_000      # perturbations of the jittered copies, under a region's model
 LEARN_HINT = "sbaes run {simulation} --samples 60000"
-
-
-def expected_end(setup: Setup, run_dir: Path) -> tuple[str, ...]:
-    """The example's end sentence: from the run directory, else by simulating the example.
-
-    Nothing is written: diagnosing must not change a run someone else made."""
-    path = run_dir / "description.lp"
-    if path.exists():
-        return read_description(path)[1]
-    return describe(setup).end
 
 
 def _rpy(q: Sequence[float]) -> tuple[float, float, float]:
@@ -65,10 +53,9 @@ def _rpy(q: Sequence[float]) -> tuple[float, float, float]:
     return roll, pitch, yaw
 
 
-def simulate_outcome(setup: Setup, release: Release, size: str | float,
-                     end_atoms: Sequence[str]) -> Outcome:
+def simulate_outcome(run: Run, release: Release, size: str | float) -> Outcome:
     """Re-simulate one release and abstract its end state."""
-    post = postcondition(setup, Description(setup.experiment.name, (), tuple(end_atoms)))
+    setup, post = run.setup, run.postcondition
     tr = simulate_release(setup, release, size)
     end = sentences({"end": tr.end}, setup.world.physics)["end"]
     body = tr.end.body(setup.experiment.object)
@@ -76,10 +63,10 @@ def simulate_outcome(setup: Setup, release: Release, size: str | float,
                    _rpy(body.orientation), tuple(end), post.required, post.forbidden)
 
 
-def no_region_hint(setup: Setup, run_dir: Path, learn_option: bool = False) -> str:
+def no_region_hint(run: Run, learn_option: bool = False) -> str:
     """How to get a region; ``learn_option`` for ``diagnose``, which has ``--learn``."""
-    return (f"no learned safe region in {run_dir}; make one with '"
-            + LEARN_HINT.format(simulation=setup.experiment.name)
+    return (f"no learned safe region in {run.dir}; make one with '"
+            + LEARN_HINT.format(simulation=run.name)
             + ("' (or pass --learn)" if learn_option else "'"))
 
 
@@ -98,10 +85,10 @@ def estimate(config: LabelConfig, size: str | float, release: Release, n: int,
     return Estimate(n, k, wilson(k, n))
 
 
-def label_config(setup: Setup, end_atoms: Sequence[str],
-                 uncertainty: Uncertainty | None = None) -> LabelConfig:
-    return LabelConfig(simulation=str(Path(setup.experiment.source).resolve()),
-                       end_atoms=tuple(end_atoms), uncertainty=uncertainty)
+def label_config(run: Run, uncertainty: Uncertainty | None = None) -> LabelConfig:
+    """The labeller's configuration for the run's releases under ``uncertainty``."""
+    return LabelConfig(simulation=str(Path(run.experiment.source).resolve()),
+                       end_atoms=run.end_atoms, uncertainty=uncertainty)
 
 
 def _region_model(scene: dict) -> Uncertainty | None:
@@ -110,11 +97,10 @@ def _region_model(scene: dict) -> Uncertainty | None:
     return Uncertainty.from_dict(block) if block else None
 
 
-def _frame(setup: Setup, size: str | float):
+def _frame(run: Run, size: str | float):
     """World pose <-> the region's parameters for the object at ``size``."""
-    exp = setup.experiment
-    frame = frame_of(setup.world, exp.target, exp.frame)
-    geometry = setup.world.geometry(exp.object, size)
+    frame = run.frame
+    geometry = run.world.geometry(run.experiment.object, size)
 
     def to_frame(release: Release) -> Release:
         return Release(*frame.from_world(np.array([release.as_tuple()]), geometry)[0])
@@ -124,19 +110,19 @@ def _frame(setup: Setup, size: str | float):
     return to_frame, to_world
 
 
-def predict(setup: Setup, release: Release, size: str | float, run_dir: Path,
+def predict(run: Run, release: Release, size: str | float,
             region_name: str = "all") -> Prediction:
-    """The simulated outcome of one release and whether it lies in the safe region."""
-    end_atoms = expected_end(setup, run_dir)
-    outcome = simulate_outcome(setup, release, size, end_atoms)
-    file = ExportedRegions.load(setup, run_dir)
-    to_frame, _ = _frame(setup, size)
+    """The simulated outcome of one release and whether it lies in the safe region.
+
+    Nothing is written: ``run`` may be opened read-only (someone else's run)."""
+    outcome = simulate_outcome(run, release, size)
+    file = ExportedRegions.load(run)
+    to_frame, _ = _frame(run, size)
     check = None if file is None else check_region(file, region_name, to_frame(release))
-    return Prediction(setup.experiment.name, outcome, check,
-                      no_region_hint(setup, run_dir) if file is None else None)
+    return Prediction(run.name, outcome, check, no_region_hint(run) if file is None else None)
 
 
-def diagnose(setup: Setup, release: Release, size: str | float, run_dir: Path, *,
+def diagnose(run: Run, release: Release, size: str | float, *,
              observed: Sequence[str] = (), region_name: str = "all",
              trials: int = DEFAULT_TRIALS, seed: int = 0) -> Diagnosis:
     """Explain a failed release by the safe region and propose repaired ones.
@@ -145,8 +131,9 @@ def diagnose(setup: Setup, release: Release, size: str | float, run_dir: Path, *
     ----------
     release, size:
         The release that failed and the object's size (category or edge in metres).
-    run_dir:
-        Where ``safe_region.json`` (and ``description.lp``) are.
+    run:
+        The run with ``safe_region.json`` (and ``description.lp``); nothing is written
+        into it.
     observed:
         Atoms the robot observed after the failure, checked against the expectation.
     region_name:
@@ -155,18 +142,17 @@ def diagnose(setup: Setup, release: Release, size: str | float, run_dir: Path, *
     trials:
         Jittered simulations per success-rate estimate.
     """
-    end_atoms = expected_end(setup, run_dir)
-    outcome = simulate_outcome(setup, release, size, end_atoms)
-    file = ExportedRegions.load(setup, run_dir)
+    outcome = simulate_outcome(run, release, size)
+    file = ExportedRegions.load(run)
     # The copies face what the region was learned under: its uncertainty model, if any.
-    config = label_config(setup, end_atoms, None if file is None else _region_model(file.scene))
+    config = label_config(run, None if file is None else _region_model(file.scene))
     rng = np.random.default_rng(seed)
     given = estimate(config, size, release, trials, rng)
     if file is None:
-        return Diagnosis(setup.experiment.name, outcome, tuple(observed), None, given, (), (),
-                         no_region_hint(setup, run_dir, learn_option=True))
+        return Diagnosis(run.name, outcome, tuple(observed), None, given, (), (),
+                         no_region_hint(run, learn_option=True))
     # The region speaks the experiment's frame; the robot, and every printed pose, the world's.
-    to_frame, to_world = _frame(setup, size)
+    to_frame, to_world = _frame(run, size)
     params = to_frame(release)
     check = check_region(file, region_name, params)
     region = file.regions[region_name]
@@ -197,9 +183,9 @@ def diagnose(setup: Setup, release: Release, size: str | float, run_dir: Path, *
         changed = tuple(p for p in PARAMETERS if abs(getattr(moved, p) - getattr(release, p)) > _TOL)
         est = given if kind == "as_given" else estimate(config, size, moved, trials, rng)
         suggestions.append(Suggestion(kind, moved, box, changed, est))
-    diagnosis = Diagnosis(setup.experiment.name, outcome, tuple(observed), check, given,
+    diagnosis = Diagnosis(run.name, outcome, tuple(observed), check, given,
                           tuple(suggestions), (), hint, threshold,
-                          world_changes(setup, file.scene))
+                          world_changes(run, file.scene))
     chosen = diagnosis.suggestion
     if chosen is None:
         return diagnosis

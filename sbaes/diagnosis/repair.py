@@ -17,10 +17,10 @@ from sbaes.diagnosis.results import JITTER_ANGLE, JITTER_LENGTH, RegionCheck, Vi
 from sbaes.model.constants import ANGLES, PARAMETERS, REGION_NAMES
 from sbaes.model.experiment import Release
 from sbaes.model.region import Box, Region
-from sbaes.model.setup import Setup
 from sbaes.planning.asp import region_box_facts
 from sbaes.planning.model import SafeRelease
-from sbaes.stages.export import load_run_region, reference_pose
+from sbaes.stages.export import reference_pose
+from sbaes.stages.run import Run
 
 JITTER = {p: (JITTER_ANGLE if p in ANGLES else JITTER_LENGTH) for p in PARAMETERS}
 # How far a repaired parameter goes inside its interval: several jitters, so
@@ -42,13 +42,13 @@ class ExportedRegions:
     scene: dict = field(default_factory=dict)   # the world the region was learned in
 
     @classmethod
-    def load(cls, setup: Setup, run_dir: Path) -> "ExportedRegions | None":
+    def load(cls, run: Run) -> "ExportedRegions | None":
         """The run's regions, or None if none was learned; refuses another experiment's."""
-        path = run_dir / "safe_region.json"
+        path = run.path("safe_region.json")
         if not path.exists():
             return None
-        document = load_run_region(setup, run_dir)
-        release = SafeRelease.from_document(document, setup.operator, reference_pose(setup))
+        document = run.region()
+        release = SafeRelease.from_document(document, run.setup.operator, reference_pose(run))
         regions = {name: release.regions[name].to_region() for name in REGION_NAMES}
         return cls(path, release, regions, dict(document.weights), document.threshold,
                    document.frame.name, dict(document.scene or {}))

@@ -12,9 +12,9 @@ from collections.abc import Mapping
 from typing import Any
 
 from sbaes.model.constants import SIZES
-from sbaes.model.setup import Setup
 from sbaes.sim.engine import EngineSettings
 from sbaes.sim.scene_spec import scene_block
+from sbaes.stages.run import Run
 
 # What of the object decides a label (its sizes at the three categories included).
 _OBJECT_KEYS = ("shape", "symmetry", "density", "lateral_friction", "restitution",
@@ -29,11 +29,12 @@ def _differing(a: Mapping[str, Any], b: Mapping[str, Any]) -> list[str]:
     return sorted(k for k in set(a) | set(b) if a.get(k) != b.get(k))
 
 
-def world_changes(setup: Setup, scene: Mapping[str, Any]) -> tuple[str, ...]:
+def world_changes(run: Run, scene: Mapping[str, Any]) -> tuple[str, ...]:
     """One line per difference between ``scene`` (a safe_region.json's) and today's world."""
     if not scene or "bodies" not in scene:
         return ()          # a document without its scene: nothing to compare against
-    now = _plain(scene_block(setup, {"required": [], "forbidden": []}, EngineSettings(), {}))
+    now = _plain(scene_block(run.setup, run.frame, {"required": [], "forbidden": []},
+                             EngineSettings(), {}))
     out = []
     if scene.get("gravity") != now["gravity"]:
         out.append(f"gravity {scene.get('gravity')} -> {now['gravity']}")

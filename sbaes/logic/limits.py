@@ -14,7 +14,7 @@ from sbaes.errors import InputError, LogicError
 from sbaes.logic import PROGRAMS
 from sbaes.logic.solver import solve
 from sbaes.model.constants import PARAMETERS, SIZES
-from sbaes.model.frame import frame_of
+from sbaes.model.frame import Frame
 from sbaes.model.setup import Setup
 from sbaes.units import from_fact, to_fact
 
@@ -28,8 +28,9 @@ def _f(name: str, *args) -> Symbol:
                            Number(a) if isinstance(a, int) else Function(a) for a in args])
 
 
-def domain_facts(setup: Setup, end_atoms: tuple[str, ...] = ()) -> list[Symbol]:
-    """The domain knowledge the limit rules reason over, as integer facts."""
+def domain_facts(setup: Setup, frame: Frame, end_atoms: tuple[str, ...] = ()) -> list[Symbol]:
+    """The domain knowledge the limit rules reason over, as integer facts, with the
+    releasing state in ``frame`` (the run's: ``Run.frame``)."""
     world, exp = setup.world, setup.experiment
     spec = world.objects[exp.object]
     facts = [_f("released", exp.object), _f("target", exp.target), _f("symmetry", spec.symmetry),
@@ -52,7 +53,7 @@ def domain_facts(setup: Setup, end_atoms: tuple[str, ...] = ()) -> list[Symbol]:
                   _f("inner_radius", size, to_fact(min(geometry.half_extents))),
                   _f("length", size, to_fact(geometry.length if geometry.shape == "cylinder"
                                              else geometry.largest_extent))]
-    facts += _frame_facts(setup)
+    facts += _frame_facts(setup, frame)
     if exp.target in world.surfaces:
         surface = world.surfaces[exp.target]
         corners = surface_corners(surface)
@@ -71,10 +72,9 @@ def domain_facts(setup: Setup, end_atoms: tuple[str, ...] = ()) -> list[Symbol]:
     return facts
 
 
-def _frame_facts(setup: Setup) -> list[Symbol]:
+def _frame_facts(setup: Setup, frame: Frame) -> list[Symbol]:
     """Which frame the limits are derived in, its origin, and tangents for the fit of a tilt."""
     exp = setup.experiment
-    frame = frame_of(setup.world, exp.target, exp.frame)
     facts = [_f("frame", frame.name)]
     facts += [_f("origin", axis, to_fact(v)) for axis, v in zip("xyz", frame.origin)]
     if exp.target in setup.world.containers or setup.world.objects[exp.object].symmetry == "cylinder":
@@ -92,7 +92,7 @@ def surface_corners(surface) -> list[tuple[float, float, float]]:
             for sx in (-1, 1) for sy in (-1, 1)]
 
 
-def derive_limits(setup: Setup, end_atoms: tuple[str, ...] = (),
+def derive_limits(setup: Setup, frame: Frame, end_atoms: tuple[str, ...] = (),
                   program: Path = LIMITS_PROGRAM) -> Limits:
     """Per size category, the interval of each releasing-state parameter (SI).
 
@@ -100,7 +100,7 @@ def derive_limits(setup: Setup, end_atoms: tuple[str, ...] = (),
     from sbaes.logic.postconditions import refuse_unsatisfiable
     refuse_unsatisfiable(setup, end_atoms)
     found: dict[str, dict[str, list[tuple[float, float]]]] = {}
-    for sym in solve([program], domain_facts(setup, end_atoms)):
+    for sym in solve([program], domain_facts(setup, frame, end_atoms)):
         if sym.name != "limit" or len(sym.arguments) != 4:
             continue
         size, param, lo, hi = sym.arguments

@@ -14,7 +14,7 @@ import math
 from importlib import metadata
 from typing import Any
 
-from sbaes.model.frame import frame_of
+from sbaes.model.frame import Frame
 from sbaes.model.uncertainty import PERTURBATION_STREAM, VALIDATION_PERTURBATION_STREAM, Nominal
 from sbaes.model.world import Geometry, Material, World
 from sbaes.sim.clutter import clutter_pose as _clutter_pose
@@ -199,7 +199,7 @@ def size_range_block(world: World, object_name: str, engine: EngineSettings,
     }
 
 
-def scene_block(setup, success: dict, engine: EngineSettings,
+def scene_block(setup, frame: Frame, success: dict, engine: EngineSettings,
                 extra_sizes: dict[str, Geometry], size_range=None) -> dict[str, Any]:
     """The ``scene`` block for ``setup``'s object at its three sizes and ``extra_sizes``
     (and, for a continuous-size run, ``size_range``: how each release's size is drawn).
@@ -235,7 +235,7 @@ def scene_block(setup, success: dict, engine: EngineSettings,
                    "half_diagonal": {k: g.half_diagonal for k, g in sizes.items()},
                    "diverged_speed": DIVERGED_SPEED},
         "release": {
-            "frame": {**frame_of(world, exp.target, exp.frame).to_dict(), "h": FRAME_HEIGHT},
+            "frame": {**frame.to_dict(), "h": FRAME_HEIGHT},
             "steps": list(RELEASE_STEPS),
             "overlap": "a failure, not simulated",
             "skip_misses": engine.skip_misses,

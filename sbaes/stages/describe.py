@@ -1,6 +1,6 @@
 """SBAES step 1: abstract the example simulation into two logical sentences.
 
-Also where a run lives: every step reads and writes one run directory."""
+``Run.description`` (sbaes.stages.run) reads them back or makes them."""
 from __future__ import annotations
 
 from dataclasses import dataclass
@@ -78,22 +78,3 @@ def read_description(path: Path) -> tuple[tuple[str, ...], tuple[str, ...]]:
         raise InputError("the description has no end(...) facts; run 'sbaes describe' again",
                          path=path)
     return tuple(start), tuple(end)
-
-
-def run_dir_for(setup: Setup, run: str | Path | None) -> Path:
-    """The run directory: ``--run DIR``, else ``runs/<experiment>/``."""
-    return Path(run) if run else Path("runs") / setup.experiment.name
-
-
-def ensure_description(setup: Setup, run_dir: Path) -> Description:
-    """The example's description from the run directory, made if missing; refuses a run
-    directory of another experiment or configuration (``run.json``)."""
-    from sbaes.stages.identity import claim_run
-    claim_run(setup, run_dir)
-    path = run_dir / "description.lp"
-    if path.exists():
-        start, end = read_description(path)
-        return Description(setup.experiment.name, start, end)
-    description = describe(setup)
-    write_description(description, run_dir)
-    return description

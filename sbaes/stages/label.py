@@ -3,23 +3,19 @@ from __future__ import annotations
 
 from pathlib import Path
 
-from sbaes.errors import StoreError
+from sbaes.errors import SbaesValueError, StoreError
 from sbaes.io.files import plain
-from sbaes.logic.postconditions import Postcondition, required_end_atoms
-from sbaes.errors import SbaesValueError
+from sbaes.learn.adaptive import AdaptiveOptions
 from sbaes.model.constants import PARAMETERS, RANGE, SAMPLE_SETS, SIZES
-from sbaes.model.frame import frame_of
 from sbaes.model.setup import Setup
 from sbaes.model.size_range import SizeRange
 from sbaes.sampling.executors import make_executor
-from sbaes.learn.adaptive import AdaptiveOptions
 from sbaes.sampling.labelling import LabelSummary, label_run, run_config
 from sbaes.sampling.rounds import label_adaptive
 from sbaes.sampling.store import SampleStore, config_changes
 from sbaes.sampling.worker import LabelConfig, label_chunk
 from sbaes.sim.engine import EngineSettings
-from sbaes.stages.describe import Description, ensure_description
-from sbaes.stages.limits import limits_step, postcondition
+from sbaes.stages.run import Run
 
 # Fixed, not derived from the number of samples: a run grows by appending chunks, and
 # a sample's id alone decides its chunk, so the same seed gives the same samples
@@ -56,23 +52,23 @@ def sample_limits(limits, mode: str, sizes: tuple[str, ...] = SIZES) -> dict:
                     for p in PARAMETERS}}
 
 
-def label_config(setup: Setup, description: Description,
-                 engine: EngineSettings = EngineSettings(), mode: str = "categories") -> LabelConfig:
+def label_config(run: Run, engine: EngineSettings = EngineSettings(),
+                 mode: str = "categories") -> LabelConfig:
     """What a worker needs to simulate and label releases of this experiment."""
-    return LabelConfig(simulation=str(Path(setup.experiment.source).resolve()),
-                       end_atoms=required_end_atoms(setup.experiment, description.end),
-                       engine=engine, uncertainty=setup.experiment.uncertainty,
-                       sizes=size_range(setup, mode))
+    exp = run.experiment
+    return LabelConfig(simulation=str(Path(exp.source).resolve()),
+                       end_atoms=run.end_atoms,
+                       engine=engine, uncertainty=exp.uncertainty,
+                       sizes=size_range(run.setup, mode))
 
 
-def label_config_hash(setup: Setup, post: Postcondition, engine: EngineSettings,
-                      mode: str = "categories") -> dict:
+def label_config_hash(run: Run, engine: EngineSettings, mode: str = "categories") -> dict:
     """Everything besides limits and seed that changes a label (the uncertainty model
     only when there is one, the size range only in a continuous-size run, so older
     stores keep their hash)."""
-    world, exp = setup.world, setup.experiment
+    world, exp, post = run.world, run.experiment, run.postcondition
     extra = {} if exp.uncertainty is None else {"uncertainty": exp.uncertainty.to_dict()}
-    sized = size_range(setup, mode)
+    sized = size_range(run.setup, mode)
     if sized is not None:
         extra["size_range"] = sized.to_dict()
     return plain({
@@ -84,28 +80,28 @@ def label_config_hash(setup: Setup, post: Postcondition, engine: EngineSettings,
         "scene": {name: world.body(name) for name in exp.scene},
         "floor": world.floor,
         "target": exp.target,
-        "frame": frame_of(world, exp.target, exp.frame).to_dict(),
+        "frame": run.frame.to_dict(),
         "max_time": exp.max_time,
         "postcondition": {"required": post.required, "forbidden": post.forbidden},
         "engine": engine,
     })
 
 
-def check_store(store: SampleStore, setup: Setup, post: Postcondition, limits,
-                engine: EngineSettings = EngineSettings()) -> None:
+def check_store(run: Run, engine: EngineSettings = EngineSettings()) -> None:
     """Refuse (``StoreError``, naming what changed) samples labelled under another
     experiment or configuration than the one at hand: learning from them would be
     learning another world."""
+    store = run.store
     mode = size_mode_of(store)
-    per_set = sample_limits(limits, mode)
+    per_set = sample_limits(run.limits, mode)
     sizes = [s for s in SAMPLE_SETS if s in store.samples_per_size]
     if any(s not in per_set for s in sizes):
         raise StoreError(f"the samples in {store.root} hold sets {sizes}, not those of a "
                          f"{mode} run; label again into a new --run")
-    expected = run_config(run_id=setup.experiment.name, experiment=setup.experiment.name,
+    expected = run_config(run_id=run.name, experiment=run.name,
                           limits_by_size={s: per_set[s] for s in sizes}, seed=store.seed,
                           chunk_size=store.chunk_size,
-                          config_for_hash=label_config_hash(setup, post, engine, mode))
+                          config_for_hash=label_config_hash(run, engine, mode))
     # Keys only the store has (an adaptive strategy's settings) are its own business.
     changed = [c for c in config_changes(store.config, expected) if c.split(".")[0] in expected]
     if changed:
@@ -114,13 +110,13 @@ def check_store(store: SampleStore, setup: Setup, post: Postcondition, limits,
                          f"(changed: {shown}); label again into a new --run")
 
 
-def label_step(setup: Setup, run_dir: Path, *, samples: int, seed: int = 0, workers: int = 1,
+def label_step(run: Run, *, samples: int, seed: int = 0, workers: int = 1,
                executor: str = "local", address: str | None = None,
                chunk_size: int | None = None, engine: EngineSettings = EngineSettings(),
                progress: bool | None = None, sizes: tuple[str, ...] = SIZES,
                strategy: str = "uniform", adaptive: AdaptiveOptions = AdaptiveOptions(),
                size_mode: str = "categories") -> LabelSummary:
-    """Label ``samples`` releases per size into ``run_dir/samples``, resuming what exists.
+    """Label ``samples`` releases per size into the run's store, resuming what exists.
 
     ``strategy="adaptive"``: in rounds (``sbaes.sampling.rounds``), ``samples`` the whole budget.
     ``size_mode="continuous"``: one set, ``range``, of ``samples`` releases, each of its own
@@ -130,22 +126,20 @@ def label_step(setup: Setup, run_dir: Path, *, samples: int, seed: int = 0, work
     growing in its chunks), else ``DEFAULT_CHUNK``.
     """
     if chunk_size is None:
-        store = SampleStore(run_dir)
+        store = run.store
         chunk_size = store.chunk_size if store.exists else DEFAULT_CHUNK
-    description = ensure_description(setup, run_dir)
-    limits = sample_limits(limits_step(setup, run_dir), size_mode, sizes)
-    post = postcondition(setup, description)
-    config = label_config(setup, description, engine, size_mode)
-    hashed = label_config_hash(setup, post, engine, size_mode)
+    limits = sample_limits(run.limits, size_mode, sizes)
+    config = label_config(run, engine, size_mode)
+    hashed = label_config_hash(run, engine, size_mode)
     with make_executor(executor, workers, address) as pool:
         if strategy == "adaptive":
-            return label_adaptive(run_dir, run_id=setup.experiment.name,
-                                  experiment=setup.experiment.name, limits_by_size=limits,
-                                  budget=samples, seed=seed, chunk_size=min(chunk_size, samples),
+            return label_adaptive(run.dir, run_id=run.name, experiment=run.name,
+                                  limits_by_size=limits, budget=samples, seed=seed,
+                                  chunk_size=min(chunk_size, samples),
                                   labeller=label_chunk, labeller_config=config,
                                   config_for_hash=hashed,
                                   executor=pool, options=adaptive, progress=progress)[0]
-        return label_run(run_dir, run_id=setup.experiment.name, experiment=setup.experiment.name,
+        return label_run(run.dir, run_id=run.name, experiment=run.name,
                          limits_by_size=limits, samples_per_size=samples, seed=seed,
                          chunk_size=chunk_size, labeller=label_chunk, labeller_config=config,
                          config_for_hash=hashed, executor=pool, progress=progress)

@@ -22,18 +22,15 @@ from sbaes.learn.findhist import FindHist
 from sbaes.learn.safe_space import find_safe_state_space
 from sbaes.learn.validation import pooled
 from sbaes.model.constants import PARAMETERS, RANGE, SIZES
-from sbaes.model.frame import frame_of
-from sbaes.model.setup import Setup
 from sbaes.sampling.executors import make_executor
 from sbaes.model.region import intersect_all
 from sbaes.sampling.rounds import adaptive_learners, strategy_of
 from sbaes.sampling.store import SampleStore
 from sbaes.sim.engine import EngineSettings
-from sbaes.stages.describe import ensure_description
 from sbaes.stages.label import (check_store, label_config, sample_limits, shared_limits, size_mode_of,
                                 size_range)
-from sbaes.stages.limits import limits_step, postcondition
 from sbaes.stages.report import report
+from sbaes.stages.run import Run
 from sbaes.sim.scene_spec import scene_block
 from sbaes.stages.validate import Request, held_out_extents, size_key, validate_many
 
@@ -97,18 +94,15 @@ def _recall(store: SampleStore, region, adaptive=None, sets=SIZES) -> dict[str, 
     return recall
 
 
-def learn_step(setup: Setup, run_dir: Path, options: LearnOptions = LearnOptions(),
+def learn_step(run: Run, options: LearnOptions = LearnOptions(),
                engine: EngineSettings = EngineSettings()) -> LearnResult:
     """Learn, validate and write the run's safe region."""
-    exp, world = setup.experiment, setup.world
-    store = SampleStore(run_dir)
+    setup, exp, world, store, run_dir = run.setup, run.experiment, run.world, run.store, run.dir
     if not store.exists:
         raise InputError("holds no labelled samples; run 'sbaes label' (or 'sbaes run') first",
                          path=run_dir)
-    description = ensure_description(setup, run_dir)
-    limits = limits_step(setup, run_dir)
-    post = postcondition(setup, description)
-    check_store(store, setup, post, limits, engine)
+    limits, post = run.limits, run.postcondition
+    check_store(run, engine)
     mode = size_mode_of(store)
     sets = (RANGE,) if mode == "continuous" else SIZES
     set_limits = sample_limits(limits, mode)
@@ -139,7 +133,7 @@ def learn_step(setup: Setup, run_dir: Path, options: LearnOptions = LearnOptions
 
     geometries = world.sizes(exp.object)
     extents = held_out_extents(*(geometries[s].largest_extent for s in SIZES))
-    config = label_config(setup, description, engine)
+    config = label_config(run, engine)
     graspable = size_range(setup, "continuous")
     # Every region at once, so each look of the staged validation keeps the workers busy.
     names = [*(sets if mode == "categories" else ()), "all"]
@@ -167,8 +161,8 @@ def learn_step(setup: Setup, run_dir: Path, options: LearnOptions = LearnOptions
                         **({RANGE: dict(set_limits[RANGE])} if mode == "continuous" else {})},
         weights=weights["middle"], weights_by_size=weights, learning=learning,
         recall=recall, samples=counts, validation=validation,
-        frame=frame_of(setup.world, exp.target, exp.frame),
-        scene=scene_block(setup, {"required": list(post.required),
+        frame=run.frame,
+        scene=scene_block(setup, run.frame, {"required": list(post.required),
                                   "forbidden": list(post.forbidden),
                                   "vocabulary": "sbaes/logic/programs/vocabulary.lp "
                                                 "(docs/formats.md)",

@@ -41,12 +41,15 @@ class Stamps:
     def __init__(self, run_dir: str | Path) -> None:
         self.run_dir = Path(run_dir)
         self.path = self.run_dir / STAMPS
+        self._steps: dict[str, Any] = self._read()
+
+    def _read(self) -> dict[str, Any]:
         try:
             data = json.loads(self.path.read_text(encoding="utf-8"))
             steps = data["steps"] if data.get("format") == FORMAT else {}
         except (OSError, ValueError, KeyError, TypeError, AttributeError):
             steps = {}
-        self._steps: dict[str, Any] = steps if isinstance(steps, dict) else {}
+        return steps if isinstance(steps, dict) else {}
 
     def fresh(self, step: str, inputs: Mapping[str, Any]) -> list[Path] | None:
         """The step's outputs if its inputs are unchanged and its outputs intact, else None."""
@@ -66,11 +69,13 @@ class Stamps:
     def record(self, step: str, inputs: Mapping[str, Any], outputs: Iterable[Path]) -> None:
         """Remember what ``step`` made from ``inputs`` (paths inside the run directory)."""
         names = [str(Path(p).resolve().relative_to(self.run_dir.resolve())) for p in outputs]
+        self._steps = self._read()     # another step may have written since this one read
         self._steps[step] = {"inputs": plain(dict(inputs)),
                              "outputs": {n: file_digest(self.run_dir / n) for n in names}}
         write_json(self.path, {"format": FORMAT, "steps": self._steps})
 
     def forget(self, step: str) -> None:
         """Drop a step's stamp (it failed or was interrupted half-way)."""
+        self._steps = self._read()
         if self._steps.pop(step, None) is not None:
             write_json(self.path, {"format": FORMAT, "steps": self._steps})

@@ -16,13 +16,10 @@ from pathlib import Path
 
 from sbaes.errors import InputError
 from sbaes.learn.validation import ValidationResult
-from sbaes.logic.postconditions import required_end_atoms
 from sbaes.model.constants import SIZES
-from sbaes.model.setup import Setup
 from sbaes.sampling.executors import make_executor
 from sbaes.sampling.worker import LabelConfig
-from sbaes.stages.describe import ensure_description
-from sbaes.stages.export import load_run_region
+from sbaes.stages.run import Run
 from sbaes.stages.validate import validate
 
 TRANSFER_SEED_OFFSET = 20_000   # validation streams of a transfer never repeat the run's own
@@ -55,12 +52,12 @@ def _renamed(atoms, old: str, new: str) -> tuple[str, ...]:
     return tuple(pattern.sub(new, a) for a in atoms)
 
 
-def transfer(setup: Setup, run_dir: str | Path, other: str, *, n: int, seed: int = 0,
+def transfer(run: Run, other: str, *, n: int, seed: int = 0,
              workers: int = 1, executor: str = "local", address: str | None = None) -> Transfer:
     """Validate the run's intersection on ``other`` at its three size categories."""
     from sbaes.learn.validation import from_counts
 
-    exp, world = setup.experiment, setup.world
+    exp, world = run.experiment, run.world
     if other not in world.objects:
         raise InputError(f"unknown object {other!r}; known: {', '.join(world.objects)}",
                          path=world.source or None, key="objects")
@@ -69,13 +66,12 @@ def transfer(setup: Setup, run_dir: str | Path, other: str, *, n: int, seed: int
         raise InputError(f"{other} is a {theirs.geometry.shape} ({theirs.symmetry} symmetry), "
                          f"not of the shape category of {exp.object} "
                          f"({mine.geometry.shape}, {mine.symmetry} symmetry)", key="object")
-    document = load_run_region(setup, run_dir)
+    document = run.region()
     region = document.all
     if region.is_empty():
         raise InputError("the learned intersection is empty: nothing to transfer",
-                         path=Path(run_dir) / "safe_region.json", key="regions.all")
-    description = ensure_description(setup, Path(run_dir))
-    end = _renamed(required_end_atoms(exp, description.end), exp.object, other)
+                         path=run.path("safe_region.json"), key="regions.all")
+    end = _renamed(run.end_atoms, exp.object, other)
     config = LabelConfig(simulation=str(Path(exp.source).resolve()), end_atoms=end, object=other)
     with make_executor(executor, workers, address) as pool:
         by_size = validate(region, list(SIZES), config, n=n, threshold=document.threshold,

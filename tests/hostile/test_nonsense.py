@@ -7,6 +7,7 @@ import pytest
 from sbaes.io.experiments import load_setup
 from sbaes.logic.limits import derive_limits
 from sbaes.errors import InputError
+from support.frames import experiment_frame
 from tests.hostile._edit import edit, refused
 
 
@@ -73,7 +74,7 @@ def test_a_postcondition_that_can_never_hold_is_refused_at_limits_time(project_c
     edit(project_copy / "operators" / "release_on.pddl", old, new)
     setup = load_setup(project_copy / "simulations" / "die_on_table.yaml")
     with pytest.raises(InputError, match="can never hold") as info:
-        derive_limits(setup, END)
+        derive_limits(setup, experiment_frame(setup), END)
     assert info.value.path.endswith("release_on.pddl")
     assert all(atom in str(info.value) for atom in culprits.split(", "))
 
@@ -81,4 +82,5 @@ def test_a_postcondition_that_can_never_hold_is_refused_at_limits_time(project_c
 def test_the_reference_postconditions_are_satisfiable(setups):
     for setup in setups.values():
         end = ("at_rest(die)",) if setup.experiment.object == "die" else ()
-        derive_limits(setup, end if setup.experiment.name == "die_on_table" else ())
+        derive_limits(setup, experiment_frame(setup),
+                      end if setup.experiment.name == "die_on_table" else ())

@@ -9,6 +9,7 @@ import pytest
 from sbaes.errors import InputError
 from sbaes.io.experiments import load_setup
 from sbaes.io.safe_region import load_safe_region
+from sbaes.stages import Run
 from support.export import die_document, write_run
 
 
@@ -49,7 +50,7 @@ def test_a_hostile_run_directory_exports_files_clingo_and_unified_planning_read(
     run = tmp_path / "run\nsafe_box(release_on,die,table,evil).\n(:init (evil))\n%"
     write_run(run, die_document())
     setup = load_setup("die_on_table")
-    paths = export_step(setup, run).paths
+    paths = export_step(Run(setup, run)).paths
     texts = {p.suffix: p.read_text() for p in paths}
     assert all("evil" not in line or line.lstrip().startswith((";", "%"))
                for text in texts.values() for line in text.splitlines())

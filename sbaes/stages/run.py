@@ -1,0 +1,174 @@
+"""A run: one experiment's run directory, and what the steps derive from it.
+
+Every verb opens one :class:`Run` and hands it to one stage.  The run owns the
+directory's identity check (``run.json``: a directory made for another
+experiment or configuration is refused) and works out, once, what every step
+needs: the target's frame, the example's description, the limits, the
+postcondition and the sample store.  No stage derives them again.
+"""
+from __future__ import annotations
+
+import json
+from functools import cached_property
+from pathlib import Path
+
+from sbaes.errors import InputError
+from sbaes.io.experiments import load_setup
+from sbaes.io.files import write_json
+from sbaes.io.safe_region import SafeRegionDocument, load_safe_region
+from sbaes.logic.limits import LIMITS_PROGRAM, Limits, derive_limits
+from sbaes.logic.postconditions import Postcondition, required_end_atoms
+from sbaes.model.constants import PARAMETERS, SIZES
+from sbaes.model.frame import Frame, frame_of
+from sbaes.model.setup import Setup
+from sbaes.sampling.store import SampleStore
+from sbaes.stages.describe import Description, describe, read_description, write_description
+from sbaes.stages.identity import RUN_FILE, claim_run
+from sbaes.stages.stamps import Stamps, file_digest, inputs_of
+
+DESCRIPTION = "description.lp"
+LIMITS = "limits.json"
+REGION = "safe_region.json"
+
+
+def default_directory(setup: Setup) -> Path:
+    """Where a run lives unless ``--run DIR`` says otherwise: ``runs/<experiment>/``."""
+    return Path("runs") / setup.experiment.name
+
+
+class Run:
+    """One experiment's run directory and what its steps derive from it.
+
+    ``writable=False`` opens a run for reading only (``predict``, ``diagnose``):
+    nothing is recorded or written into it, and what is missing is derived in
+    memory."""
+
+    def __init__(self, setup: Setup, directory: str | Path | None = None, *,
+                 writable: bool = True) -> None:
+        self.setup = setup
+        self.dir = Path(directory) if directory else default_directory(setup)
+        self.writable = writable
+        claim_run(setup, self.dir, create=writable)
+
+    @classmethod
+    def open(cls, simulation: str | Path, directory: str | Path | None = None, *,
+             writable: bool = True) -> Run:
+        """The run of a simulation file (or an experiment's name) in ``directory``."""
+        return cls(load_setup(simulation), directory, writable=writable)
+
+    def __repr__(self) -> str:
+        return f"Run({self.name!r}, {str(self.dir)!r})"
+
+    @property
+    def name(self) -> str:
+        return self.setup.experiment.name
+
+    @property
+    def experiment(self):
+        return self.setup.experiment
+
+    @property
+    def world(self):
+        return self.setup.world
+
+    def path(self, name: str) -> Path:
+        return self.dir / name
+
+    @cached_property
+    def frame(self) -> Frame:
+        """The frame the releasing-state parameters are expressed in, at the target's pose."""
+        exp = self.experiment
+        return frame_of(self.world, exp.target, exp.frame)
+
+    @cached_property
+    def description(self) -> Description:
+        """The example's description: read from ``description.lp``, else simulated (and
+        written, if the run is writable)."""
+        path = self.path(DESCRIPTION)
+        if path.exists():
+            start, end = read_description(path)
+            return Description(self.name, start, end)
+        made = describe(self.setup)
+        if self.writable:
+            write_description(made, self.dir)
+        return made
+
+    def describe(self) -> tuple[Description, Path]:
+        """Simulate the example again and write its description (``sbaes describe``)."""
+        made = describe(self.setup)
+        path = write_description(made, self.dir)
+        self.__dict__["description"] = made
+        self.__dict__.pop("limits", None)
+        self.__dict__.pop("postcondition", None)
+        return made, path
+
+    @cached_property
+    def limits(self) -> Limits:
+        """The limits per size category (SI), read back from ``limits.json`` when the
+        description and the run's identity it was derived from are unchanged."""
+        end = self.description.end
+        if not self.writable:
+            return derive_limits(self.setup, self.frame, end)
+        stamps = Stamps(self.dir)
+        inputs = self._limits_inputs()
+        if stamps.fresh("limits", inputs) is not None:
+            kept = _read_limits(self.path(LIMITS))
+            if kept is not None:
+                return kept
+        limits = derive_limits(self.setup, self.frame, end)
+        path = write_json(self.path(LIMITS), {size: {p: list(v) for p, v in per.items()}
+                                              for size, per in limits.items()})
+        stamps.record("limits", self._limits_inputs(), [path])
+        return limits
+
+    def _limits_inputs(self) -> dict:
+        # run.json holds the setup's identity (claim_run checked it is the current one).
+        return inputs_of(self.dir, (DESCRIPTION, RUN_FILE),
+                         {"program": file_digest(LIMITS_PROGRAM)})
+
+    @property
+    def end_atoms(self) -> tuple[str, ...]:
+        """The atoms of the example's end that every release must reach too."""
+        return required_end_atoms(self.experiment, self.description.end)
+
+    @cached_property
+    def postcondition(self) -> Postcondition:
+        """The check a release's end state must pass: the operator's effects and the
+        example's end."""
+        return self.postcondition_for(self.description.end)
+
+    def postcondition_for(self, end: tuple[str, ...]) -> Postcondition:
+        """The postcondition of an example that ended in ``end``."""
+        exp = self.experiment
+        return Postcondition.compile(self.setup.operator, exp.object, exp.target,
+                                     required_end_atoms(exp, end), self.world.physics)
+
+    @property
+    def store(self) -> SampleStore:
+        """The run's sample store as it is now (read afresh: labelling grows it)."""
+        return SampleStore(self.dir)
+
+    def region(self) -> SafeRegionDocument:
+        """The run's safe_region.json; refuses one learned for another experiment or frame."""
+        path = self.path(REGION)
+        document = load_safe_region(path)
+        if document.experiment != self.name:
+            raise InputError(f"belongs to experiment {document.experiment!r}, not "
+                             f"{self.name!r}", path=path, key="experiment")
+        # A target-frame region moves with its target, so only the frame's name must agree.
+        if document.frame.name != self.experiment.frame:
+            raise InputError(f"was learned in the {document.frame.name} frame, but "
+                             f"{self.experiment.source} now uses the {self.experiment.frame} "
+                             "frame; learn it again", path=path, key="frame")
+        return document
+
+
+def _read_limits(path: Path) -> Limits | None:
+    """``limits.json`` as written by :attr:`Run.limits`; None if it is not that."""
+    try:
+        data = json.loads(path.read_text(encoding="utf-8"))
+        limits = {size: {p: (float(data[size][p][0]), float(data[size][p][1]))
+                         for p in PARAMETERS} for size in SIZES}
+    except (OSError, ValueError, KeyError, TypeError, IndexError):
+        return None
+    return limits if list(data) == list(SIZES) else None
