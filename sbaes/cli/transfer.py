@@ -4,16 +4,8 @@ from __future__ import annotations
 import argparse
 import json
 
-from sbaes.cli.args import (
-    json_option,
-    open_run,
-    positive_int,
-    run_option,
-    seed,
-    simulation,
-    verb,
-    workers_option,
-)
+from sbaes.cli.args import (json_option, open_run, positive_int, run_option, seed, simulation,
+                            verb, workers_option)
 
 
 def _transfer_args(parser: argparse.ArgumentParser) -> None:

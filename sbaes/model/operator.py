@@ -15,10 +15,18 @@ class Literal:
     def ground(self, binding: dict[str, str]) -> "Literal":
         return Literal(self.predicate, tuple(binding.get(a, a) for a in self.args), self.positive)
 
-    def __str__(self) -> str:
-        atom = f"{self.predicate}({','.join(a.lstrip('?') for a in self.args)})" if self.args \
+    @property
+    def atom(self) -> str:
+        """The literal's atom without its sign, e.g. ``held(die)``."""
+        return f"{self.predicate}({','.join(a.lstrip('?') for a in self.args)})" if self.args \
             else self.predicate
-        return atom if self.positive else f"not {atom}"
+
+    def holds_in(self, atoms) -> bool:
+        """Whether the literal is true in a state given as its set of ground atoms."""
+        return (self.atom in atoms) == self.positive
+
+    def __str__(self) -> str:
+        return self.atom if self.positive else f"not {self.atom}"
 
 
 @dataclass(frozen=True, slots=True)
@@ -38,3 +46,14 @@ class Operator:
         if len(args) != len(self.parameters):
             raise ValueError(f"{self.name} takes {len(self.parameters)} arguments, got {len(args)}")
         return {var: arg for (var, _), arg in zip(self.parameters, args)}
+
+    def unmet(self, args: tuple[str, ...], start, end) -> tuple[tuple[str, ...], tuple[str, ...]]:
+        """The precondition literals a state ``start`` breaks and the effect literals a
+        state ``end`` breaks (states as sets of ground atoms), for the operator applied
+        to ``args``."""
+        binding = self.bind(*args)
+        before = tuple(str(g) for g in (p.ground(binding) for p in self.precondition)
+                       if not g.holds_in(set(start)))
+        after = tuple(str(g) for g in (e.ground(binding) for e in self.effect)
+                      if not g.holds_in(set(end)))
+        return before, after

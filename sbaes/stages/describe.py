@@ -61,7 +61,30 @@ def describe(setup: Setup) -> Description:
         raise InputError("the example release starts inside another body; move it clear",
                          path=setup.experiment.source, key="release")
     atoms = sentences({"start": trajectory.start, "end": trajectory.end}, setup.world.physics)
-    return Description(setup.experiment.name, tuple(atoms["start"]), tuple(atoms["end"]), trajectory)
+    description = Description(setup.experiment.name, tuple(atoms["start"]), tuple(atoms["end"]),
+                              trajectory)
+    refuse_failed_example(setup, description)
+    return description
+
+
+def refuse_failed_example(setup: Setup, description: Description, path=None) -> None:
+    """Refuse (``InputError``) an example whose start breaks the operator's precondition or
+    whose end breaks its effects: its ending would become the success condition of a
+    release that, by the operator, failed."""
+    exp, op = setup.experiment, setup.operator
+    before, after = op.unmet((exp.object, exp.target), description.start, description.end)
+    if not (before or after):
+        return
+    broken = []
+    if before:
+        broken.append(f"at its start {', '.join(before)} does not hold (it starts in "
+                      f"{', '.join(description.start) or 'nothing'})")
+    if after:
+        broken.append(f"at its end {', '.join(after)} does not hold (it ends in "
+                      f"{', '.join(description.end) or 'nothing'})")
+    where = {"path": path} if path is not None else {"path": exp.source, "key": "release"}
+    raise InputError(f"the example release does not do what {op.name} promises: "
+                     + "; ".join(broken) + "; give an example release that succeeds", **where)
 
 
 def write_description(description: Description, out_dir: Path) -> Path:

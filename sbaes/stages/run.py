@@ -22,7 +22,8 @@ from sbaes.model.constants import PARAMETERS, SIZES
 from sbaes.model.frame import Frame, frame_of
 from sbaes.model.setup import Setup
 from sbaes.sampling.store import SampleStore
-from sbaes.stages.describe import Description, describe, read_description, write_description
+from sbaes.stages.describe import (Description, describe, read_description, refuse_failed_example,
+                                   write_description)
 from sbaes.stages.identity import RUN_FILE, claim_run
 from sbaes.stages.stamps import Stamps, file_digest, inputs_of
 
@@ -83,24 +84,39 @@ class Run:
     @cached_property
     def description(self) -> Description:
         """The example's description: read from ``description.lp``, else simulated (and
-        written, if the run is writable)."""
+        written, if the run is writable).  A description edited since it was written
+        is refused: its end atoms decide what counts as success."""
         path = self.path(DESCRIPTION)
-        if path.exists():
-            start, end = read_description(path)
-            return Description(self.name, start, end)
-        made = describe(self.setup)
-        if self.writable:
-            write_description(made, self.dir)
-        return made
+        if not path.exists():
+            made = describe(self.setup)
+            if self.writable:
+                self._write_description(made)
+            return made
+        stamps = Stamps(self.dir)
+        recorded = stamps.output_digest("describe", DESCRIPTION)
+        if recorded is not None and recorded != file_digest(path):
+            raise InputError("was changed since sbaes wrote it (its digest in stamps.json "
+                             "differs); run 'sbaes describe' to write it again", path=path)
+        start, end = read_description(path)
+        read = Description(self.name, start, end)
+        refuse_failed_example(self.setup, read, path)
+        if recorded is None and self.writable:
+            stamps.record("describe", {}, [path])     # a run from before the digest: adopt it
+        return read
 
     def describe(self) -> tuple[Description, Path]:
         """Simulate the example again and write its description (``sbaes describe``)."""
         made = describe(self.setup)
-        path = write_description(made, self.dir)
+        path = self._write_description(made)
         self.__dict__["description"] = made
         self.__dict__.pop("limits", None)
         self.__dict__.pop("postcondition", None)
         return made, path
+
+    def _write_description(self, description: Description) -> Path:
+        path = write_description(description, self.dir)
+        Stamps(self.dir).record("describe", {}, [path])
+        return path
 
     @cached_property
     def limits(self) -> Limits:

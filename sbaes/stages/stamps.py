@@ -66,6 +66,13 @@ class Stamps:
             paths.append(self.run_dir / name)
         return paths
 
+    def output_digest(self, step: str, name: str) -> str | None:
+        """The digest ``step`` recorded for its output ``name`` (None: no record)."""
+        entry = self._steps.get(step)
+        outputs = entry.get("outputs") if isinstance(entry, dict) else None
+        digest = outputs.get(name) if isinstance(outputs, dict) else None
+        return digest if isinstance(digest, str) else None
+
     def record(self, step: str, inputs: Mapping[str, Any], outputs: Iterable[Path]) -> None:
         """Remember what ``step`` made from ``inputs`` (paths inside the run directory)."""
         names = [str(Path(p).resolve().relative_to(self.run_dir.resolve())) for p in outputs]

@@ -1,0 +1,67 @@
+"""The example must do what its operator promises, and its description stays as written:
+a failed example or an edited description.lp never becomes the success condition."""
+from __future__ import annotations
+
+from pathlib import Path
+
+from hostile._edit import append, edit
+
+from sbaes.cli import main
+
+
+def _sbaes(capsys, *argv):
+    code = main([str(a) for a in argv])
+    out, err = capsys.readouterr()
+    return code, out, err
+
+
+def _simulation(project: Path) -> Path:
+    return project / "simulations" / "die_on_table.yaml"
+
+
+def test_an_example_that_falls_off_the_table_is_refused_by_describe(capsys, project_copy):
+    sim = edit(_simulation(project_copy), "release: {x: 0.0,", "release: {x: 0.45,")
+    code, out, err = _sbaes(capsys, "describe", sim, "--run", project_copy / "run")
+    assert code == 2 and out == ""
+    assert err.count("\n") == 1 and "release_on" in err
+    assert "on(die,table) does not hold" in err and "on_floor(die)" in err
+    assert str(sim) in err and "release" in err
+    assert not (project_copy / "run" / "description.lp").exists()
+
+
+def test_a_failed_example_never_becomes_the_success_rule_of_limits(capsys, project_copy):
+    sim = edit(_simulation(project_copy), "release: {x: 0.0,", "release: {x: 0.45,")
+    code, out, err = _sbaes(capsys, "limits", sim, "--run", project_copy / "run")
+    assert code == 2 and "success requires" not in out
+    assert not (project_copy / "run" / "limits.json").exists()
+
+
+def test_an_example_that_starts_below_the_table_top_breaks_the_precondition(capsys, project_copy):
+    sim = edit(_simulation(project_copy), "z: 0.755,", "z: 0.2,")
+    code, _, err = _sbaes(capsys, "describe", sim, "--run", project_copy / "run")
+    assert code == 2 and "above(die,table)" in err
+
+
+def test_an_edited_description_is_refused_not_learned_from(capsys, project_copy):
+    sim, run = _simulation(project_copy), project_copy / "run"
+    assert _sbaes(capsys, "limits", sim, "--run", run)[0] == 0
+    append(run / "description.lp", "end(on_floor(die)).\n")
+    code, out, err = _sbaes(capsys, "limits", sim, "--run", run)
+    assert code == 2 and out == ""
+    assert "description.lp" in err and "changed since sbaes wrote it" in err
+    # describe writes it again, and the run is usable once more
+    assert _sbaes(capsys, "describe", sim, "--run", run)[0] == 0
+    code, out, _ = _sbaes(capsys, "limits", sim, "--run", run)
+    assert code == 0 and "on_floor" not in out
+
+
+def test_an_unchanged_description_and_limits_are_read_back_not_derived_again(capsys, project_copy):
+    sim, run = _simulation(project_copy), project_copy / "run"
+    assert _sbaes(capsys, "limits", sim, "--run", run)[0] == 0
+    first = (run / "limits.json").stat().st_mtime_ns
+    assert _sbaes(capsys, "limits", sim, "--run", run)[0] == 0
+    assert (run / "limits.json").stat().st_mtime_ns == first
+    # limits.json edited by hand: derived again, not believed
+    (run / "limits.json").write_text('{"small": {}}')
+    code, out, _ = _sbaes(capsys, "limits", sim, "--run", run, "--json")
+    assert code == 0 and '"small": {"x"' in out
