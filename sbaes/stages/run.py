@@ -165,12 +165,17 @@ class Run:
         return SampleStore(self.dir)
 
     def region(self) -> SafeRegionDocument:
-        """The run's safe_region.json; refuses one learned for another experiment or frame."""
+        """The run's safe_region.json; refuses one of another experiment, operator, object,
+        target or frame."""
         path = self.path(REGION)
         document = load_safe_region(path)
-        if document.experiment != self.name:
-            raise InputError(f"belongs to experiment {document.experiment!r}, not "
-                             f"{self.name!r}", path=path, key="experiment")
+        exp = self.experiment
+        for key, mine in (("experiment", self.name), ("operator", exp.operator),
+                          ("object", exp.object), ("target", exp.target)):
+            theirs = getattr(document, key)
+            if theirs != mine:
+                raise InputError(f"names {key} {theirs!r}, but the run's is {mine!r}: a region "
+                                 "of another release; learn it again", path=path, key=key)
         # A target-frame region moves with its target, so only the frame's name must agree.
         if document.frame.name != self.experiment.frame:
             raise InputError(f"was learned in the {document.frame.name} frame, but "

@@ -65,3 +65,16 @@ def test_an_unchanged_description_and_limits_are_read_back_not_derived_again(cap
     (run / "limits.json").write_text('{"small": {}}')
     code, out, _ = _sbaes(capsys, "limits", sim, "--run", run, "--json")
     assert code == 0 and '"small": {"x"' in out
+
+
+def test_a_region_of_another_object_is_refused_by_export_and_diagnose(capsys, tmp_path):
+    from support.export import die_document, write_run
+    for key, value in (("object", "pencil"), ("operator", "drop_into"), ("target", "box")):
+        run = write_run(tmp_path / key, {**die_document(), key: value})
+        code, out, err = _sbaes(capsys, "export", "die_on_table", "--run", run)
+        assert code == 2 and out == "" and err.count("\n") == 1
+        assert f"names {key} '{value}'" in err and "safe_region.json" in err
+        assert not (run / "safe_region.lp").exists()
+        code, _, err = _sbaes(capsys, "predict", "die_on_table", "--release", "x=0,y=0,z=0.76",
+                              "--run", run)
+        assert code == 2 and f"names {key}" in err
