@@ -10,6 +10,7 @@ import argparse
 import sys
 from typing import Sequence
 
+from sbaes import __version__
 from sbaes.cli import diagnosis, figures, pipeline, planning, transfer  # noqa: F401  (register the verbs)
 from sbaes.cli.args import VERBS
 from sbaes.errors import SbaesError
@@ -28,6 +29,7 @@ class Parser(argparse.ArgumentParser):
 def build_parser() -> argparse.ArgumentParser:
     parser = Parser(
         prog="sbaes", description="Learn safe releasing regions from an example simulation.")
+    parser.add_argument("--version", action="version", version=f"%(prog)s {__version__}")
     sub = parser.add_subparsers(dest="verb", metavar="VERB", required=True)
     for name in sorted(VERBS, key=lambda n: ORDER.index(n) if n in ORDER else len(ORDER)):
         help_, arguments, handler = VERBS[name]

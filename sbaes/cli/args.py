@@ -15,7 +15,7 @@ from clingo import SymbolType, parse_term
 from sbaes.errors import InputError
 from sbaes.io.fields import identifier_problem
 from sbaes.logic.vocabulary import predicates
-from sbaes.model.constants import PARAMETERS, REGION_NAMES, SIZES
+from sbaes.model.constants import ANGLES, PARAMETERS, REGION_NAMES, SIZES
 from sbaes.model.experiment import Release
 
 Handler = Callable[[argparse.Namespace], int]
@@ -116,6 +116,11 @@ def region_option(parser: argparse.ArgumentParser) -> None:
 
 # -- values typed by a user ---------------------------------------------------------------
 
+# A release is a robot's pose near its world: far beyond these no fact fits in clingo's integers.
+POSITION_BOUND = 1000.0     # m
+ANGLE_BOUND = 100.0         # rad
+
+
 def parse_release(text: str, option: str = "--release") -> Release:
     """``x=0.35,y=0,z=0.8[,roll=..,pitch=..,yaw=..]``; missing angles are 0."""
     values: dict[str, float] = {}
@@ -138,6 +143,11 @@ def parse_release(text: str, option: str = "--release") -> Release:
                              key=f"{option} {key}") from None
         if not math.isfinite(value):
             raise InputError(f"expected a finite number, got {raw.strip()!r}",
+                             key=f"{option} {key}")
+        bound = ANGLE_BOUND if key in ANGLES else POSITION_BOUND
+        if abs(value) > bound:
+            unit = "rad" if key in ANGLES else "m"
+            raise InputError(f"expected a value within ±{bound:g} {unit}, got {raw.strip()!r}",
                              key=f"{option} {key}")
         values[key] = value
     for key in ("x", "y", "z"):

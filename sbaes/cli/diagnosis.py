@@ -24,7 +24,10 @@ from sbaes.cli.args import (
 def _release_options(parser: argparse.ArgumentParser) -> None:
     simulation(parser)
     parser.add_argument("--release", required=True, metavar="x=..,y=..,z=..[,roll=..,pitch=..,yaw=..]",
-                        help="the releasing state (m, rad); missing angles are 0")
+                        help="the releasing state as a world pose: the centre's position "
+                             "(m) and orientation (rad), as a robot observes it, also in a "
+                             "target-frame run (whose limits and regions speak clearance); "
+                             "missing angles are 0")
     parser.add_argument("--size", default="middle", metavar="small|middle|large|EDGE",
                         help="size category, or the object's largest extent in metres "
                              "(default middle)")

@@ -151,7 +151,8 @@ def _validation_line(doc, passed: bool) -> str:
 def _region_line(doc) -> str:
     n = len(doc.all.boxes)
     if not n:
-        return f"{doc.experiment}: the safe region over ({', '.join(doc.all.dims)}) is empty"
+        over = f" over ({', '.join(doc.all.dims)})" if doc.all.dims else ""
+        return f"{doc.experiment}: the safe region{over} is empty"
     share = doc.all.fraction()
     shown = f"{share:.1%}" if share >= 0.001 or share == 0 else f"{share:.2%}"
     return (f"{doc.experiment}: safe region over ({', '.join(doc.all.dims)}), "

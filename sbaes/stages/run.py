@@ -9,10 +9,11 @@ postcondition and the sample store.  No stage derives them again.
 from __future__ import annotations
 
 import json
+import os
 from functools import cached_property
 from pathlib import Path
 
-from sbaes.errors import InputError
+from sbaes.errors import InputError, StoreError
 from sbaes.io.experiments import load_setup
 from sbaes.io.files import write_json
 from sbaes.io.safe_region import SafeRegionDocument, load_safe_region
@@ -49,6 +50,8 @@ class Run:
         self.setup = setup
         self.dir = Path(directory) if directory else default_directory(setup)
         self.writable = writable
+        if writable:
+            refuse_links_leaving(self.dir)
         claim_run(setup, self.dir, create=writable)
 
     @classmethod
@@ -182,6 +185,27 @@ class Run:
                              f"{self.experiment.source} now uses the {self.experiment.frame} "
                              "frame; learn it again", path=path, key="frame")
         return document
+
+
+SUBFOLDERS = ("samples", "pddl", "figures")    # what the steps write into, besides files
+
+
+def refuse_links_leaving(directory: Path) -> None:
+    """Refuse (``StoreError``) a run directory holding a link, dangling or not, whose
+    target lies outside it: a step writing through it would write elsewhere."""
+    if not directory.is_dir():
+        return
+    root = directory.resolve()
+    entries = list(directory.iterdir())
+    for sub in SUBFOLDERS:
+        folder = directory / sub
+        if folder.is_dir() and not folder.is_symlink():
+            entries += folder.iterdir()
+    for entry in entries:
+        if entry.is_symlink() and not entry.resolve().is_relative_to(root):
+            raise StoreError(f"{entry} is a link to {os.readlink(entry)}, outside the run "
+                             f"directory {directory}; writing through it would write elsewhere: "
+                             "remove the link, or use another --run")
 
 
 def _read_limits(path: Path) -> Limits | None:

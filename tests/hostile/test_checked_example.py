@@ -4,6 +4,8 @@ from __future__ import annotations
 
 from pathlib import Path
 
+import pytest
+
 from hostile._edit import append, edit
 
 from sbaes.cli import main
@@ -78,3 +80,19 @@ def test_a_region_of_another_object_is_refused_by_export_and_diagnose(capsys, tm
         code, _, err = _sbaes(capsys, "predict", "die_on_table", "--release", "x=0,y=0,z=0.76",
                               "--run", run)
         assert code == 2 and f"names {key}" in err
+
+
+@pytest.mark.parametrize("link", ["pddl", "figures", "samples", "samples/.lock", "report.md"])
+def test_no_step_writes_through_a_link_out_of_the_run(capsys, tmp_path, link):
+    from support.export import die_document, write_run
+    run = write_run(tmp_path / "run", die_document())
+    outside = tmp_path / "elsewhere"
+    if "/" in link:
+        (run / "samples").mkdir()
+    else:
+        outside.mkdir()
+    (run / link).symlink_to(outside)          # dangling for the lock: open() would create it
+    for argv in (["export", "die_on_table"], ["label", "die_on_table", "--samples", "5"]):
+        code, out, err = _sbaes(capsys, *argv, "--run", run)
+        assert code == 2 and err.count("\n") == 1 and "outside the run directory" in err
+    assert not outside.exists() or not any(outside.iterdir())
