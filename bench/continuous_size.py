@@ -45,7 +45,7 @@ QUARTERS = 4
 
 def _test_set(setup, cache: Path, n: int, workers: int) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     run = cache / "test"
-    label_step(setup, run, samples=n, seed=TEST_SEED, workers=workers, progress=False,
+    label_step(setup, run, budget=n, seed=TEST_SEED, workers=workers, progress=False,
                size_mode="continuous")
     table = SampleStore(run).read(RANGE)
     X = np.column_stack([table.column(p).to_numpy() for p in PARAMETERS])
@@ -141,7 +141,7 @@ def main() -> int:
         for mode, n in (("categories", args.categories), ("continuous", args.continuous)):
             run = cache / f"{mode}-{args.strategy}-{n}"
             t0 = time.perf_counter()
-            label_step(setup, run, samples=n, seed=0, workers=args.workers, progress=False,
+            label_step(setup, run, budget=n, seed=0, workers=args.workers, progress=False,
                        strategy=args.strategy, size_mode=mode)
             t1 = time.perf_counter()
             result = learn_step(setup, run, LearnOptions(validation_samples=args.validation,

@@ -60,7 +60,7 @@ def child(run_dir: str, samples: int, chunk: int, workers: int, seed: int) -> in
     from sbaes.stages import label_step
 
     try:
-        label_step(load_setup(EXPERIMENT), Path(run_dir), samples=samples, seed=seed,
+        label_step(load_setup(EXPERIMENT), Path(run_dir), budget=samples, seed=seed,
                    workers=workers, chunk_size=chunk, progress=False)
     except SbaesError as exc:
         print(f"sbaes: error: {exc}", file=sys.stderr)

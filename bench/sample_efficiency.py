@@ -87,7 +87,7 @@ def _load(run_dir: Path, size: str) -> tuple[np.ndarray, np.ndarray]:
 
 def _uniform(setup, run_dir: Path, n: int, seed: int, workers: int) -> float:
     start = time.perf_counter()
-    label_step(setup, run_dir, samples=n, seed=seed, workers=workers, progress=False)
+    label_step(setup, run_dir, budget=n, seed=seed, workers=workers, progress=False)
     return time.perf_counter() - start
 
 
@@ -219,7 +219,7 @@ def curve(setup, cache: Path, strategy: str, budgets: list[int], validation: int
     for budget in budgets:
         run_dir = cache / name / (f"{strategy}-{budget}" + (f"-seed{seed}" if seed else ""))
         start = time.perf_counter()
-        summary = label_step(setup, run_dir, samples=budget, seed=seed, workers=workers, progress=False,
+        summary = label_step(setup, run_dir, budget=budget, seed=seed, workers=workers, progress=False,
                              strategy=strategy)
         label_seconds = time.perf_counter() - start
         simulations = {s: t.rows for s, t in summary.sizes.items()}

@@ -67,7 +67,7 @@ def engine_rates(setup, releases, workers, out: Path) -> dict[str, float]:
     for size in SIZES:
         run_dir = out / size
         start = time.perf_counter()
-        label_step(setup, run_dir, samples=releases, seed=11, workers=workers, progress=False,
+        label_step(setup, run_dir, budget=releases, seed=11, workers=workers, progress=False,
                    sizes=(size,))
         rates[size] = releases / (time.perf_counter() - start)
     return rates

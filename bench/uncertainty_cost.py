@@ -80,7 +80,7 @@ def measure(name: str, args) -> dict:
             continue
         run_dir = Path(args.out) / name / kind
         t0 = time.perf_counter()
-        label_step(setup, run_dir, samples=args.samples, seed=args.seed, workers=args.workers,
+        label_step(setup, run_dir, budget=args.samples, seed=args.seed, workers=args.workers,
                    progress=False)
         t1 = time.perf_counter()
         learn_step(setup, run_dir, options)

@@ -14,7 +14,7 @@ from sbaes.stages import LearnOptions, label_step, learn_step
 @pytest.mark.slow
 def test_adaptive_region_excludes_the_table_edge(setups, tmp_path):
     setup = setups["die_on_table"]
-    summary = label_step(setup, tmp_path, samples=1500, seed=2, workers=2, strategy="adaptive",
+    summary = label_step(setup, tmp_path, budget=1500, seed=2, workers=2, strategy="adaptive",
                          adaptive=AdaptiveOptions())
     assert all(t.rows <= 1500 for t in summary.sizes.values())
     result = learn_step(setup, tmp_path, LearnOptions(validation_samples=300, workers=2))

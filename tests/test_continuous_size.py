@@ -140,7 +140,7 @@ def test_a_release_size_depends_only_on_seed_key_and_id():
 
 
 def _label(setup, run, *, workers=1, executor="local", samples=90):
-    return label_step(setup, run, samples=samples, seed=5, workers=workers, executor=executor,
+    return label_step(setup, run, budget=samples, seed=5, workers=workers, executor=executor,
                       chunk_size=40, progress=False, size_mode="continuous")
 
 
@@ -183,8 +183,8 @@ def test_ray_gives_the_same_store(continuous_run, die, tmp_path):
 def test_the_store_refuses_samples_of_the_other_size_mode(continuous_run, die, tmp_path):
     setup, _, _ = die
     with pytest.raises(StoreError, match="another configuration"):
-        label_step(setup, continuous_run, samples=90, seed=5, chunk_size=40, progress=False)
-    label_step(setup, tmp_path, samples=40, seed=5, chunk_size=40, progress=False,
+        label_step(setup, continuous_run, budget=90, seed=5, chunk_size=40, progress=False)
+    label_step(setup, tmp_path, budget=40, seed=5, chunk_size=40, progress=False,
                sizes=("middle",))
     with pytest.raises(StoreError, match="another configuration"):
         _label(setup, tmp_path)
@@ -235,7 +235,7 @@ def test_validation_at_random_sizes_fails_a_region_safe_only_for_small_dice(worl
 @pytest.mark.slow
 def test_a_continuous_run_learns_one_region_validated_at_random_sizes(die, tmp_path):
     setup, _, _ = die
-    label_step(setup, tmp_path, samples=1200, seed=0, chunk_size=400, workers=2,
+    label_step(setup, tmp_path, budget=1200, seed=0, chunk_size=400, workers=2,
                progress=False, size_mode="continuous")
     result = learn_step(setup, tmp_path, LearnOptions(validation_samples=150, workers=2))
     doc = json.loads(result.path.read_text())
@@ -253,7 +253,7 @@ def test_a_continuous_run_learns_one_region_validated_at_random_sizes(die, tmp_p
 @pytest.mark.slow
 def test_adaptive_rounds_learn_the_range_as_one_set(die, tmp_path):
     setup, _, _ = die
-    label_step(setup, tmp_path, samples=800, seed=0, workers=2, progress=False,
+    label_step(setup, tmp_path, budget=800, seed=0, workers=2, progress=False,
                strategy="adaptive", size_mode="continuous")
     table = _table(tmp_path)
     rows = table.num_rows

@@ -7,21 +7,27 @@ import numpy as np
 import pytest
 
 from sbaes.errors import SbaesValueError
-from sbaes.learn.adaptive import (OPEN, SAFE, UNSAFE, AdaptiveOptions, Cuts, Refinement, clopper_pearson_lower,
-                                  _joint_plans, confirmation_plan, partition, pass_chances, pass_counts, spread)
+from sbaes.learn.adaptive import (OPEN, SAFE, UNSAFE, AdaptiveLearner, AdaptiveOptions, Cuts, Refinement,
+                                  clopper_pearson_lower,
+                                  confirmation_plan, joint_plans, partition, pass_chances, pass_counts, spread)
 from sbaes.model.region import Box, Region
 from sbaes.learn.synthetic import SyntheticTask
 from sbaes.sampling.rounds import part_states
 
 OPTIONS = AdaptiveOptions()
+T = 0.9                               # the threshold
 
 
-def drive(refinement: Refinement, label, seed: int = 0) -> Refinement:
-    """Run a refinement to its end, drawing each block as the store would and labelling with ``label``."""
+def drive(refinement: Refinement, label, seed: int = 0, rows: list | None = None) -> Refinement:
+    """Run a refinement to its end, drawing each block as the store would and labelling with
+    ``label``; each round's ``(X, y)`` appended to ``rows`` if given."""
     rng = np.random.default_rng(seed)
     while blocks := refinement.plan():
         X = np.concatenate([part_states(seed, 1, (b.round, b.key, 0, b.count, b.box)) for b in blocks])
-        refinement.add(X, label(X, rng))
+        y = label(X, rng)
+        refinement.add(X, y)
+        if rows is not None:
+            rows.append((X, y))
     assert refinement.done
     return refinement
 
@@ -31,7 +37,7 @@ def test_a_sharp_boundary_is_cut_where_the_rate_changes():
     U = rng.random((4000, 2))
     positive = U[:, 0] < 0.5          # the second parameter does not matter
     splits: dict = {}
-    leaves = partition(U, positive, OPTIONS, splits)
+    leaves = partition(U, positive, T, OPTIONS, splits)
     assert splits[()] == (0, 4)       # the first cut: the first parameter, at its middle
     assert {c.status for c in leaves} == {SAFE, UNSAFE}
     assert all(c.hi[0] <= 0.5 for c in leaves if c.status == SAFE)
@@ -44,8 +50,8 @@ def test_a_failing_strip_is_not_averaged_into_a_safe_cell():
     rng = np.random.default_rng(2)
     U = rng.random((6000, 1))
     positive = U[:, 0] < 0.9          # 10 % fail: the mean (0.9) would pass at threshold 0.8
-    options = AdaptiveOptions(threshold=0.8)
-    leaves = partition(U, positive, options)
+    options = AdaptiveOptions()
+    leaves = partition(U, positive, 0.8, options)
     safe = [c for c in leaves if c.status == SAFE]
     assert safe and all(c.hi[0] <= 0.9 + options.min_width for c in safe)
     assert max(c.hi[0] for c in safe) > 0.85
@@ -55,19 +61,19 @@ def test_a_mixed_cell_is_split_not_thrown_away():
     rng = np.random.default_rng(3)
     U = rng.random((3000, 2))
     positive = (U[:, 0] < 0.5) & (U[:, 1] < 0.6)   # a safe corner: 30 % of the cube
-    leaves = partition(U, positive, OPTIONS)
+    leaves = partition(U, positive, T, OPTIONS)
     assert any(c.status == SAFE for c in leaves)
     # A 9 % corner is kept too (the root gives up only below min_safe_volume of the box) ...
     small = (U[:, 0] < 0.3) & (U[:, 1] < 0.3)
-    assert any(c.status == SAFE for c in partition(U, small, OPTIONS))
+    assert any(c.status == SAFE for c in partition(U, small, T, OPTIONS))
     # ... a 0.25 % corner is not worth splitting for.
     tiny = (U[:, 0] < 0.05) & (U[:, 1] < 0.05)
-    assert [c.status for c in partition(U, tiny, OPTIONS)] == [UNSAFE]
+    assert [c.status for c in partition(U, tiny, T, OPTIONS)] == [UNSAFE]
 
 
 def test_few_releases_leave_a_cell_open():
     U = np.random.default_rng(4).random((OPTIONS.min_samples - 1, 2))
-    leaves = partition(U, np.ones(len(U), bool), OPTIONS)
+    leaves = partition(U, np.ones(len(U), bool), T, OPTIONS)
     assert [c.status for c in leaves] == [OPEN]
 
 
@@ -79,7 +85,7 @@ def test_a_well_sampled_cell_without_structure_is_judged_on_its_whole():
         statuses[n] = []
         for seed in range(20):
             rng = np.random.default_rng(seed)
-            leaves = partition(rng.random((n, 2)), rng.random(n) < 0.96, OPTIONS)
+            leaves = partition(rng.random((n, 2)), rng.random(n) < 0.96, T, OPTIONS)
             statuses[n].append(tuple(c.status for c in leaves))
     assert (OPEN,) in statuses[300]
     assert all(s == (SAFE,) for s in statuses[OPTIONS.max_cell_samples + 50])
@@ -90,13 +96,13 @@ def test_a_split_stays_split_when_one_child_gets_more_releases():
     U = rng.random((600, 2))
     positive = (U[:, 0] < 0.37) ^ (rng.random(len(U)) < 0.08)
     splits: dict = {}
-    first = partition(U, positive, OPTIONS, splits)
+    first = partition(U, positive, T, OPTIONS, splits)
     before = dict(splits)
     # More releases in one open cell only: its ancestors must not be judged on the skewed mix.
     cell = next(c for c in first if c.status == OPEN)
     extra = np.asarray(cell.lo) + rng.random((500, 2)) * (np.asarray(cell.hi) - cell.lo)
     U2 = np.concatenate([U, extra])
-    second = partition(U2, np.concatenate([positive, extra[:, 0] < 0.37]), OPTIONS, splits)
+    second = partition(U2, np.concatenate([positive, extra[:, 0] < 0.37]), T, OPTIONS, splits)
     assert all(splits[path] == cut for path, cut in before.items())
     decided = {c.path: c.status for c in first if c.status != OPEN}
     assert all(c.status == decided[c.path] for c in second if c.path in decided)
@@ -104,7 +110,7 @@ def test_a_split_stays_split_when_one_child_gets_more_releases():
 
 def test_refinement_recovers_the_synthetic_region_within_its_budget():
     task = SyntheticTask(noise=0.02)
-    refinement = drive(Refinement(task.limits, 6000), task.label)
+    refinement = drive(Refinement(task.limits, 6000, T), task.label)
     assert refinement.used <= 6000
     assert set(refinement.dims) == {"x", "y"}
     region = refinement.region()
@@ -114,13 +120,13 @@ def test_refinement_recovers_the_synthetic_region_within_its_budget():
     assert truth[inside].mean() >= 0.97                         # hardly anything outside the square
     reach = max(max(abs(lo), abs(hi)) for b in region.boxes for lo, hi in b.bounds.values())
     assert reach <= task.half_width + 2 * OPTIONS.min_width * 0.8
-    again = drive(Refinement(task.limits, 6000), task.label)
+    again = drive(Refinement(task.limits, 6000, T), task.label)
     assert again.region() == region and again.summary() == refinement.summary()
 
 
 def test_the_coupled_synthetic_task_needs_the_height_too():
     task = SyntheticTask(noise=0.02, coupling=True)
-    refinement = drive(Refinement(task.limits, 8000), task.label, seed=1)
+    refinement = drive(Refinement(task.limits, 8000, T), task.label, seed=1)
     assert "z" in refinement.dims
     region = refinement.region()
     X = task.draw(50_000, np.random.default_rng(9))
@@ -144,7 +150,7 @@ def test_the_confirmation_round_drops_boxes_the_rounds_were_wrong_about():
     for truth in (0.85, 0.97):
         kept[truth] = 0
         for seed in range(20):
-            refinement = Refinement(limits, 3000)
+            refinement = Refinement(limits, 3000, T)
             drive(refinement, labeller(refinement, truth), seed=seed)
             assert refinement.boxes                    # the rounds certified something
             kept[truth] += not refinement.region().is_empty()
@@ -160,20 +166,20 @@ def test_clopper_pearson_and_the_power_aware_confirmation_plan():
     # A box deep inside passes with few releases, a close call needs many: the plan gives
     # the close call more and leaves out a box below the threshold. It stops where more
     # releases would not raise the expected kept mass: a larger budget is not spent either.
-    counts = confirmation_plan([4.0, 1.0, 1.0], [0.995, 0.95, 0.85], 2000, OPTIONS)
+    counts = confirmation_plan([4.0, 1.0, 1.0], [0.995, 0.95, 0.85], 2000, T, OPTIONS)
     assert counts[2] == 0 and 0 < counts[0] < counts[1] and sum(counts) < 2000
-    assert sum(confirmation_plan([4.0, 1.0, 1.0], [0.995, 0.95, 0.85], 4000, OPTIONS)) < 2000
+    assert sum(confirmation_plan([4.0, 1.0, 1.0], [0.995, 0.95, 0.85], 4000, T, OPTIONS)) < 2000
     kept = (np.array([4.0, 1.0, 1.0]) * [0.995, 0.95, 0.85]
-            * pass_chances(counts, [0.995, 0.95, 0.85], OPTIONS)).sum()
+            * pass_chances(counts, [0.995, 0.95, 0.85], T, OPTIONS)).sum()
     assert kept >= 0.99 * (4.0 * 0.995 + 0.95)
     # Too small a budget for the close call: it is not tested (and not counted by Bonferroni);
     # with enough, it gets most of it.
-    deep, close = confirmation_plan([4.0, 1.0], [0.995, 0.93], 60, OPTIONS)
+    deep, close = confirmation_plan([4.0, 1.0], [0.995, 0.93], 60, T, OPTIONS)
     assert 0 < deep <= 60 and close == 0
-    deep, close = confirmation_plan([4.0, 1.0], [0.995, 0.93], 3000, OPTIONS)
+    deep, close = confirmation_plan([4.0, 1.0], [0.995, 0.93], 3000, T, OPTIONS)
     assert deep + close <= 3000 and close > 10 * deep
-    assert confirmation_plan([4.0], [0.995], 10, OPTIONS) == [0]      # 10 can never pass at 0.9
-    assert confirmation_plan([1.0], [0.9], 5000, OPTIONS) == [0]      # no margin, no test
+    assert confirmation_plan([4.0], [0.995], 10, T, OPTIONS) == [0]      # 10 can never pass at 0.9
+    assert confirmation_plan([1.0], [0.9], 5000, T, OPTIONS) == [0]      # no margin, no test
 
 
 def test_small_boxes_not_worth_a_test_alone_are_tested_pooled():
@@ -182,9 +188,9 @@ def test_small_boxes_not_worth_a_test_alone_are_tested_pooled():
     # few of them; pooled into one item all are tested, with fewer releases. Two sizes.
     volumes = [[4.0] + [0.05] * 10] * 2
     rates = [[0.995] + [0.99] * 10] * 2
-    alone = _joint_plans([[j] for j in range(11)], volumes, rates, [300, 300], OPTIONS)
+    alone = joint_plans([[j] for j in range(11)], volumes, rates, [300, 300], T, OPTIONS)
     assert all(plan[0] > 0 and sum(n > 0 for n in plan[1:]) <= 5 for plan in alone)
-    pooled = _joint_plans([[0], list(range(1, 11))], volumes, rates, [300, 300], OPTIONS)
+    pooled = joint_plans([[0], list(range(1, 11))], volumes, rates, [300, 300], T, OPTIONS)
     assert all(plan[0] > 0 and plan[1] > 0 and sum(plan) < sum(a) for plan, a in zip(pooled, alone))
     # A pooled item's releases are spread over its boxes in proportion to their volumes.
     assert spread(10, [1.0, 1.0, 2.0]) == [3, 2, 5] and sum(spread(7, [0.1] * 10)) == 7
@@ -209,7 +215,7 @@ def test_a_parameter_that_matters_only_at_the_edge_is_added_from_the_undecided_c
     task = SyntheticTask(noise=0.02, coupling=True, inner=0.28)
     widened = 0
     for seed in range(3):
-        refinement = drive(Refinement(task.limits, 6000), task.label, seed=seed)
+        refinement = drive(Refinement(task.limits, 6000, T), task.label, seed=seed)
         assert "z" in refinement.dims
         assert not set(refinement.dims) & {"roll", "pitch", "yaw"}
         widened += any(w["parameter"] == "z" for w in refinement.widened)
@@ -220,7 +226,7 @@ def test_sizes_share_one_partition_and_a_cell_one_size_fails_is_not_safe():
     limits = SyntheticTask().limits
     other = {**limits, "z": (limits["z"][0] + 0.01, limits["z"][1] + 0.01)}   # a larger object
     cuts = Cuts.union({"a": limits, "b": other})
-    a, b = Refinement(limits, 4000, cuts=cuts), Refinement(other, 4000, cuts=cuts)
+    a, b = Refinement(limits, 4000, T, cuts=cuts), Refinement(other, 4000, T, cuts=cuts)
     rng = np.random.default_rng(0)
     truth = {id(a): lambda X: np.abs(X[:, 0]) < 0.3,
              id(b): lambda X: (np.abs(X[:, 0]) < 0.3) & ~((X[:, 0] > 0.1) & (X[:, 1] > 0.1))}
@@ -262,9 +268,31 @@ def test_the_safe_cells_become_few_disjoint_boxes_of_the_same_union():
 
 
 def test_bad_options_are_refused():
-    with pytest.raises(SbaesValueError, match="threshold"):
-        AdaptiveOptions(threshold=1.5)
+    with pytest.raises(SbaesValueError, match="'threshold' parameter of Refinement"):
+        Refinement(SyntheticTask().limits, 100, 1.5)
     with pytest.raises(SbaesValueError, match="initial_fraction"):
         AdaptiveOptions(initial_fraction=0.9, confirm_fraction=0.2)
     with pytest.raises(SbaesValueError, match="budget"):
-        Refinement(SyntheticTask().limits, 0)
+        Refinement(SyntheticTask().limits, 0, T)
+
+
+def test_fit_replays_the_rounds_and_refuses_releases_that_are_not_theirs():
+    task = SyntheticTask(noise=0.02)
+    rows: list = []
+    refinement = drive(Refinement(task.limits, 3000, T), task.label, rows=rows)
+    X, y = np.concatenate([r[0] for r in rows]), np.concatenate([r[1] for r in rows])
+    learner = AdaptiveLearner(budget=3000, threshold=T).fit(X, y, task.limits)
+    assert learner.region_ == refinement.region() and learner.summary() == refinement.summary()
+    assert learner.weights_ == refinement.weights.weights
+    assert learner.predict(X).sum() > 0
+    with pytest.raises(SbaesValueError, match="fit replays the rounds of a finished"):
+        AdaptiveLearner(budget=3000).fit(X[:-1], y[:-1], task.limits)
+    with pytest.raises(SbaesValueError, match="the adaptive rounds drew"):
+        AdaptiveLearner(budget=3000).fit(np.concatenate([X, X[:1]]), np.concatenate([y, y[:1]]), task.limits)
+    # Uniform releases (the batch learners' data) are not the rounds': refused, not learnt.
+    uniform, labels = task.sample(len(X), np.random.default_rng(3))
+    with pytest.raises(SbaesValueError, match="outside the box round"):
+        AdaptiveLearner(budget=3000).fit(uniform, labels, task.limits)
+    # Another budget sizes other rounds: the same releases do not fit them.
+    with pytest.raises(SbaesValueError, match="adaptive rounds"):
+        AdaptiveLearner(budget=2000).fit(X, y, task.limits)

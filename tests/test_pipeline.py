@@ -21,8 +21,8 @@ def _table(run_dir):
 
 def test_one_seed_gives_identical_samples_with_one_and_two_workers(setups, tmp_path):
     setup = setups["die_on_table"]
-    label_step(setup, tmp_path / "one", samples=240, seed=4, workers=1, chunk_size=80)
-    label_step(setup, tmp_path / "two", samples=240, seed=4, workers=2, chunk_size=80)
+    label_step(setup, tmp_path / "one", budget=240, seed=4, workers=1, chunk_size=80)
+    label_step(setup, tmp_path / "two", budget=240, seed=4, workers=2, chunk_size=80)
     one, two = _table(tmp_path / "one"), _table(tmp_path / "two")
     assert one.num_rows == 720
     assert one.equals(two)
@@ -34,8 +34,8 @@ def test_one_seed_gives_identical_samples_with_one_and_two_workers(setups, tmp_p
 def test_ray_gives_the_same_samples(setups, tmp_path):
     pytest.importorskip("ray")
     setup = setups["die_on_table"]
-    label_step(setup, tmp_path / "local", samples=120, seed=9, workers=1, chunk_size=60)
-    label_step(setup, tmp_path / "ray", samples=120, seed=9, workers=2, executor="ray",
+    label_step(setup, tmp_path / "local", budget=120, seed=9, workers=1, chunk_size=60)
+    label_step(setup, tmp_path / "ray", budget=120, seed=9, workers=2, executor="ray",
                chunk_size=60)
     assert _table(tmp_path / "local").equals(_table(tmp_path / "ray"))
 
@@ -64,7 +64,7 @@ def test_limits_json_prints_si_limits_per_size(tmp_path, capsys):
 def learned(setups, tmp_path_factory):
     setup = setups["die_on_table"]
     run_dir = tmp_path_factory.mktemp("learned")
-    label_step(setup, run_dir, samples=4000, seed=3, workers=2)
+    label_step(setup, run_dir, budget=4000, seed=3, workers=2)
     result = learn_step(setup, run_dir, LearnOptions(validation_samples=300, workers=2))
     return run_dir, result
 

@@ -23,7 +23,7 @@ SIMULATION = str(PROJECT_ROOT / "simulations" / "die_on_table.yaml")
 def store_run(tmp_path_factory) -> Path:
     """A tiny real store (300 releases per size) with a known region next to it."""
     run = tmp_path_factory.mktemp("plot") / "run"
-    label_step(load_setup(SIMULATION), run, samples=300, seed=1, workers=1, progress=False)
+    label_step(load_setup(SIMULATION), run, budget=300, seed=1, workers=1, progress=False)
     return write_run(run)
 
 

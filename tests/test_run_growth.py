@@ -18,19 +18,19 @@ def _table(run_dir):
 
 def test_a_small_run_grows_and_holds_the_samples_of_a_fresh_one(setups, tmp_path):
     setup = setups["die_on_table"]
-    label_step(setup, tmp_path / "grown", samples=30, seed=5, workers=1)
-    grown = label_step(setup, tmp_path / "grown", samples=70, seed=5, workers=1)
+    label_step(setup, tmp_path / "grown", budget=30, seed=5, workers=1)
+    grown = label_step(setup, tmp_path / "grown", budget=70, seed=5, workers=1)
     assert not grown.nothing_to_do and grown.new_releases == 3 * 70   # the partial chunk is redone
-    label_step(setup, tmp_path / "fresh", samples=70, seed=5, workers=1)
+    label_step(setup, tmp_path / "fresh", budget=70, seed=5, workers=1)
     assert SampleStore(tmp_path / "grown").chunk_size == DEFAULT_CHUNK
     assert _table(tmp_path / "grown").equals(_table(tmp_path / "fresh"))
 
 
 def test_fewer_samples_than_held_names_the_count_not_the_chunk_size(setups, tmp_path):
     setup = setups["die_on_table"]
-    label_step(setup, tmp_path, samples=40, seed=5, workers=1)
+    label_step(setup, tmp_path, budget=40, seed=5, workers=1)
     with pytest.raises(StoreError) as caught:
-        label_step(setup, tmp_path, samples=20, seed=5, workers=1)
+        label_step(setup, tmp_path, budget=20, seed=5, workers=1)
     message = str(caught.value)
     assert "chunk_size" not in message and "--samples 40" in message
 

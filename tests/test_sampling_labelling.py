@@ -34,7 +34,7 @@ def test_pathological_limits_are_refused_before_anything_is_written(tmp_path):
 @pytest.mark.parametrize("overrides, match", [
     (dict(limits_by_size={"huge": LIMITS}), "size must be one of"),
     (dict(limits_by_size={}), "must name at least one size"),
-    (dict(samples=-1), "'samples_per_size' parameter of label_run must be an int >= 0"),
+    (dict(samples=-1), "'budget' parameter of label_run must be an int >= 0"),
     (dict(chunk_size=0), "'chunk_size' parameter of label_run must be an int >= 1"),
     (dict(seed=-3), "'seed' parameter of label_run must be an int >= 0"),
     (dict(run_id=""), "'run_id' parameter of label_run must be a non-empty str"),

@@ -10,7 +10,7 @@ from sbaes.errors import SbaesValueError, StoreError
 from sbaes.model.constants import SIZES
 from sbaes.sampling import LocalExecutor, RayExecutor, SampleStore
 from sbaes.sampling.analytic import AnalyticConfig, analytic_labeller
-from sbaes.sampling.rounds import adaptive_learners, label_adaptive, replay, strategy_of
+from sbaes.stages.rounds import adaptive_learners, label_adaptive, replay, strategy_of
 from support.sampling import LIMITS_BY_SIZE, all_rows, count_chunks, kill_after_chunks, run
 
 BUDGET, CHUNK = 1500, 100
@@ -20,7 +20,8 @@ def adaptive(run_dir, executor=None, *, budget=BUDGET, labeller_config=None):
     executor = executor or LocalExecutor(1)
     with executor:
         return label_adaptive(run_dir, run_id="run-1", experiment="die_on_table",
-                              limits_by_size=LIMITS_BY_SIZE, budget=budget, seed=7, chunk_size=CHUNK,
+                              limits_by_size=LIMITS_BY_SIZE, budget=budget, threshold=0.9, seed=7,
+                              chunk_size=CHUNK,
                               labeller=analytic_labeller,
                               labeller_config=labeller_config or AnalyticConfig(),
                               config_for_hash={"labeller": "analytic"}, executor=executor,
@@ -99,9 +100,9 @@ CHILD = """
 import sys
 from sbaes.sampling import LocalExecutor
 from sbaes.sampling.analytic import AnalyticConfig, analytic_labeller
-from sbaes.sampling.rounds import label_adaptive
+from sbaes.stages.rounds import label_adaptive
 label_adaptive(sys.argv[1], run_id="run-1", experiment="die_on_table", limits_by_size={limits!r},
-               budget={budget}, seed=7, chunk_size={chunk}, labeller=analytic_labeller,
+               budget={budget}, threshold=0.9, seed=7, chunk_size={chunk}, labeller=analytic_labeller,
                labeller_config=AnalyticConfig(delay=0.02),
                config_for_hash={{"labeller": "analytic"}}, executor=LocalExecutor(1), progress=False)
 """
@@ -113,6 +114,8 @@ def test_sigkill_mid_round_then_resume(tmp_path, reference, kill_after):
     code = CHILD.format(limits=LIMITS_BY_SIZE, budget=BUDGET, chunk=CHUNK)
     assert kill_after_chunks(code, run_dir, kill_after, 60) == -signal.SIGKILL
     written = count_chunks(run_dir)
+    with pytest.raises(StoreError, match="does not hold the finished rounds"):
+        replay(run_dir)                       # the learn step refuses an unfinished run
     summary, refinements = adaptive(run_dir)
     total = count_chunks(reference[0])
     assert written < total and summary.chunks_labelled == total - written

@@ -197,9 +197,9 @@ def _uncertain(setup, model):
 
 def test_labels_under_uncertainty_are_stored_with_their_perturbation(setups, tmp_path):
     setup = _uncertain(setups["die_on_table"], setups["die_on_table"].world.uncertainty)
-    label_step(setup, tmp_path / "one", samples=60, seed=4, workers=1, chunk_size=30,
+    label_step(setup, tmp_path / "one", budget=60, seed=4, workers=1, chunk_size=30,
                sizes=("middle",))
-    label_step(setup, tmp_path / "two", samples=60, seed=4, workers=2, chunk_size=30,
+    label_step(setup, tmp_path / "two", budget=60, seed=4, workers=2, chunk_size=30,
                sizes=("middle",))
     one = SampleStore(tmp_path / "one").read("middle")
     assert one.equals(SampleStore(tmp_path / "two").read("middle"))
@@ -209,7 +209,7 @@ def test_labels_under_uncertainty_are_stored_with_their_perturbation(setups, tmp
     stored = np.column_stack([one.column(c).to_numpy() for c in PERTURBATION])
     assert np.array_equal(stored, expected)
     nominal = tmp_path / "nominal"
-    label_step(setups["die_on_table"], nominal, samples=60, seed=4, workers=1, chunk_size=30,
+    label_step(setups["die_on_table"], nominal, budget=60, seed=4, workers=1, chunk_size=30,
                sizes=("middle",))
     plain = SampleStore(nominal).read("middle")
     assert not set(PERTURBATION) & set(plain.column_names)
@@ -217,14 +217,14 @@ def test_labels_under_uncertainty_are_stored_with_their_perturbation(setups, tmp
     # another model is another configuration: the store refuses to mix them
     other = _uncertain(setup, dataclasses.replace(setup.experiment.uncertainty, position=(0, 0)))
     with pytest.raises(StoreError):
-        label_step(other, tmp_path / "one", samples=60, seed=4, workers=1, chunk_size=30,
+        label_step(other, tmp_path / "one", budget=60, seed=4, workers=1, chunk_size=30,
                    sizes=("middle",))
 
 
 def test_a_chunk_with_part_of_the_perturbation_is_refused(setups, tmp_path):
     from sbaes.sampling.schema import validate_result
     setup = _uncertain(setups["die_on_table"], NO_SPIN)
-    label_step(setup, tmp_path, samples=20, seed=1, workers=1, chunk_size=20, sizes=("middle",))
+    label_step(setup, tmp_path, budget=20, seed=1, workers=1, chunk_size=20, sizes=("middle",))
     table = SampleStore(tmp_path).read("middle")
     assert validate_result(table, "c.parquet").equals(table)
     with pytest.raises(StoreError, match="u_wz"):

@@ -76,7 +76,7 @@ def _learn_first(setup, run_dir, args: argparse.Namespace) -> None:
     print(f"sbaes: no safe region in {run_dir}; learning one from {args.samples} releases per "
           f"size (for a precise one: sbaes run {setup.experiment.name} --samples 60000)",
           file=sys.stderr)
-    label_step(setup, run_dir, samples=args.samples, seed=args.seed, workers=args.workers,
+    label_step(setup, run_dir, budget=args.samples, seed=args.seed, workers=args.workers,
                progress=False)
     learn_step(setup, run_dir, LearnOptions(validation_samples=500, seed=args.seed,
                                             workers=args.workers))

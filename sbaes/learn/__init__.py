@@ -2,10 +2,12 @@
 
 WEIGHT-INDEXES (:mod:`.weights`), the HyperGrid (:mod:`.grid`), FIND-HIST
 (:mod:`.findhist`), FIND-SAFE-STATE-SPACE (:mod:`.safe_space`, Algorithm 1),
-fresh-sample validation statistics (:mod:`.validation`) and the baselines N-Bins,
-enclosing ellipsoid and KDE success probability.  Works on arrays and
+fresh-sample validation statistics (:mod:`.validation`), the baselines N-Bins,
+enclosing ellipsoid and KDE success probability, and the adaptive rounds
+(:mod:`.adaptive`).  Works on arrays and
 :class:`sbaes.model.Region` only: no simulator, no solver.
 """
+from sbaes.learn.adaptive import AdaptiveLearner
 from sbaes.learn.base import clone
 from sbaes.learn.ellipsoid import EnclosingEllipsoid
 from sbaes.learn.findhist import FindHist, find_hist
@@ -27,7 +29,9 @@ from sbaes.learn.weights import (
 )
 
 #: Every learner by name; all share fit(X, y, limits) -> self, predict, region_, best_state_.
+#: The adaptive one is fitted on the releases its own rounds drew (``fit`` replays them).
 LEARNERS = {
+    "adaptive": AdaptiveLearner,
     "findhist": FindHist,
     "nbins": NBins,
     "ellipsoid": EnclosingEllipsoid,
@@ -35,7 +39,7 @@ LEARNERS = {
 }
 
 __all__ = [
-    "LEARNERS", "clone",
+    "LEARNERS", "clone", "AdaptiveLearner",
     "FindHist", "find_hist", "NBins", "EnclosingEllipsoid", "KDESuccess",
     "HyperGrid", "default_bins",
     "SafeSpace", "find_safe_state_space",

@@ -104,11 +104,11 @@ def write_results(store: SampleStore, executor: Executor, labeller, todo: list,
 
 
 def label_run(run_dir: str | Path, *, run_id: str, experiment: str,
-              limits_by_size: Mapping[str, Mapping[str, tuple[float, float]]], samples_per_size: int,
+              limits_by_size: Mapping[str, Mapping[str, tuple[float, float]]], budget: int,
               seed: int, chunk_size: int, labeller: Labeller, labeller_config: Any,
               config_for_hash: Mapping[str, Any], executor: Executor,
               progress: bool | None = None) -> LabelSummary:
-    """Label ``samples_per_size`` releases for every size in ``limits_by_size``, resumably.
+    """Label ``budget`` releases for every sample set in ``limits_by_size``, resumably.
 
     Parameters
     ----------
@@ -120,8 +120,9 @@ def label_run(run_dir: str | Path, *, run_id: str, experiment: str,
     limits_by_size:
         ``{size: {parameter: (lo, hi)}}`` for sizes among ``small``, ``middle``, ``large``
         (or the one set ``range`` of a continuous-size run).
-    samples_per_size:
-        Releases per size. Not hashed: a later call may ask for more and only new chunks run.
+    budget:
+        Releases per sample set (the store's manifest records it as ``samples_per_size``).
+        Not hashed: a later call may ask for more and only new chunks run.
     seed, chunk_size:
         Decide every sample (see ``chunk_rng``); both are hashed.
     labeller:
@@ -148,7 +149,7 @@ def label_run(run_dir: str | Path, *, run_id: str, experiment: str,
         raise SbaesValueError("The 'limits_by_size' parameter of label_run must name at least one size.")
     for size in limits_by_size:
         size_index(size)
-    _check_int("samples_per_size", samples_per_size, 0)
+    _check_int("budget", budget, 0)
     _check_int("seed", seed, 0)
     _check_int("chunk_size", chunk_size, 1)
     if not callable(labeller):
@@ -161,11 +162,11 @@ def label_run(run_dir: str | Path, *, run_id: str, experiment: str,
     store = SampleStore(run_dir)
     with store.lock():
         store.prepare(config, seed=seed, chunk_size=chunk_size,
-                      samples_per_size={size: samples_per_size for size in sizes})
+                      samples_per_size={size: budget for size in sizes})
         todo = []
         # Sizes take turns: their releases cost differently (the small die's finer step),
         # so the rate, and the estimate of the time left, stays steady through the run.
-        for index, start_id, count in chunk_layout(samples_per_size, chunk_size):
+        for index, start_id, count in chunk_layout(budget, chunk_size):
             for size in sizes:
                 task = ChunkTask(run_id=run_id, experiment=experiment, size=size,
                                  size_index=size_index(size), chunk_index=index, start_id=start_id,

@@ -14,12 +14,12 @@ from sbaes.model.size_range import SizeRange
 from sbaes.sampling.executors import make_executor
 from sbaes.learn.adaptive import AdaptiveOptions
 from sbaes.sampling.labelling import LabelSummary, label_run, run_config
-from sbaes.sampling.rounds import label_adaptive
 from sbaes.sampling.store import SampleStore, config_changes
 from sbaes.sampling.worker import LabelConfig, label_chunk
 from sbaes.sim.engine import EngineSettings
 from sbaes.stages.describe import Description, ensure_description
 from sbaes.stages.limits import limits_step, postcondition
+from sbaes.stages.rounds import label_adaptive
 
 # Fixed, not derived from the number of samples: a run grows by appending chunks, and
 # a sample's id alone decides its chunk, so the same seed gives the same samples
@@ -114,18 +114,23 @@ def check_store(store: SampleStore, setup: Setup, post: Postcondition, limits,
                          f"(changed: {shown}); label again into a new --run")
 
 
-def label_step(setup: Setup, run_dir: Path, *, samples: int, seed: int = 0, workers: int = 1,
+def label_step(setup: Setup, run_dir: Path, *, budget: int, seed: int = 0, workers: int = 1,
                executor: str = "local", address: str | None = None,
                chunk_size: int | None = None, engine: EngineSettings = EngineSettings(),
                progress: bool | None = None, sizes: tuple[str, ...] = SIZES,
-               strategy: str = "uniform", adaptive: AdaptiveOptions = AdaptiveOptions(),
+               strategy: str = "uniform", threshold: float = 0.9,
+               adaptive: AdaptiveOptions = AdaptiveOptions(),
                size_mode: str = "categories") -> LabelSummary:
-    """Label ``samples`` releases per size into ``run_dir/samples``, resuming what exists.
+    """Label each sample set into ``run_dir/samples`` within its ``budget``, resuming what exists.
 
-    ``strategy="adaptive"``: in rounds (``sbaes.sampling.rounds``), ``samples`` the whole budget.
-    ``size_mode="continuous"``: one set, ``range``, of ``samples`` releases, each of its own
-    size drawn uniformly in the graspable range (``sbaes.model.size_range``); ``sizes`` is
-    then not used.
+    ``budget`` (the command line's ``--samples``): the releases each sample set is labelled
+    with. ``strategy="uniform"``: exactly that many, uniform in the set's limits (a larger
+    budget grows a run). ``strategy="adaptive"``: at most that many, every round included
+    (``sbaes.stages.rounds``), the rounds aiming at ``threshold`` (the learn step's, which
+    must be the same) with ``adaptive``'s settings; the uniform strategy uses neither.
+    The sample sets: one per size category in ``sizes``, or with ``size_mode="continuous"``
+    one, ``range``, each release of its own size drawn uniformly in the graspable range
+    (``sbaes.model.size_range``); ``sizes`` is then not used.
     ``chunk_size`` None keeps the store's own (a store made before it was fixed keeps
     growing in its chunks), else ``DEFAULT_CHUNK``.
     """
@@ -141,11 +146,12 @@ def label_step(setup: Setup, run_dir: Path, *, samples: int, seed: int = 0, work
         if strategy == "adaptive":
             return label_adaptive(run_dir, run_id=setup.experiment.name,
                                   experiment=setup.experiment.name, limits_by_size=limits,
-                                  budget=samples, seed=seed, chunk_size=min(chunk_size, samples),
+                                  budget=budget, threshold=threshold, seed=seed,
+                                  chunk_size=min(chunk_size, budget),
                                   labeller=label_chunk, labeller_config=config,
                                   config_for_hash=hashed,
                                   executor=pool, options=adaptive, progress=progress)[0]
         return label_run(run_dir, run_id=setup.experiment.name, experiment=setup.experiment.name,
-                         limits_by_size=limits, samples_per_size=samples, seed=seed,
+                         limits_by_size=limits, budget=budget, seed=seed,
                          chunk_size=chunk_size, labeller=label_chunk, labeller_config=config,
                          config_for_hash=hashed, executor=pool, progress=progress)

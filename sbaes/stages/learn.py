@@ -26,7 +26,6 @@ from sbaes.model.frame import frame_of
 from sbaes.model.setup import Setup
 from sbaes.sampling.executors import make_executor
 from sbaes.model.region import intersect_all
-from sbaes.sampling.rounds import adaptive_learners, strategy_of
 from sbaes.sampling.store import SampleStore
 from sbaes.sim.engine import EngineSettings
 from sbaes.stages.describe import ensure_description
@@ -34,6 +33,7 @@ from sbaes.stages.label import (check_store, label_config, sample_limits, shared
                                 size_range)
 from sbaes.stages.limits import limits_step, postcondition
 from sbaes.stages.report import report
+from sbaes.stages.rounds import adaptive_learners, strategy_of
 from sbaes.sim.scene_spec import scene_block
 from sbaes.stages.validate import Request, held_out_extents, size_key, validate_many
 

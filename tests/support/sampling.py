@@ -23,7 +23,7 @@ def run(run_dir, *, executor=None, samples=1000, chunk_size=300, seed=7, limits_
     with executor:
         return label_run(run_dir, run_id=run_id, experiment="die_on_table",
                          limits_by_size=LIMITS_BY_SIZE if limits_by_size is None else limits_by_size,
-                         samples_per_size=samples, seed=seed, chunk_size=chunk_size, labeller=labeller,
+                         budget=samples, seed=seed, chunk_size=chunk_size, labeller=labeller,
                          labeller_config=AnalyticConfig(timeout_z=1.15) if labeller_config is None
                          else labeller_config,
                          config_for_hash={"labeller": "analytic"} if config_for_hash is None
