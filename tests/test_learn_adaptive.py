@@ -8,8 +8,8 @@ import pytest
 
 from sbaes.errors import SbaesValueError
 from sbaes.learn.adaptive import (OPEN, SAFE, UNSAFE, AdaptiveLearner, AdaptiveOptions, Cuts, Refinement,
-                                  clopper_pearson_lower,
-                                  confirmation_plan, joint_plans, partition, pass_chances, pass_counts, spread)
+                                  clopper_pearson_lower, confirmation_plan, joint_plans, partition, pass_chances,
+                                  pass_counts, spread)
 from sbaes.model.region import Box, Region
 from sbaes.learn.synthetic import SyntheticTask
 from sbaes.sampling.rounds import part_states

@@ -54,14 +54,14 @@ class Case:
 
 
 @pytest.fixture(params=sorted(LEARNERS))
-def cls(request):
+def learner(request):
     required = {"budget": ADAPTIVE_BUDGET} if request.param == "adaptive" else {}
     return Case(LEARNERS[request.param], required)
 
 
-def test_fit_returns_self_and_learned_attributes(cls):
-    est = cls(parameters=P4)
-    assert est.fit(*cls.data, TASK.limits) is est
+def test_fit_returns_self_and_learned_attributes(learner):
+    est = learner(parameters=P4)
+    assert est.fit(*learner.data, TASK.limits) is est
     assert isinstance(est.region_, Region)
     assert set(est.best_state_) == set(P4)
     assert est.best_state_ is not None and np.all(np.isfinite(list(est.best_state_.values())))
@@ -70,37 +70,37 @@ def test_fit_returns_self_and_learned_attributes(cls):
     assert TASK.truth(best)[0]
 
 
-def test_predict_before_fit_raises(cls):
-    with pytest.raises(NotFittedError, match=f"This {cls.cls.__name__} instance is not fitted yet"):
-        cls(parameters=P4).predict(PTS)
+def test_predict_before_fit_raises(learner):
+    with pytest.raises(NotFittedError, match=f"This {learner.cls.__name__} instance is not fitted yet"):
+        learner(parameters=P4).predict(PTS)
 
 
-def test_hyperparameters_unchanged_by_fit(cls):
-    est = cls(parameters=P4)
+def test_hyperparameters_unchanged_by_fit(learner):
+    est = learner(parameters=P4)
     before = copy.deepcopy(est.get_params())
-    est.fit(*cls.data, TASK.limits)
+    est.fit(*learner.data, TASK.limits)
     assert est.get_params() == before
     assert all(not k.endswith("_") for k in before)
 
 
-def test_init_stores_only(cls):
+def test_init_stores_only(learner):
     # no validation in __init__: a bad value is accepted there and rejected by fit
-    name = next(iter(cls.cls._parameter_constraints))
-    est = cls(**{name: "bad", "parameters": P4}) if name != "parameters" else cls(parameters="bad")
-    with pytest.raises(SbaesValueError, match=rf"The '{name}' parameter of {cls.cls.__name__} must be"):
-        est.fit(*cls.data, TASK.limits)
+    name = next(iter(learner.cls._parameter_constraints))
+    est = learner(**{name: "bad", "parameters": P4}) if name != "parameters" else learner(parameters="bad")
+    with pytest.raises(SbaesValueError, match=rf"The '{name}' parameter of {learner.cls.__name__} must be"):
+        est.fit(*learner.data, TASK.limits)
 
 
-def test_deterministic(cls):
-    a = cls(parameters=P4).fit(*cls.data, TASK.limits)
-    b = cls(parameters=P4).fit(*cls.data, TASK.limits)
+def test_deterministic(learner):
+    a = learner(parameters=P4).fit(*learner.data, TASK.limits)
+    b = learner(parameters=P4).fit(*learner.data, TASK.limits)
     np.testing.assert_array_equal(a.predict(PTS), b.predict(PTS))
     assert a.region_.to_dict() == b.region_.to_dict()
     assert a.best_state_ == b.best_state_
 
 
-def test_predict_shape_and_dtype(cls):
-    est = cls(parameters=P4).fit(*cls.data, TASK.limits)
+def test_predict_shape_and_dtype(learner):
+    est = learner(parameters=P4).fit(*learner.data, TASK.limits)
     out = est.predict(PTS)
     assert out.shape == (PTS.shape[0],) and out.dtype == np.bool_
     assert est.predict(PTS[:0]).shape == (0,)
@@ -108,7 +108,7 @@ def test_predict_shape_and_dtype(cls):
         est.predict(PTS[:, :2])
 
 
-def test_region_inside_learned_set(cls):
+def test_region_inside_learned_set(learner):
     # exported region_ never claims states predict rejects
-    est = cls(parameters=P4).fit(*cls.data, TASK.limits)
+    est = learner(parameters=P4).fit(*learner.data, TASK.limits)
     assert not np.any(est.region_.contains(PTS, P4) & ~est.predict(PTS))

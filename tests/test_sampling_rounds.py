@@ -1,6 +1,7 @@
 """Adaptive rounds over the store: the same result for any executor, resume after SIGKILL, replay."""
 from __future__ import annotations
 
+import json
 import signal
 
 import numpy as np
@@ -10,7 +11,8 @@ from sbaes.errors import SbaesValueError, StoreError
 from sbaes.model.constants import SIZES
 from sbaes.sampling import LocalExecutor, RayExecutor, SampleStore
 from sbaes.sampling.analytic import AnalyticConfig, analytic_labeller
-from sbaes.stages.rounds import adaptive_learners, label_adaptive, replay, strategy_of
+from sbaes.learn.adaptive import AdaptiveOptions
+from sbaes.stages.rounds import adaptive_config, adaptive_learners, label_adaptive, replay, strategy_of
 from support.sampling import LIMITS_BY_SIZE, all_rows, count_chunks, kill_after_chunks, run
 
 BUDGET, CHUNK = 1500, 100
@@ -88,6 +90,19 @@ def test_a_uniform_store_is_not_relabelled_adaptively(tmp_path):
         adaptive(tmp_path)
     with pytest.raises(StoreError, match="not labelled with --strategy adaptive"):
         replay(tmp_path)
+
+
+def test_the_recorded_settings_stay_those_older_stores_recorded():
+    # A store's identity hashes these, and safe_region.json lists them in this order:
+    # the threshold first, as when AdaptiveOptions held it.
+    recorded = json.dumps(adaptive_config(0.9, AdaptiveOptions(), 4000))
+    assert recorded == (
+        '{"strategy": "adaptive", "adaptive": {"threshold": 0.9, "confidence": 0.95, '
+        '"initial_fraction": 0.25, "round_fraction": 0.1, "confirm_fraction": 0.2, "min_samples": 30, '
+        '"cell_samples": 60, "max_cell_samples": 400, "min_width": 0.015625, "splits": 8, "bins": 8, '
+        '"slice_z": 1.0, "unsafe_share": 0.25, "min_safe_volume": 0.015625, "split_evidence": 9.0, '
+        '"unsafe_margin": 0.1, "z": 2.5, "widen_alpha": 0.0001, "budget": 4000, '
+        '"version": "sbaes.rounds/4"}}')
 
 
 def test_another_budget_is_refused(tmp_path):

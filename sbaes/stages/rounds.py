@@ -27,8 +27,8 @@ from typing import Any
 import numpy as np
 
 from sbaes.errors import SbaesValueError, StoreError
-from sbaes.learn.adaptive import AdaptiveLearner, AdaptiveOptions, Refinement, fit_together, next_plans, \
-    shared_refinements
+from sbaes.learn.adaptive import (AdaptiveLearner, AdaptiveOptions, Refinement, fit_together, next_plans,
+                                  shared_refinements)
 from sbaes.learn.adaptive.options import check_threshold
 from sbaes.learn.base import clone
 from sbaes.model.constants import PARAMETERS, SAMPLE_SETS
@@ -131,8 +131,8 @@ def label_adaptive(run_dir: str | Path, *, run_id: str, experiment: str,
     with store.lock():
         store.prepare(config, seed=seed, chunk_size=chunk_size,
                       samples_per_size={size: budget for size in sizes})
-        refinements = shared_refinements({size: {n: (lo, hi) for n, lo, hi in limits[size]} for size in sizes},
-                                         budget, threshold, options)
+        per_set = {size: {n: (lo, hi) for n, lo, hi in limits[size]} for size in sizes}
+        refinements = shared_refinements(per_set, budget, threshold, options)
         new, labelled = _rounds(store, refinements, run_id=run_id, experiment=experiment, seed=seed,
                                 chunk_size=chunk_size, limits=limits, labeller=labeller,
                                 labeller_config=labeller_config, executor=executor, progress=progress)

@@ -30,8 +30,8 @@ least the threshold. The in-round decisions only steer sampling and carry no gua
 no point-wise guarantee is made.
 """
 from sbaes.learn.adaptive.cells import EXHAUSTED, OPEN, SAFE, UNSAFE, Cell, partition, plan_cells, stable_key
-from sbaes.learn.adaptive.confirmation import (clopper_pearson_lower, confirmation_plan, joint_plans, pass_chances,
-                                               pass_counts, spread)
+from sbaes.learn.adaptive.confirmation import (clopper_pearson_lower, confirmation_plan, joint_plans,
+                                               pass_chances, pass_counts, spread)
 from sbaes.learn.adaptive.learner import AdaptiveLearner, fit_together, replay_rounds
 from sbaes.learn.adaptive.options import AdaptiveOptions
 from sbaes.learn.adaptive.refinement import Block, Cuts, Refinement, next_plans, shared_refinements
