@@ -79,7 +79,7 @@ def _learn_first(args: argparse.Namespace) -> None:
     run = open_run(args)
     print(f"sbaes: no safe region in {run.dir}; learning one from {args.samples} releases per "
           f"size (for a precise one: sbaes run {run.name} --samples 60000)", file=sys.stderr)
-    label_step(run, samples=args.samples, seed=args.seed, workers=args.workers, progress=False)
+    label_step(run, budget=args.samples, seed=args.seed, workers=args.workers, progress=False)
     learn_step(run, LearnOptions(validation_samples=500, seed=args.seed, workers=args.workers))
 
 

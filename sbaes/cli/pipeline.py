@@ -67,8 +67,9 @@ def _limits(args: argparse.Namespace) -> int:
 
 def _label_options(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("--samples", type=positive_int, required=True, metavar="N",
-                        help="releases per size category (with --strategy adaptive: the whole "
-                             "simulation budget per size, every round included)")
+                        help="the budget: releases per sample set (per size category, or of "
+                             "the one continuous-size set); with --strategy adaptive at most "
+                             "that many, every round included")
     parser.add_argument("--strategy", choices=("uniform", "adaptive"), default="uniform",
                         help="'uniform': the paper's uniform releases, learnt by FIND-HIST (default); "
                              "'adaptive': rounds concentrated where the answer is undecided, "
@@ -94,13 +95,11 @@ def _label_args(parser: argparse.ArgumentParser) -> None:
 
 def _label_into(run, args: argparse.Namespace) -> None:
     """Label with the command line's options and print the summary line."""
-    from sbaes.learn.adaptive import AdaptiveOptions
     from sbaes.stages import label_step
 
-    summary = label_step(run, samples=args.samples, seed=args.seed,
-                         workers=args.workers, executor=args.executor, address=args.address,
-                         strategy=args.strategy, adaptive=AdaptiveOptions(threshold=args.threshold),
-                         size_mode=args.sizes)
+    summary = label_step(run, budget=args.samples, seed=args.seed, workers=args.workers,
+                         executor=args.executor, address=args.address, strategy=args.strategy,
+                         threshold=args.threshold, size_mode=args.sizes)
     print(summary.line())
     if summary.legend():
         print(f"  {summary.legend()}")

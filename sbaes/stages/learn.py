@@ -22,16 +22,16 @@ from sbaes.learn.findhist import FindHist
 from sbaes.learn.safe_space import find_safe_state_space
 from sbaes.learn.validation import pooled
 from sbaes.model.constants import PARAMETERS, RANGE, SIZES
-from sbaes.sampling.executors import make_executor
 from sbaes.model.region import intersect_all
-from sbaes.sampling.rounds import adaptive_learners, strategy_of
+from sbaes.sampling.executors import make_executor
 from sbaes.sampling.store import SampleStore
 from sbaes.sim.engine import EngineSettings
 from sbaes.stages.label import (check_store, label_config, sample_limits, shared_limits, size_mode_of,
                                 size_range)
-from sbaes.stages.report import report
-from sbaes.stages.run import Run
 from sbaes.sim.scene_spec import scene_block
+from sbaes.stages.report import report
+from sbaes.stages.rounds import adaptive_learners, strategy_of
+from sbaes.stages.run import Run
 from sbaes.stages.validate import Request, held_out_extents, size_key, validate_many
 
 
