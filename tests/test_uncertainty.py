@@ -106,6 +106,10 @@ def test_an_experiment_opts_into_the_default_or_overrides_it(project_copy):
     ("uncertainty:\n  position: [0.1, -0.1]\n", "uncertainty.position"),
     ("uncertainty:\n  object_density: [-2, 0]\n", "uncertainty"),
     ("uncertainty: sometimes\n", "uncertainty"),
+    # physical ranges: a 1 km placing error or a 100 km/s jerk is no uncertainty of a release
+    ("uncertainty:\n  linear_velocity: 100000.0\n", "uncertainty"),
+    ("uncertainty:\n  position: 1000\n", "uncertainty"),
+    ("uncertainty:\n  object_restitution: [0, 3]\n", "uncertainty"),
 ])
 def test_bad_uncertainty_names_file_and_key(project_copy, text, key):
     path = _with(project_copy, text)

@@ -48,6 +48,11 @@ QUANTITIES = {
     "angular_velocity": ("rad/s", "absolute, each of x y z", 3),
 }
 DRAWS = sum(k for _, _, k in QUANTITIES.values())
+# The largest magnitude of each quantity's bounds that is still a physical uncertainty of a
+# release: beyond, a "placing error" misses every body and a "jerk" outruns every time step.
+BOUNDS = {"target_friction": 10.0, "target_restitution": 1.0, "object_friction": 10.0,
+          "object_restitution": 1.0, "object_density": 10.0, "position": 0.5,
+          "orientation": math.pi, "linear_velocity": 10.0, "angular_velocity": 100.0}
 
 Interval = tuple[float, float]
 _ZERO: Interval = (0.0, 0.0)
@@ -78,6 +83,11 @@ class Uncertainty:
             if not (math.isfinite(lo) and math.isfinite(hi)) or lo > hi:
                 raise SbaesValueError(f"uncertainty '{f.name}' must be a finite interval with "
                                       f"lo <= hi; got [{lo:g}, {hi:g}]")
+            bound = BOUNDS[f.name]
+            if max(abs(lo), abs(hi)) > bound:
+                unit = QUANTITIES[f.name][0]
+                raise SbaesValueError(f"uncertainty '{f.name}' must lie within ±{bound:g}"
+                                      f"{'' if unit == '1' else ' ' + unit}; got [{lo:g}, {hi:g}]")
             if QUANTITIES[f.name][1] == "relative" and lo <= -1.0:
                 raise SbaesValueError(f"uncertainty '{f.name}' is relative (a factor 1 + u); "
                                       f"its lower bound must be > -1, got {lo:g}")
