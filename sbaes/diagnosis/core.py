@@ -28,18 +28,21 @@ from sbaes.diagnosis.repair import (
     repair_nearest,
     safest,
 )
-from sbaes.diagnosis.results import Diagnosis, Estimate, Outcome, Prediction, Suggestion
+from sbaes.diagnosis.results import Diagnosis, Estimate, LocalRate, Outcome, Prediction, Suggestion
 from sbaes.diagnosis.world import world_changes
 from sbaes.learn.validation import wilson
-from sbaes.model.constants import PARAMETERS
+from sbaes.model.constants import PARAMETERS, RANGE, SIZES
 from sbaes.model.experiment import Release
-from sbaes.model.uncertainty import Uncertainty
+from sbaes.model.uncertainty import PERTURBATION, Uncertainty
+from sbaes.sampling.schema import EXTENT
 from sbaes.sampling.worker import LabelConfig, label_states, perturbations_for
 from sbaes.sim.example import simulate_release
 from sbaes.stages.describe import sentences
 from sbaes.stages.run import Run
 
 DEFAULT_TRIALS = 200
+NEIGHBOURS = 200                  # labelled releases nearest a pose that estimate its success
+REPLAYED = 40                     # of them, simulated again to see if the world is the same
 DIAGNOSIS_STREAM = 9_300_000      # perturbations of the jittered copies, under a region's model
 LEARN_HINT = "sbaes run {simulation} --samples 60000"
 
@@ -89,6 +92,52 @@ def label_config(run: Run, uncertainty: Uncertainty | None = None) -> LabelConfi
     """The labeller's configuration for the run's releases under ``uncertainty``."""
     return LabelConfig(simulation=str(Path(run.experiment.source).resolve()),
                        end_atoms=run.end_atoms, uncertainty=uncertainty)
+
+
+def _sample_set(run: Run, size: str | float, present) -> str | None:
+    """Whose labels speak for ``size``: the continuous range, the category, or the category
+    nearest in largest extent."""
+    if RANGE in present:
+        return RANGE
+    if isinstance(size, str):
+        return size if size in present else None
+    sizes = run.world.sizes(run.experiment.object)
+    return min((s for s in SIZES if s in present),
+               key=lambda s: abs(sizes[s].largest_extent - size), default=None)
+
+
+def local_rate(run: Run, params: Release, size: str | float, region,
+               config: LabelConfig) -> LocalRate | None:
+    """The run's ``NEIGHBOURS`` labelled releases nearest ``params`` over the region's
+    parameters (each distance a share of its limits' span, the largest one counting): their
+    success, and how many of the nearest ``REPLAYED`` today's simulation labels otherwise
+    (0 in the world they were labelled in: the engine is deterministic).  None when the
+    run holds no labels for the size."""
+    store = run.store
+    counts = store.counts() if store.exists else {}
+    name = _sample_set(run, size, {s for s, n in counts.items() if n})
+    if name is None or region.is_empty():
+        return None
+    dims = list(region.dims)
+    point = np.array([getattr(params, d) for d in dims])
+    span = np.array([max(region.limits[d][1] - region.limits[d][0], 1e-12) for d in dims])
+    table = store.read(name)
+    X = np.column_stack([table.column(d).to_numpy() for d in dims])
+    y = table.column("label").to_numpy()
+    nearest = np.argsort(np.max(np.abs(X - point) / span, axis=1), kind="stable")[:NEIGHBOURS]
+    successes = int(np.sum(y[nearest] == 1))
+    radius = {d: float(np.max(np.abs(X[nearest, j] - point[j]))) for j, d in enumerate(dims)}
+    replayed = nearest[:REPLAYED]
+    states = np.column_stack([table.column(p).to_numpy()[replayed] for p in PARAMETERS])
+    perturbed = [c for c in PERTURBATION if c in table.column_names]
+    perturbation = (np.column_stack([table.column(c).to_numpy()[replayed] for c in PERTURBATION])
+                    if len(perturbed) == len(PERTURBATION) else None)
+    extents = table.column(EXTENT).to_numpy()[replayed] if EXTENT in table.column_names else None
+    today = label_states(config, name if name in SIZES else "middle", states,
+                         perturbation=perturbation, extents=extents).labels
+    differ = int(np.sum(today != y[replayed]))
+    return LocalRate(len(nearest), successes, wilson(successes, len(nearest)), name, radius,
+                     len(replayed), differ)
 
 
 def _region_model(scene: dict) -> Uncertainty | None:
@@ -157,6 +206,7 @@ def diagnose(run: Run, release: Release, size: str | float, *,
     check = check_region(file, region_name, params)
     region = file.regions[region_name]
     threshold = file.threshold
+    local = local_rate(run, params, size, region, config) if check.inside else None
     candidates: list[tuple[str, Release, int]] = []
     if region.is_empty():
         hint = f"the learned {region_name} region is empty: no release is safe enough"
@@ -185,7 +235,7 @@ def diagnose(run: Run, release: Release, size: str | float, *,
         suggestions.append(Suggestion(kind, moved, box, changed, est))
     diagnosis = Diagnosis(run.name, outcome, tuple(observed), check, given,
                           tuple(suggestions), (), hint, threshold,
-                          world_changes(run, file.scene))
+                          world_changes(run, file.scene), local)
     chosen = diagnosis.suggestion
     if chosen is None:
         return diagnosis

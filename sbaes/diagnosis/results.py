@@ -21,6 +21,11 @@ VERDICTS = {
     "bad_luck": "the release lies inside the safe region and its copies still succeed as "
                 "the region promises: a failure within the 1 - threshold share the region "
                 "allows (bad luck); retry, or raise the threshold",
+    "weak_spot": "the release lies inside the safe region, in a part that fails more often "
+                 "than the region's average, in the world the region was learned in (today's "
+                 "simulation labels the run's own releases near it as they were labelled): "
+                 "the region promises an average over each of its boxes, not a rate at every "
+                 "point; move deeper inside (the proposals below)",
     "changed_world": "the release lies inside the safe region, but the world is not the one "
                      "the region was learned in: re-learn the region in today's world",
 }
@@ -88,6 +93,34 @@ class Estimate:
         return {"n": self.n, "successes": self.successes, "success_rate": self.rate,
                 "wilson95": list(self.wilson95),
                 "jitter": {"length": JITTER_LENGTH, "angle": JITTER_ANGLE}}
+
+
+@dataclass(frozen=True, slots=True)
+class LocalRate:
+    """Success of the run's own labelled releases nearest a pose (the training labels)."""
+
+    n: int
+    successes: int
+    wilson95: tuple[float, float]
+    sample_set: str              # whose labels: a size category, or the continuous range
+    radius: dict[str, float]     # how far the farthest of them lies, per region parameter
+    replayed: int = 0            # the nearest of them simulated again today
+    relabelled: int = 0          # ... whose label today's simulation changes
+
+    @property
+    def world_kept(self) -> bool:
+        """Today's simulation labels the run's releases here as they were labelled
+        (one flip in 20 allowed: another pybullet build may round a contact otherwise)."""
+        return self.relabelled * 20 <= self.replayed
+
+    @property
+    def rate(self) -> float:
+        return self.successes / self.n if self.n else math.nan
+
+    def to_json(self) -> dict[str, Any]:
+        return {"n": self.n, "successes": self.successes, "success_rate": self.rate,
+                "wilson95": list(self.wilson95), "sample_set": self.sample_set,
+                "radius": self.radius, "replayed": self.replayed, "relabelled": self.relabelled}
 
 
 @dataclass(frozen=True, slots=True)
@@ -175,22 +208,37 @@ class Diagnosis:
     hint: str | None
     threshold: float = 0.9           # the region's desired success probability
     world_changes: tuple[str, ...] = ()   # how today's world differs from the region's
+    local: LocalRate | None = None   # the run's own labels near the release (None: no store)
 
     @property
     def verdict(self) -> str:
         """What kind of failure this is (``VERDICTS``).
 
-        Outside the region nothing was promised.  Inside it the promise is a
-        success probability of at least the threshold in the world the region
-        was learned in: if that world is still today's (same bodies, and the
-        simulation still backs the promise at this release, and what the robot
-        observed is an end the simulation knows), the failure is one of the
-        1 - threshold the region allows; otherwise the world has changed."""
+        Outside the region nothing was promised.  Inside it the promise is an
+        average success of at least the threshold over each box, in the world the
+        region was learned in.  If the run's own labels near the release fail as
+        today's simulation does, the release sits in a weak part of a box: the
+        world is the same, the average simply does not hold there.  If today's
+        world or simulation departs from what the region was learned from (other
+        bodies, copies failing more than the labels near them say, an observed end
+        the simulation does not know), the world has changed.  Otherwise the
+        failure is one of the 1 - threshold the region allows."""
         if self.region is None:
             return "no_region"
         if not self.region.inside:
             return "outside_region"
-        return "changed_world" if self.world_reasons else "bad_luck"
+        if self.world_reasons:
+            return "changed_world"
+        return "weak_spot" if self.weak_spot else "bad_luck"
+
+    @property
+    def weak_spot(self) -> bool:
+        """In the region's own world, the release's copies or the run's labels near it
+        fail more often than the threshold."""
+        if self.region is None or not self.region.inside or self.local is None or not self.local.n:
+            return False
+        return self.local.wilson95[1] < self.threshold or \
+            (self.given.n > 0 and self.given.wilson95[1] < self.threshold)
 
     @property
     def world_reasons(self) -> tuple[str, ...]:
@@ -199,7 +247,15 @@ class Diagnosis:
             return ()
         out = [f"the world model changed since the region was learned: {c}"
                for c in self.world_changes]
-        if self.given.n and self.given.wilson95[1] < self.threshold:
+        local = self.local if self.local is not None and self.local.n else None
+        if local is not None:
+            # The run's own releases near this one, simulated again, decide (not the
+            # region's average, which a weak part of a box falls short of).
+            if not local.world_kept:
+                out.append(f"today's simulation labels {local.relabelled} of the run's own "
+                           f"{local.replayed} releases nearest this one otherwise than they "
+                           "were labelled")
+        elif self.given.n and self.given.wilson95[1] < self.threshold:
             out.append(f"today's simulation fails this release more often than the region "
                        f"allows: copies succeed {self.given.rate:.3f}, upper bound "
                        f"{self.given.wilson95[1]:.3f} < {self.threshold:g}")
@@ -269,6 +325,7 @@ class Diagnosis:
             "verdict": self.verdict,
             "explanation": VERDICTS[self.verdict],
             "world_reasons": list(self.world_reasons),
+            "local": None if self.local is None else self.local.to_json(),
             "hint": self.hint,
             "exit_code": self.exit_code,
         }

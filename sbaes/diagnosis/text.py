@@ -89,6 +89,12 @@ def diagnosis_text(d: Diagnosis) -> str:
         if d.unsimulated:
             lines.append("    not in the simulated end: " + ", ".join(d.unsimulated))
     lines.append(f"  jittered copies of this release succeed {_estimate_text(d.given)}")
+    if d.local is not None and d.local.n:
+        lo, hi = d.local.wilson95
+        near = ", ".join(f"{p} ±{r:.3g}" for p, r in d.local.radius.items())
+        lines.append(f"  the run's own {d.local.n} labelled releases nearest it ({d.local.sample_set}; "
+                     f"{near}) succeed {d.local.rate:.3f} (Wilson 95% [{lo:.3f}, {hi:.3f}]); "
+                     f"the region's bound is an average over its box, not this rate")
     lines.append(_region_line(d.region, d.hint))
     if d.region is not None:
         if d.region.frame == "target" and d.region.violations:

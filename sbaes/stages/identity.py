@@ -54,10 +54,11 @@ def _legacy_owner(run_dir: Path) -> str | None:
     return first[len(prefix):].rstrip(".") if first.startswith(prefix) else None
 
 
-def claim_run(setup: Setup, run_dir: str | Path, *, create: bool = True) -> None:
-    """Refuse ``run_dir`` if it belongs to another experiment or configuration
-    (``StoreError``: exit status 2); record this setup's identity if none is recorded
-    and ``create``."""
+def claim_run(setup: Setup, run_dir: str | Path, *, create: bool = True,
+              same_configuration: bool = True) -> None:
+    """Refuse ``run_dir`` if it belongs to another experiment or (``same_configuration``)
+    another configuration (``StoreError``: exit status 2); record this setup's identity if
+    none is recorded and ``create``."""
     run_dir = Path(run_dir)
     name = setup.experiment.name
     if run_dir.exists() and not run_dir.is_dir():
@@ -90,7 +91,7 @@ def claim_run(setup: Setup, run_dir: str | Path, *, create: bool = True) -> None
     if owner != name:
         raise StoreError(f"run directory {run_dir} belongs to experiment {owner!r}, not "
                          f"{name!r}; use another --run")
-    changed = config_changes(old, current)
+    changed = config_changes(old, current) if same_configuration else []
     if changed:
         shown = ", ".join(changed[:6]) + (f", and {len(changed) - 6} more" if len(changed) > 6 else "")
         raise StoreError(f"run directory {run_dir} was made with another configuration of "

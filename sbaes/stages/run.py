@@ -42,8 +42,9 @@ class Run:
     """One experiment's run directory and what its steps derive from it.
 
     ``writable=False`` opens a run for reading only (``predict``, ``diagnose``):
-    nothing is recorded or written into it, and what is missing is derived in
-    memory."""
+    nothing is recorded or written into it, what is missing is derived in memory, and
+    a run made in another configuration of the experiment is accepted: holding
+    today's world against the region learned in yesterday's is what a diagnosis is for."""
 
     def __init__(self, setup: Setup, directory: str | Path | None = None, *,
                  writable: bool = True) -> None:
@@ -52,7 +53,7 @@ class Run:
         self.writable = writable
         if writable:
             refuse_links_leaving(self.dir)
-        claim_run(setup, self.dir, create=writable)
+        claim_run(setup, self.dir, create=writable, same_configuration=writable)
 
     @classmethod
     def open(cls, simulation: str | Path, directory: str | Path | None = None, *,
