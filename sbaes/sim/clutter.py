@@ -13,7 +13,8 @@ import numpy as np
 
 from sbaes.model.frame import centre_height
 from sbaes.model.world import World
-from sbaes.sim.physics import Physics, point_speed, quaternion
+from sbaes.sim.bodies import add_clutter, add_floor, add_statics
+from sbaes.sim.physics import Physics, point_speed
 
 SETTLE_MAX_TIME = 5.0      # s; clutter still moving by then is used as it is
 _CACHE: dict = {}
@@ -47,20 +48,10 @@ def _poses(world: World, scene: tuple[str, ...], clutter: tuple) -> tuple[Pose, 
     phys = world.physics
     step = min(phys.time_step(world.objects[i.object].geometry) for i in inside)
     with Physics(step, phys.solver_iterations, phys.gravity) as ph:
-        ph.add_plane(world.floor)
-        for name in scene:
-            if name in world.surfaces:
-                s = world.surfaces[name]
-                ph.add_box(s.half_extents, s.body_position, quaternion(s.tilt_rpy), material=s.material)
-            else:
-                ph.add_compound(world.containers[name].parts(), material=world.containers[name].material)
-        bodies = {}
-        for item in clutter:
-            spec = world.objects[item.object]
-            position, rpy = start[item.name]
-            bodies[item.name] = ph.add_object(spec.geometry, position, quaternion(rpy),
-                                              mass=spec.mass(), material=spec.material,
-                                              margin=phys.collision_margin)
+        add_floor(ph, world)
+        add_statics(ph, world, scene)
+        bodies = {c.name: c.body for c in
+                  add_clutter(ph, world, clutter, [start[item.name] for item in clutter])}
         check = max(1, round(0.01 / step))
         needed = max(1, round(phys.rest_window / (check * step)))
         quiet = 0

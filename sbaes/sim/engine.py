@@ -40,13 +40,14 @@ from sbaes.errors import SbaesValueError
 from sbaes.model.uncertainty import ANGULAR_VELOCITY, LINEAR_VELOCITY, PERTURBATION, POSE_ERROR
 from sbaes.model.world import Geometry, World
 from sbaes.model.world import Physics as WorldPhysics
-from sbaes.sim.clutter import clutter_pose as _clutter_pose
 from sbaes.sim._bullet import pybullet as bullet
-from sbaes.sim.physics import Physics, quaternion, tilt
+from sbaes.sim.physics import Physics, quaternion
+from sbaes.sim.bodies import Cell, add_cell, add_floor, add_object, body_kinds, cavities
+from sbaes.sim.clutter import clutter_poses
+from sbaes.sim.scene import ContactRule, object_state
 from sbaes.sim.settle import WINDOW_PARTS
-from sbaes.sim.state import BodyState, Contact, SimState
+from sbaes.sim.state import BodyState, SimState
 
-FLOOR_GROUP = 1 << 30
 MAX_CELLS = 30
 FALL_MARGIN = 0.005        # m: simulate the fall from this far above the highest body below
 DIVERGED_SPEED = 50.0      # m/s: a released object this fast has left physics behind
@@ -66,7 +67,8 @@ class EngineSettings:
 
     def __post_init__(self) -> None:
         if not 1 <= self.cells <= MAX_CELLS:
-            raise ValueError(f"cells must be in [1, {MAX_CELLS}], got {self.cells}")
+            raise SbaesValueError(f"The 'cells' parameter of EngineSettings must be an int in "
+                                  f"[1, {MAX_CELLS}]. Got {self.cells!r} instead.")
 
 
 def time_step_for(physics: WorldPhysics, geometry: Geometry, settings: EngineSettings) -> float:
@@ -93,19 +95,39 @@ class BatchResult:
     status: list[str]
     end_states: list[SimState | None]
 
+    @classmethod
+    def empty(cls, n: int) -> "BatchResult":
+        return cls(np.zeros((n, 7)), np.zeros(n), ["ok"] * n, [None] * n)
+
 
 @dataclass(slots=True)
 class _Slot:
-    index: int = -1
-    body: int = -1
-    group: int = 0
-    geometry: Geometry | None = None     # the size of the cell's object body
-    radius: float = 0.0         # the running release's half diagonal
-    mass: float = 0.0           # ... its nominal mass
+    """One cell of the engine: its bodies, and the release it runs."""
+
+    cell: Cell
+    mass: float = 0.0           # nominal mass of the last release spawned here (0.0: none yet)
+    index: int = -1             # the running release
+    radius: float = 0.0         # ... its half diagonal
     floor: float = 0.0          # ... the height below which its centre has plainly failed
-    start_step: int = 0         # world step at which this release began (free fall included)
-    speeds: deque = field(default_factory=deque)
-    quiet: int = 0              # consecutive checks at or below the rest speed
+    start_step: int = 0         # ... the world step at which it began (free fall included)
+    speeds: deque = field(default_factory=deque)   # ... its speed at each check
+    quiet: int = 0              # ... consecutive checks at or below the rest speed
+
+
+@dataclass(slots=True)
+class _Batch:
+    """The releases of one ``_run``, planned before any is simulated."""
+
+    states: np.ndarray              # releasing poses (x y z roll pitch yaw), perturbed
+    perturbation: np.ndarray | None
+    geometries: list[Geometry]
+    radius: np.ndarray              # half diagonals
+    mass: list[float]               # nominal masses
+    start: np.ndarray               # where the simulation takes over from the fall computed ahead
+    velocity: np.ndarray            # ... the linear velocity there
+    angular: np.ndarray             # angular velocity at release
+    fall_steps: np.ndarray          # steps of the fall computed ahead
+    queue: deque                    # releases still to spawn, in order
 
 
 class BatchEngine:
@@ -134,65 +156,30 @@ class BatchEngine:
     # -- the world ----------------------------------------------------------------
     def _build(self, scene: tuple[str, ...], clutter: tuple) -> None:
         ph, world = self.physics, self.world
-        self.floor = ph.add_plane(world.floor)
-        ph.filter_collisions(self.floor, FLOOR_GROUP, 0x7FFFFFFF)
-        self.names = {self.floor: "floor"}
+        floor = add_floor(ph, world, cells=True)
+        poses = [(position, rpy) for _, position, rpy in clutter_poses(world, scene, clutter)]
+        self.slots = [_Slot(add_cell(ph, world, floor, scene, clutter, poses, self.spec,
+                                     self.geometry, (0, 0, PARK_HEIGHT + c), group=1 << c))
+                      for c in range(self.settings.cells)]
+        first = self.slots[0].cell
+        # Every cell is at the same place: the first one's boxes stand for all.
         self.static_boxes: list[tuple[str, np.ndarray, np.ndarray]] = []  # name, aabb lo, hi
-        self.cavities = {}
-        self.slots: list[_Slot] = []
-        self.cell_bodies: list[list[int]] = []
-        self.cell_clutter: list[list[tuple[str, int, tuple, tuple]]] = []
-        self.cell_target: list[int | None] = []
-        for c in range(self.settings.cells):
-            group = 1 << c
-            self.cell_bodies.append([])
-            self.cell_clutter.append([])
-            self.cell_target.append(None)
-            for name in scene:
-                if name in world.surfaces:
-                    s = world.surfaces[name]
-                    body = ph.add_box(s.half_extents, s.body_position, quaternion(s.tilt_rpy),
-                                      material=s.material)
-                else:
-                    body = ph.add_compound(world.containers[name].parts(),
-                                           material=world.containers[name].material)
-                    self.cavities[name] = world.containers[name].cavity
-                ph.filter_collisions(body, group, group)
-                self.names[body] = name
-                self.cell_bodies[c].append(body)
-                if name == self.target:
-                    self.cell_target[c] = body
-                if c == 0:
-                    lo, hi = ph.aabb(body)
-                    self.static_boxes.append((name, np.asarray(lo), np.asarray(hi)))
-            for item in clutter:
-                other = world.objects[item.object]
-                position, rpy = _clutter_pose(world, scene, clutter, item)
-                orn = quaternion(rpy)
-                body = ph.add_object(other.geometry, position, orn, mass=other.mass(),
-                                     material=other.material,
-                                     margin=world.physics.collision_margin)
-                ph.filter_collisions(body, group, group | FLOOR_GROUP)
-                self.names[body] = item.name
-                self.cell_bodies[c].append(body)
-                self.cell_clutter[c].append((item.name, body, position, orn))
-                if c == 0:
-                    lo, hi = ph.aabb(body)
-                    self.static_boxes.append((item.name, np.asarray(lo), np.asarray(hi)))
-            obj = ph.add_object(self.geometry, (0, 0, PARK_HEIGHT + c), (0, 0, 0, 1),
-                                mass=self.mass, material=self.spec.material,
-                                margin=world.physics.collision_margin)
-            ph.filter_collisions(obj, group, group | FLOOR_GROUP)
-            self.names[obj] = self.spec.name
-            self.slots.append(_Slot(body=obj, group=group, geometry=self.geometry))
-        self.kinds = {"floor": "floor", self.spec.name: "object"}
-        for name in scene:
-            self.kinds[name] = "container" if name in world.containers else "surface"
-        for item in clutter:
-            self.kinds[item.name] = "obstacle"
+        for name, body in (*first.statics.items(), *((c.name, c.body) for c in first.clutter)):
+            lo, hi = ph.aabb(body)
+            self.static_boxes.append((name, np.asarray(lo), np.asarray(hi)))
+        self.cavities = cavities(world, scene)
+        # The kind facts' order as it always was: floor, object, statics, clutter.
+        self.kinds = {"floor": "floor", self.spec.name: "object",
+                      **body_kinds(world, scene, clutter, self.spec.name)}
         self._target_floor = self._target_low()
         self._container = self.target in self.cavities
         self._rest_speed = world.physics.rest_speed
+        self._tolerance = world.physics.contact_tolerance
+
+    @property
+    def names(self) -> dict[int, str]:
+        """Body id -> name of every body of every cell."""
+        return {body: name for slot in self.slots for name, body in slot.cell.ids.items()}
 
     def _target_low(self) -> float:
         """Height below which the centre of an object of half diagonal 0 has plainly fallen
@@ -211,16 +198,13 @@ class BatchEngine:
         self.check_steps = check_steps_for(self.settings, time_step)
         self.window_checks = rest_checks_for(phys, self.check_steps, time_step)
 
-    def _replace_object(self, slot: _Slot, cell: int, geometry: Geometry, mass: float) -> None:
+    def _replace_object(self, cell: int, geometry: Geometry, mass: float) -> None:
         """Give ``cell`` an object body of another size (parked, like the one it replaces)."""
-        ph = self.physics
-        del self.names[slot.body]
-        ph.remove_object(slot.body)
-        obj = ph.add_object(geometry, (0, 0, PARK_HEIGHT + cell), (0, 0, 0, 1), mass=mass,
-                            material=self.spec.material, margin=self.world.physics.collision_margin)
-        ph.filter_collisions(obj, slot.group, slot.group | FLOOR_GROUP)
-        self.names[obj] = self.spec.name
-        slot.body, slot.geometry = obj, geometry
+        bodies = self.slots[cell].cell
+        self.physics.remove_object(bodies.object)
+        bodies.object = add_object(self.physics, self.world, self.spec, geometry,
+                                   (0, 0, PARK_HEIGHT + cell), bodies.group, mass)
+        bodies.geometry = geometry
 
     def scene_state(self) -> SimState:
         """A state carrying the scene's kinds and cavities (for the static facts)."""
@@ -301,7 +285,7 @@ class BatchEngine:
         shape = {float(e): self.world.geometry(self.spec.name, float(e)) for e in np.unique(sizes)}
         geometries = [shape[float(e)] for e in sizes]
         steps = np.array([time_step_for(self.world.physics, g, self.settings) for g in geometries])
-        out = BatchResult(np.zeros((n, 7)), np.zeros(n), ["ok"] * n, [None] * n)
+        out = BatchResult.empty(n)
         own = self.time_step
         try:
             for dt in sorted(set(steps.tolist())):
@@ -318,122 +302,128 @@ class BatchEngine:
 
     def _run(self, states: np.ndarray, perturbation: np.ndarray | None,
              geometries: list[Geometry]) -> BatchResult:
-        """``run`` for releases of one time step, each of its own geometry."""
-        n = len(states)
-        same = all(g is self.geometry for g in geometries)
-        radius = np.full(n, self.radius) if same else np.array([g.half_diagonal for g in geometries])
-        mass = [self.mass if g is self.geometry else self.spec.mass(g) for g in geometries]
-        low = self._target_floor
-        linear = angular = np.zeros((n, 3))
-        if perturbation is not None:
-            states = states + perturbation[:, POSE_ERROR]
-            linear, angular = perturbation[:, LINEAR_VELOCITY], perturbation[:, ANGULAR_VELOCITY]
-        final = np.zeros((n, 7))
-        settle_time = np.zeros(n)
-        status = ["ok"] * n
-        end_states: list[SimState | None] = [None] * n
-        ground = self._ground(states[:, :2], self._reach(states[:, 2], linear, radius))
-        start = states[:, :3].copy()
-        v_start = linear.copy()
-        steps = np.zeros(n, np.int64)
-        if self.settings.free_fall:
-            ahead = ~np.any(angular != 0.0, axis=1)    # a spinning release is simulated throughout
-            k, xy, z, vz = self._free_fall(start[ahead, :2], start[ahead, 2], linear[ahead],
-                                           ground[ahead], radius[ahead])
-            steps[ahead], start[ahead, :2], start[ahead, 2], v_start[ahead, 2] = k, xy, z, vz
-        queue = deque()
-        for i in range(n):
-            if self.settings.skip_misses and ground[i] == 0.0:
-                status[i] = "skipped"
-                final[i, :3] = (states[i, 0], states[i, 1], geometries[i].half_extents[2])
-                final[i, 3:] = (0, 0, 0, 1)
-                continue
-            queue.append(i)
-        ph = self.physics
-        free = list(range(len(self.slots)))
-        busy: list[int] = []
+        """``run`` for releases of one time step, each of its own geometry.
 
-        def spawn(cell: int) -> bool:
-            while queue:
-                i = queue.popleft()
-                slot = self.slots[cell]
-                if geometries[i] != slot.geometry:
-                    self._replace_object(slot, cell, geometries[i], mass[i])
-                slot.radius, slot.mass = float(radius[i]), mass[i]
-                slot.floor = low - slot.radius
-                x, y = states[i, 0], states[i, 1]
-                orn = quaternion(states[i, 3:6])
-                for _, body, position, rest in self.cell_clutter[cell]:
-                    ph.reset_pose(body, position, rest)   # knocked over by the last release
-                ph.reset_pose(slot.body, (x, y, states[i, 2]), orn)
-                if any(ph.overlaps(slot.body, b) for b in self.cell_bodies[cell]):
-                    status[i] = "overlap"
-                    final[i] = (x, y, states[i, 2], *orn)
-                    continue
-                if perturbation is not None:
-                    self._set_materials(cell, perturbation[i], slot.mass)
-                ph.reset_pose(slot.body, tuple(start[i]), orn, tuple(v_start[i]), tuple(angular[i]))
-                slot.index = i
-                slot.start_step = ph.steps - int(steps[i])
-                slot.speeds = deque(maxlen=self.window_checks)
-                slot.quiet = 0
-                return True
-            return False
-
-        for cell in list(free):
-            if spawn(cell):
-                free.remove(cell)
-                busy.append(cell)
+        Every cell runs one release; at each check the cells whose release ended take
+        the next one, until none is left."""
+        out = BatchResult.empty(len(states))
+        batch = self._plan(states, perturbation, geometries, out)
+        busy = [cell for cell in range(len(self.slots)) if self._spawn(cell, batch, out)]
         while busy:
-            ph.step(self.check_steps)
+            self.physics.step(self.check_steps)
             still = []
             for cell in busy:
-                slot = self.slots[cell]
-                outcome = self._check(slot)
-                if outcome is None:
-                    still.append(cell)
-                    continue
-                i = slot.index
-                status[i] = outcome
-                pos, orn = ph.pose(slot.body) if outcome != "diverged" else ((np.nan,) * 3, (np.nan,) * 4)
-                final[i] = (*pos, *orn)
-                settle_time[i] = (ph.steps - slot.start_step) * self.time_step
-                if outcome != "diverged":
-                    end_states[i] = self._end_state(slot)
-                ph.reset_pose(slot.body, (0, 0, PARK_HEIGHT + cell), (0, 0, 0, 1))
-                if spawn(cell):
+                outcome = self._check(self.slots[cell])
+                if outcome is not None:
+                    self._finish(cell, outcome, out)
+                if outcome is None or self._spawn(cell, batch, out):
                     still.append(cell)
             busy = still
         if perturbation is not None:
             for cell, slot in enumerate(self.slots):
                 self._set_materials(cell, None, slot.mass)
-        return BatchResult(final, settle_time, status, end_states)
+        return out
+
+    def _plan(self, states: np.ndarray, perturbation: np.ndarray | None,
+              geometries: list[Geometry], out: BatchResult) -> _Batch:
+        """Perturb the releases, compute their falls ahead, and queue those to simulate
+        (one that falls past every body is ``skipped``, at rest on the floor)."""
+        n = len(states)
+        same = all(g is self.geometry for g in geometries)
+        radius = np.full(n, self.radius) if same else np.array([g.half_diagonal for g in geometries])
+        mass = [self.mass if g is self.geometry else self.spec.mass(g) for g in geometries]
+        linear = angular = np.zeros((n, 3))
+        if perturbation is not None:
+            states = states + perturbation[:, POSE_ERROR]
+            linear, angular = perturbation[:, LINEAR_VELOCITY], perturbation[:, ANGULAR_VELOCITY]
+        ground = self._ground(states[:, :2], self._reach(states[:, 2], linear, radius))
+        start = states[:, :3].copy()
+        velocity = linear.copy()
+        steps = np.zeros(n, np.int64)
+        if self.settings.free_fall:
+            ahead = ~np.any(angular != 0.0, axis=1)    # a spinning release is simulated throughout
+            k, xy, z, vz = self._free_fall(start[ahead, :2], start[ahead, 2], linear[ahead],
+                                           ground[ahead], radius[ahead])
+            steps[ahead], start[ahead, :2], start[ahead, 2], velocity[ahead, 2] = k, xy, z, vz
+        queue = deque()
+        for i in range(n):
+            if self.settings.skip_misses and ground[i] == 0.0:
+                out.status[i] = "skipped"
+                out.final[i, :3] = (states[i, 0], states[i, 1], geometries[i].half_extents[2])
+                out.final[i, 3:] = (0, 0, 0, 1)
+            else:
+                queue.append(i)
+        return _Batch(states, perturbation, geometries, radius, mass, start, velocity, angular,
+                      steps, queue)
+
+    def _spawn(self, cell: int, batch: _Batch, out: BatchResult) -> bool:
+        """Start the next queued release in ``cell``; False when none is left.  A release
+        that starts inside a body ends at once as ``overlap``, and the next is tried."""
+        ph, slot = self.physics, self.slots[cell]
+        while batch.queue:
+            i = batch.queue.popleft()
+            if batch.geometries[i] != slot.cell.geometry:
+                self._replace_object(cell, batch.geometries[i], batch.mass[i])
+            body = slot.cell.object
+            slot.radius, slot.mass = float(batch.radius[i]), batch.mass[i]
+            slot.floor = self._target_floor - slot.radius
+            state = batch.states[i]
+            orn = quaternion(state[3:6])
+            for clutter in slot.cell.clutter:    # knocked over by the last release
+                ph.reset_pose(clutter.body, clutter.position, clutter.orientation)
+            ph.reset_pose(body, (state[0], state[1], state[2]), orn)
+            if any(ph.overlaps(body, b) for b in slot.cell.obstacles):
+                out.status[i] = "overlap"
+                out.final[i] = (state[0], state[1], state[2], *orn)
+                continue
+            if batch.perturbation is not None:
+                self._set_materials(cell, batch.perturbation[i], slot.mass)
+            ph.reset_pose(body, tuple(batch.start[i]), orn, tuple(batch.velocity[i]),
+                          tuple(batch.angular[i]))
+            slot.index = i
+            slot.start_step = ph.steps - int(batch.fall_steps[i])
+            slot.speeds = deque(maxlen=self.window_checks)
+            slot.quiet = 0
+            return True
+        return False
+
+    def _finish(self, cell: int, outcome: str, out: BatchResult) -> None:
+        """Record how the release running in ``cell`` ended, and park its object."""
+        ph, slot = self.physics, self.slots[cell]
+        i, body = slot.index, slot.cell.object
+        out.status[i] = outcome
+        pos, orn = ph.pose(body) if outcome != "diverged" else ((np.nan,) * 3, (np.nan,) * 4)
+        out.final[i] = (*pos, *orn)
+        out.settle_time[i] = (ph.steps - slot.start_step) * self.time_step
+        if outcome != "diverged":
+            out.end_states[i] = self._end_state(slot)
+        ph.reset_pose(body, (0, 0, PARK_HEIGHT + cell), (0, 0, 0, 1))
 
     def _set_materials(self, cell: int, values: np.ndarray | None, mass: float) -> None:
         """A release's target and object materials and mass in ``cell`` (None: nominal);
         ``mass`` is the nominal mass of the cell's object."""
-        ph, spec = self.physics, self.spec
-        target = self.cell_target[cell]
+        ph, spec, bodies = self.physics, self.spec, self.slots[cell].cell
+        target = bodies.statics.get(self.target)
         if values is None:
             if target is not None:
                 m = self.world.body(self.target).material
                 ph.set_material(target, m.lateral_friction, m.restitution)
-            ph.set_material(self.slots[cell].body, spec.material.lateral_friction,
+            ph.set_material(bodies.object, spec.material.lateral_friction,
                             spec.material.restitution, mass=mass)
             return
         if target is not None:
             ph.set_material(target, float(values[0]), float(values[1]))
-        ph.set_material(self.slots[cell].body, float(values[2]), float(values[3]),
+        ph.set_material(bodies.object, float(values[2]), float(values[3]),
                         mass=mass * float(values[4]) / spec.density)
 
     def _check(self, slot: _Slot) -> str | None:
         # The hot loop: pybullet is called directly to spare the wrapper's checks.
-        client = self.physics.client
-        lin, ang = bullet.getBaseVelocity(slot.body, physicsClientId=client)
+        client, body = self.physics.client, slot.cell.object
+        lin, ang = bullet.getBaseVelocity(body, physicsClientId=client)
         speed = math.hypot(*lin) + math.hypot(*ang) * slot.radius
         if not speed <= DIVERGED_SPEED:     # also catches NaN
             return "diverged"
-        pos = bullet.getBasePositionAndOrientation(slot.body, physicsClientId=client)[0]
+        pos = bullet.getBasePositionAndOrientation(body, physicsClientId=client)[0]
         slot.speeds.append(speed)
         slot.quiet = slot.quiet + 1 if speed <= self._rest_speed else 0
         if slot.quiet >= self.window_checks:
@@ -451,35 +441,14 @@ class BatchEngine:
         return pos[2] < rim and not (x1 - r <= pos[0] <= x2 + r and y1 - r <= pos[1] <= y2 + r)
 
     def _end_state(self, slot: _Slot) -> SimState:
-        ph = self.physics
-        pos, orn = ph.pose(slot.body)
-        tol = self.world.physics.contact_tolerance
-        best: dict[str, tuple[float, float]] = {}
-        for other, normal, distance in ph.contacts(slot.body):
-            if distance > tol or other not in self.names:
-                continue
-            name = self.names[other]
-            nz, d = best.get(name, (-2.0, math.inf))
-            best[name] = (max(nz, normal[2]), min(d, distance))
-        contacts = tuple(Contact(name, nz, d) for name, (nz, d) in sorted(best.items()))
-        support = None
-        hit = ph.ray_down(pos, mask=slot.group | FLOOR_GROUP)
-        if hit is not None and hit[0] in self.names and hit[0] != slot.body:
-            name = self.names[hit[0]]
-            gap = 0.0 if name in best else max(0.0, pos[2] - slot.radius - hit[1])
-            support = (name, gap)
         speeds = list(slot.speeds)
         part = max(1, len(speeds) // WINDOW_PARTS)
         window = tuple(max(speeds[k:k + part]) for k in range(0, len(speeds), part))[:WINDOW_PARTS] \
             if speeds else ()
-        body = BodyState(self.spec.name, "object", tuple(pos), tuple(orn), ((0, 0, 0), (0, 0, 0)))
-        cell = self.slots.index(slot)
-        moved = tuple((name, float(np.linalg.norm(np.subtract(ph.pose(b)[0], start))))
-                      for name, b, start, _ in self.cell_clutter[cell])
-        return SimState(time=(ph.steps - slot.start_step) * self.time_step, object=self.spec.name,
-                        bodies=(body,),
-                        contacts=contacts, support=support, tilt=tilt(orn, self.spec.symmetry),
-                        window_speeds=window, displacements=moved)
+        return object_state(self.physics, slot.cell, self.spec, self._tolerance,
+                            rule=ContactRule.MANIFOLD,
+                            time=(self.physics.steps - slot.start_step) * self.time_step,
+                            window_speeds=window)
 
     def close(self) -> None:
         self.physics.close()

@@ -1,17 +1,107 @@
-"""Build the scene of an experiment from the world model and read its states."""
+"""Read the released object's state, and the world of one release (``Scene``).
+
+``object_state`` is the one state reader of ``sbaes.sim``: the batched engine
+reads each release's end state through it, the example simulation its start and
+end.  They differ only in how contacts are found (``ContactRule``): the engine
+reads the contact points Bullet kept from its last step; the example queries each
+body afresh, as its held start state is read before any step.
+
+A ``Scene`` is a world holding one cell (``sbaes.sim.bodies``); the example
+simulation, the renderer and the benches build one.
+"""
 from __future__ import annotations
 
-from dataclasses import dataclass, field
+import dataclasses
+import math
+from dataclasses import dataclass
+from enum import Enum
 
 import numpy as np
 
 from sbaes.model.experiment import Release
 from sbaes.model.world import Geometry, ObjectSpec, World
-from sbaes.sim.clutter import clutter_pose as _clutter_pose
+from sbaes.sim.bodies import Cell, add_cell, add_floor, body_kinds, cavities
+from sbaes.sim.clutter import clutter_poses
 from sbaes.sim.physics import Physics, quaternion, tilt
 from sbaes.sim.state import BodyState, Contact, SimState
 
+SCENE_PARK = (0.0, 0.0, 10.0)  # where a scene's object waits for its release
+NO_AABB = ((0, 0, 0), (0, 0, 0))
 
+
+# -- the state reader ------------------------------------------------------------------------
+class ContactRule(Enum):
+    """How ``object_state`` finds what the object touches and how far its support is.
+
+    Both keep, per body, the most upright normal and the smallest distance of the
+    points within the contact tolerance; they read different points.
+    """
+
+    #: The contact points Bullet kept from the last step: one query for the whole cell.
+    #: The gap to the support is a bound from the ray's hit, centre height minus half
+    #: diagonal (0 when touching it).  Needs a step first; what labels every release.
+    MANIFOLD = "manifold"
+    #: A closest-point query against each body, and the closest distance to the support:
+    #: right in any pose, stepped or not.  The example's held start state is read before
+    #: its first step; its start and end states make the description.
+    CLOSEST = "closest"
+
+
+def _manifold_contacts(physics: Physics, cell: Cell, tolerance: float) -> tuple[Contact, ...]:
+    best: dict[str, tuple[float, float]] = {}
+    for other, normal, distance in physics.contacts(cell.object):
+        if distance > tolerance or other not in cell.names:
+            continue
+        name = cell.names[other]
+        nz, d = best.get(name, (-2.0, math.inf))
+        best[name] = (max(nz, normal[2]), min(d, distance))
+    return tuple(Contact(name, nz, d) for name, (nz, d) in sorted(best.items()))
+
+
+def _closest_contacts(physics: Physics, cell: Cell, tolerance: float) -> tuple[Contact, ...]:
+    contacts = []
+    for body, name in cell.names.items():
+        points = physics.closest(cell.object, body, tolerance)
+        if points:
+            normal, _ = max(points, key=lambda pt: pt[0][2])   # the most supporting point
+            contacts.append(Contact(name, float(normal[2]), float(min(d for _, d in points))))
+    return tuple(sorted(contacts, key=lambda c: c.other))
+
+
+def _support(physics: Physics, cell: Cell, position, contacts: tuple[Contact, ...],
+             rule: ContactRule) -> tuple[str, float] | None:
+    """The first body straight below the object's centre, and the gap to it."""
+    hit = physics.ray_down(position, mask=cell.ray_mask)
+    if hit is None or hit[0] not in cell.names:
+        return None
+    name = cell.names[hit[0]]
+    if rule is ContactRule.CLOSEST:
+        gap = min((d for _, d in physics.closest(cell.object, hit[0], 10.0)), default=0.0)
+        return name, float(gap)
+    touching = any(c.other == name for c in contacts)
+    return name, 0.0 if touching else max(0.0, position[2] - cell.geometry.half_diagonal - hit[1])
+
+
+def object_state(physics: Physics, cell: Cell, spec: ObjectSpec, tolerance: float, *,
+                 rule: ContactRule, time: float,
+                 window_speeds: tuple[float, ...] = ()) -> SimState:
+    """The state of the cell's object: its pose, contacts, support, tilt, and how far
+    each clutter object moved.  ``bodies`` holds the object alone (no bounding box)."""
+    pos, orn = physics.pose(cell.object)
+    if rule is ContactRule.MANIFOLD:
+        contacts = _manifold_contacts(physics, cell, tolerance)
+    else:
+        contacts = _closest_contacts(physics, cell, tolerance)
+    moved = tuple((c.name, float(np.linalg.norm(np.subtract(physics.pose(c.body)[0], c.position))))
+                  for c in cell.clutter)
+    body = BodyState(spec.name, "object", tuple(pos), tuple(orn), NO_AABB)
+    return SimState(time=time, object=spec.name, bodies=(body,), contacts=contacts,
+                    support=_support(physics, cell, pos, contacts, rule),
+                    tilt=tilt(orn, spec.symmetry), window_speeds=window_speeds,
+                    displacements=moved)
+
+
+# -- a world of one cell ------------------------------------------------------------------
 @dataclass
 class Scene:
     """A pybullet world holding the static bodies of an experiment and one object."""
@@ -19,55 +109,41 @@ class Scene:
     physics: Physics
     world: World
     spec: ObjectSpec
-    geometry: Geometry
-    object_id: int = -1
-    ids: dict[str, int] = field(default_factory=dict)      # name -> body id
-    kinds: dict[str, str] = field(default_factory=dict)    # name -> kind
-    names: dict[int, str] = field(default_factory=dict)    # body id -> name
-    clutter_start: dict[str, tuple[float, float, float]] = field(default_factory=dict)
+    cell: Cell
+    kinds: dict[str, str]      # name -> kind, every body
+    cavities: dict[str, tuple[tuple[float, float], ...]]
 
-    def _register(self, name: str, kind: str, body: int) -> None:
-        self.ids[name], self.kinds[name], self.names[body] = body, kind, name
+    @property
+    def geometry(self) -> Geometry:
+        return self.cell.geometry
+
+    @property
+    def object_id(self) -> int:
+        return self.cell.object
+
+    @property
+    def ids(self) -> dict[str, int]:
+        """Name -> body id of every body, the floor first and the object last."""
+        return self.cell.ids
 
     def release(self, release: Release) -> None:
         """Place the object at the releasing state with zero velocity."""
         self.physics.reset_pose(self.object_id, release.position, quaternion(release.rpy))
 
     def overlapping(self) -> tuple[str, ...]:
-        """The bodies the object interpenetrates where it is now (the engine's ``overlap``)."""
+        """The bodies the object interpenetrates where it is now (the engine's ``overlap``;
+        the floor counts here too)."""
         return tuple(name for name, body in self.ids.items()
                      if body != self.object_id and self.physics.overlaps(self.object_id, body))
 
     def state(self, *, held: bool = False, window_speeds: tuple[float, ...] = ()) -> SimState:
+        """The object's state (``ContactRule.CLOSEST``) with every body's pose and box."""
         ph = self.physics
-        bodies = []
-        for name, body in self.ids.items():
-            pos, orn = ph.pose(body)
-            bodies.append(BodyState(name, self.kinds[name], tuple(pos), tuple(orn), ph.aabb(body)))
-        obj = self.spec.name
-        tol = self.world.physics.contact_tolerance
-        contacts = []
-        for name, body in self.ids.items():
-            if name == obj:
-                continue
-            points = ph.closest(self.object_id, body, tol)
-            if points:
-                # The most supporting point: the normal closest to straight up.
-                normal, distance = max(points, key=lambda pt: pt[0][2])
-                contacts.append(Contact(name, float(normal[2]), float(min(d for _, d in points))))
-        pos, orn = ph.pose(self.object_id)
-        support = None
-        hit = ph.ray_down(pos)
-        if hit is not None and hit[0] in self.names and hit[0] != self.object_id:
-            gap = min((d for _, d in ph.closest(self.object_id, hit[0], 10.0)), default=0.0)
-            support = (self.names[hit[0]], float(gap))
-        cavities = {name: c.cavity for name, c in self.world.containers.items() if name in self.ids}
-        moved = tuple((name, float(np.linalg.norm(np.subtract(ph.pose(self.ids[name])[0], start))))
-                      for name, start in self.clutter_start.items())
-        return SimState(time=ph.time, object=obj, bodies=tuple(bodies), contacts=tuple(contacts),
-                        support=support, tilt=tilt(orn, self.spec.symmetry),
-                        window_speeds=window_speeds, held=held, cavities=cavities,
-                        displacements=moved)
+        bodies = tuple(BodyState(name, self.kinds[name], *map(tuple, ph.pose(body)), ph.aabb(body))
+                       for name, body in self.ids.items())
+        own = object_state(ph, self.cell, self.spec, self.world.physics.contact_tolerance,
+                           rule=ContactRule.CLOSEST, time=ph.time, window_speeds=window_speeds)
+        return dataclasses.replace(own, bodies=bodies, held=held, cavities=dict(self.cavities))
 
 
 def build_scene(world: World, scene: tuple[str, ...], object_name: str, size: str | float,
@@ -80,26 +156,8 @@ def build_scene(world: World, scene: tuple[str, ...], object_name: str, size: st
     phys = world.physics
     physics = Physics(time_step or phys.time_step(geometry),
                       solver_iterations or phys.solver_iterations, phys.gravity)
-    sc = Scene(physics, world, spec, geometry)
-    sc._register("floor", "floor", physics.add_plane(world.floor))
-    for name in scene:
-        if name in world.surfaces:
-            s = world.surfaces[name]
-            sc._register(name, "surface", physics.add_box(
-                s.half_extents, s.body_position, quaternion(s.tilt_rpy), material=s.material))
-        else:
-            c = world.containers[name]
-            sc._register(name, "container", physics.add_compound(c.parts(), material=c.material))
-    for c in clutter:
-        other = world.objects[c.object]
-        position, rpy = _clutter_pose(world, scene, clutter, c)
-        cid = physics.add_object(other.geometry, position, quaternion(rpy),
-                                 mass=other.mass(), material=other.material,
-                                 margin=phys.collision_margin)
-        sc._register(c.name, "obstacle", cid)
-        sc.clutter_start[c.name] = position
-    body = physics.add_object(geometry, (0, 0, 10), (0, 0, 0, 1), mass=spec.mass(geometry),
-                              material=spec.material, margin=phys.collision_margin)
-    sc.object_id = body
-    sc._register(spec.name, "object", body)
-    return sc
+    poses = [(position, rpy) for _, position, rpy in clutter_poses(world, scene, clutter)]
+    cell = add_cell(physics, world, add_floor(physics, world), scene, clutter, poses, spec,
+                    geometry, SCENE_PARK)
+    return Scene(physics, world, spec, cell, body_kinds(world, scene, clutter, spec.name),
+                 cavities(world, scene))
