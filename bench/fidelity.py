@@ -9,9 +9,9 @@ For the small (5 mm), middle (10 mm) and large (15 mm) die of an experiment
   decides it: at rest, on the table, upright), its difference to the finest
   reference (1/8000 s) with a paired standard error, and the per-label agreement
   with that reference.  The same releases are used for every setting.
-* drops ending below the table top: releases over the table whose die ends with
-  its centre below the top although it went through the top inside the table
-  (tunnelling, or stuck in the top);
+* drops ending below the table top: releases whose die ends with its centre below
+  the top and over it (tunnelling, or stuck in the top: the engine ends a fall
+  past the table's edge once it is below the table, beside it);
 * the deepest penetration on impact: drops from 1-30 cm (lowest point above the
   top) onto the table centre with a uniformly random orientation; the lowest
   corner's depth below the top from the pose, and the deepest negative contact
@@ -19,8 +19,11 @@ For the small (5 mm), middle (10 mm) and large (15 mm) die of an experiment
 * thin bodies: drops into the box of ``pencil_into_box`` (4 mm floor and walls)
   from 1-30 cm above its floor; the share that ends outside the cavity.
 
-Everything runs through ``sbaes.sim`` (``build_scene``, ``Scene.release``,
-``settle``, ``Scene.state``) and ``Postcondition.check``.
+The releases run through the engine that labels every training release
+(``sbaes.sim.engine.BatchEngine``: the fall computed ahead, the rest checks, the
+early end of plain failures, ``overlap`` and ``skipped``), and are labelled by
+the experiment's ``Postcondition.check`` as the labeller does (a timeout fails).
+The impact and box drops step a ``sbaes.sim.scene.Scene`` by hand.
 
 Settings: the steps 1/240 ... 1/8000 s at the physics.yaml margin and solver
 iterations; at the step physics.yaml chooses for the size, collision margins of
@@ -61,8 +64,8 @@ RELEASE_TOP = 0.3                         # m above the table top, highest centr
 DROP_HEIGHTS = (0.01, 0.30)               # m, lowest point above the surface hit
 PERTURB = 1e-6                            # m, release height shift of the chaos check
 CHUNK = 40
+SIMULATED = ("ok", "timeout", "diverged")   # the engine's statuses of releases it simulated
 BOX_EXPERIMENT = "pencil_into_box"        # whose container the thin-body drops use
-RECORD_EVERY = 0.001                      # s between the frames the tunnelling test reads
 
 
 @dataclass(frozen=True)
@@ -110,7 +113,7 @@ class Variant:
 class ReleaseOutcome:
     index: int
     success: bool
-    status: str               # off (past the table's edge, not simulated), at_rest, timeout
+    status: str               # the engine's: ok, timeout, diverged, skipped, overlap
     below_top: bool
     settle_time: float
     sink: float               # m, centre height - (top + h) of a success (nan otherwise)
@@ -172,6 +175,24 @@ def _world(setup, v: Variant):
                                                                   collision_margin=v.margin))
 
 
+def _engine(setup, post, v: Variant):
+    """The labelling engine of the experiment at the variant's settings."""
+    from sbaes.sim.engine import BatchEngine, EngineSettings
+    exp = setup.experiment
+    # As the labeller: skipping releases that miss every body is sound only if success
+    # needs the target.
+    skip = post.mentions("on", exp.object, exp.target) or post.mentions("inside", exp.object,
+                                                                         exp.target)
+    settings = EngineSettings(time_step=v.dt, solver_iterations=v.iterations, skip_misses=skip)
+    engine = BatchEngine(_world(setup, v), exp.scene, exp.object, v.size, settings,
+                         max_time=exp.max_time, target=exp.target, clutter=exp.clutter)
+    got = engine.physics.collision_margin(engine.slots[0].cell.object)
+    if abs(got - v.margin) > 1e-12:
+        engine.close()
+        raise RuntimeError(f"collision margin {v.margin} not applied (pybullet reports {got})")
+    return engine
+
+
 def _scene(setup, v: Variant, scene_names: tuple[str, ...], obj: str):
     from sbaes.sim.scene import build_scene
     sc = build_scene(_world(setup, v), scene_names, obj, v.size,
@@ -230,66 +251,28 @@ def lowest_offset(orn, half_extents) -> float:
 
 # -- worker -------------------------------------------------------------------------------
 def _success_chunk(task: Task) -> list[ReleaseOutcome]:
-    from sbaes.model.experiment import Release
-    from sbaes.sim.settle import settle
+    """Releases through the labelling engine, labelled as the labeller labels them."""
     setup, post = _context(task.experiment)
     v, rel = task.variant, task.releases
-    exp, phys = setup.experiment, setup.world.physics
-    table = _table(setup)
-    top = table.top_centre[2]
-    g = setup.world.sizes(exp.object)[v.size]
-    h, hd = g.half_extents[2], g.half_diagonal
-    # Straight down past the edge, never touching the table: a certain failure.
-    near = over_table(setup, rel, -hd)
-    inner = np.asarray(table.size) / 2 - hd
-    sc = _scene(setup, v, exp.scene, exp.object) if near.any() else None
-    runs = {}
-    try:
-        for k in np.flatnonzero(near):
-            r = rel[k]
-            x, y = float(r[0]), float(r[1])
-            _clear(sc)
-            # (A shift in x or y would not do: the table top is translation invariant, so
-            # only rounding would change.  A shift in z moves the impact on the step grid.)
-            sc.release(Release(x, y, float(r[2]) + v.perturb, float(r[3]), float(r[4]), float(r[5])))
-            res = settle(sc, rest_speed=phys.rest_speed, window=phys.rest_window,
-                         max_time=exp.max_time, record_every=RECORD_EVERY)
-            end = sc.state(window_speeds=res.window_speeds)
-            pos = end.body(exp.object).position
-            below = False
-            if pos[2] < top:
-                # Where did the whole die first get below the top?  Inside the footprint is
-                # tunnelling; past the edge is an honest fall (it may roll under the table).
-                cross = next((f for _, f in res.frames if f[2] < top - hd), None)
-                if cross is None:
-                    below = bool(over_table(setup, np.array([pos[:2]]))[0])   # stuck in the top
-                else:
-                    cx, cy, _ = table.top_centre
-                    below = abs(cross[0] - cx) < inner[0] and abs(cross[1] - cy) < inner[1]
-            runs[int(k)] = (res, end, below, x, y)
-    finally:
-        if sc is not None:
-            sc.physics.close()
-    labels = np.full(len(rel), -1)
-    if runs:
-        keys = sorted(runs)
-        first = runs[keys[0]][1]
-        checked, _ = post.check([runs[k][1] for k in keys], first)
-        for k, label in zip(keys, checked):
-            labels[k] = label if runs[k][0].status == "at_rest" else -1   # a timeout fails
+    top = _table(setup).top_centre[2]
+    h = setup.world.sizes(setup.experiment.object)[v.size].half_extents[2]
+    states = rel.copy()
+    # (A shift in x or y would not do: the table top is translation invariant, so only
+    # rounding would change.  A shift in z moves the impact on the step grid.)
+    states[:, 2] += v.perturb
+    with _engine(setup, post, v) as engine:
+        result = engine.run(states)
+        labels, _ = post.check(result.end_states, engine.scene_state())
     out = []
-    for k in range(len(rel)):
-        if k not in runs:
-            out.append(ReleaseOutcome(task.start + k, False, "off", False, 0.0, math.nan, math.nan))
-            continue
-        res, end, below, x, y = runs[k]
-        ok = bool(labels[k] == 1)
-        pos = end.body(exp.object).position
+    for k, status in enumerate(result.status):
+        ok = status == "ok" and labels[k] == 1           # a timeout fails
+        pos = result.final[k, :3]
+        below = bool(status in SIMULATED and pos[2] < top and over_table(setup, pos[None, :2])[0])
         out.append(ReleaseOutcome(
-            task.start + k, ok, res.status, below, float(res.time),
+            task.start + k, bool(ok), status, below, float(result.settle_time[k]),
             pos[2] - (top + h) if ok else math.nan,
             # How far it tumbled and slid: release to rest, for those at rest on the table.
-            math.hypot(pos[0] - x, pos[1] - y) if ok else math.nan))
+            math.hypot(pos[0] - rel[k, 0], pos[1] - rel[k, 1]) if ok else math.nan))
     return out
 
 
@@ -451,7 +434,7 @@ def run(plan: Plan, n_rel: int, n_drops: int, seed: int, procs: int, progress,
         outcomes = {v: sorted(res[v]["success"], key=lambda r: r.index) for v in vs if v.size == s}
         labels = {v: np.array([r.success for r in sr], dtype=int) for v, sr in outcomes.items()}
         rl = labels[ref]
-        sim = np.array([r.status != "off" for r in outcomes[ref]])
+        sim = np.array([r.status in SIMULATED for r in outcomes[ref]])
         over = over_table(setup, rels[s])
         for v, sr in outcomes.items():
             lab = labels[v]
@@ -476,7 +459,7 @@ def run(plan: Plan, n_rel: int, n_drops: int, seed: int, procs: int, progress,
                 "rest_sink_mm": round(1e3 * float(np.median(sinks)), 3) if len(sinks) else None,
                 "travel_mean_mm": round(1e3 * float(travel.mean()), 1) if len(travel) else None,
                 "settle_mean_s": round(float(np.mean([r.settle_time for r in sr
-                                                      if r.status != "off"])), 3),
+                                                      if r.status in SIMULATED])), 3),
             }
             if imp:
                 deep = np.array([r.deepest for r in imp])
@@ -575,7 +558,7 @@ def table(doc: dict) -> str:
     for s, d in doc["sizes"].items():
         lines.append("")
         lines.append(f"die {s} ({d['edge_mm']:g} mm): {doc['releases']} releases, "
-                     f"{d['simulated_releases']} simulated (the rest pass the table's edge), "
+                     f"{d['simulated_releases']} simulated (the rest pass the table's edge or start in it), "
                      f"{d['over_table']} over the table; reference 1/{doc['reference_rate']} s; "
                      f"{doc['drops']} impact and box drops")
         hdr = (f"{'setting':<38} {'success%':>9} {'Δref pts':>12} {'Δover':>6} {'agree%':>7} {'agree':>6} "
@@ -601,8 +584,8 @@ def table(doc: dict) -> str:
     lines.append("success±SE (the experiment's postcondition); Δref = success - reference (paired "
                  "SE); Δover table = the same among the releases over the table; agree = same "
                  "label as the reference (sim: releases that touch the table, all: every "
-                 "release); below top = over-table releases ending with the centre below the top "
-                 "after passing the top inside the table; tmo = timeouts; sink = median centre "
+                 "release); below top = releases ending with the centre below the top and over "
+                 "it (through it or stuck in it); tmo = timeouts; sink = median centre "
                  "height - (top + h) of successes; trav = mean distance from release to rest of "
                  "successes (tumbling); imp = deepest corner depth below the top during impact; "
                  "contact = deepest negative contact distance; box esc = drops into the box "
