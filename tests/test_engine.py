@@ -4,6 +4,7 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
+from sbaes.errors import SbaesValueError
 from sbaes.model.experiment import Release
 from sbaes.sampling.worker import LabelConfig, label_states
 from sbaes.sim.engine import BatchEngine, EngineSettings
@@ -137,3 +138,9 @@ def test_keep_others_false_drops_stays(cluttered):
     loose = dataclasses.replace(setup, experiment=dataclasses.replace(setup.experiment,
                                                                       keep_others=False))
     assert "stays(crisp_can)" not in postcondition(loose, description).required
+
+
+@pytest.mark.parametrize("cells", [0, 31])
+def test_a_cell_count_out_of_range_is_refused_by_name(cells):
+    with pytest.raises(SbaesValueError, match="'cells' parameter of EngineSettings"):
+        EngineSettings(cells=cells)

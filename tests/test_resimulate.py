@@ -134,7 +134,7 @@ def test_the_block_holds_what_pybullet_holds_in_the_engine(name):
         with BatchEngine(setup.world, exp.scene, exp.object, size, EngineSettings(cells=1),
                          target=exp.target, clutter=exp.clutter) as engine:
             client = engine.physics.client
-            ids = {n: b for b, n in engine.names.items()}
+            ids = engine.slots[0].cell.ids
             assert set(ids) == {b["name"] for b in block["bodies"]} | {block["object"]["name"]}
             assert p.getPhysicsEngineParameters(physicsClientId=client)["fixedTimeStep"] == \
                 block["time_step"][size]

@@ -118,7 +118,7 @@ def test_bad_uncertainty_names_file_and_key(project_copy, text, key):
 def test_the_fall_computed_ahead_is_bullets_own_with_an_initial_velocity(setups):
     setup = setups["die_on_table"]
     with _engine(setup, cells=1) as engine:
-        ph, body = engine.physics, engine.slots[0].body
+        ph, body = engine.physics, engine.slots[0].cell.object
         for start, velocity in (((0.01, 0.02, 0.9), (0.13, -0.07, 0.05)),
                                 ((-0.2, 0.1, 0.8), (-0.02, 0.3, -0.4))):
             s, v = np.array([start]), np.array([velocity])

@@ -4,7 +4,10 @@ One world holds ``cells`` copies of the experiment's static bodies, all at the
 same place and kept apart by collision filter groups: the object of cell ``c``
 collides only with the bodies of cell ``c`` and the shared floor.  Every cell is
 therefore bit-for-bit the same scene, so a release ends the same whichever
-cell it runs in and whatever ran there before (``tests/test_engine.py``).
+cell it runs in and whatever ran there before (``tests/test_engine.py``).  The
+cells are built by ``sbaes.sim.bodies``, as the example's scene is, and each end
+state is read by ``sbaes.sim.scene.object_state`` from the contact points of the
+last step (``ContactRule.MANIFOLD``).
 
 A cell is freed as soon as its object is at rest, has plainly failed (fallen
 past the target, or come down beside a container) or timed out, and the next
@@ -69,6 +72,11 @@ class EngineSettings:
         if not 1 <= self.cells <= MAX_CELLS:
             raise SbaesValueError(f"The 'cells' parameter of EngineSettings must be an int in "
                                   f"[1, {MAX_CELLS}]. Got {self.cells!r} instead.")
+
+
+def _park(cell: int) -> tuple[float, float, float]:
+    """Where the object of an idle ``cell`` waits (apart from every other cell's)."""
+    return (0, 0, PARK_HEIGHT + cell)
 
 
 def time_step_for(physics: WorldPhysics, geometry: Geometry, settings: EngineSettings) -> float:
@@ -159,7 +167,7 @@ class BatchEngine:
         floor = add_floor(ph, world, cells=True)
         poses = [(position, rpy) for _, position, rpy in clutter_poses(world, scene, clutter)]
         self.slots = [_Slot(add_cell(ph, world, floor, scene, clutter, poses, self.spec,
-                                     self.geometry, (0, 0, PARK_HEIGHT + c), group=1 << c))
+                                     self.geometry, _park(c), group=1 << c))
                       for c in range(self.settings.cells)]
         first = self.slots[0].cell
         # Every cell is at the same place: the first one's boxes stand for all.
@@ -175,11 +183,6 @@ class BatchEngine:
         self._container = self.target in self.cavities
         self._rest_speed = world.physics.rest_speed
         self._tolerance = world.physics.contact_tolerance
-
-    @property
-    def names(self) -> dict[int, str]:
-        """Body id -> name of every body of every cell."""
-        return {body: name for slot in self.slots for name, body in slot.cell.ids.items()}
 
     def _target_low(self) -> float:
         """Height below which the centre of an object of half diagonal 0 has plainly fallen
@@ -203,7 +206,7 @@ class BatchEngine:
         bodies = self.slots[cell].cell
         self.physics.remove_object(bodies.object)
         bodies.object = add_object(self.physics, self.world, self.spec, geometry,
-                                   (0, 0, PARK_HEIGHT + cell), bodies.group, mass)
+                                   _park(cell), bodies.group, mass)
         bodies.geometry = geometry
 
     def scene_state(self) -> SimState:
@@ -397,7 +400,7 @@ class BatchEngine:
         out.settle_time[i] = (ph.steps - slot.start_step) * self.time_step
         if outcome != "diverged":
             out.end_states[i] = self._end_state(slot)
-        ph.reset_pose(body, (0, 0, PARK_HEIGHT + cell), (0, 0, 0, 1))
+        ph.reset_pose(body, _park(cell), (0, 0, 0, 1))
 
     def _set_materials(self, cell: int, values: np.ndarray | None, mass: float) -> None:
         """A release's target and object materials and mass in ``cell`` (None: nominal);
