@@ -4,6 +4,7 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
+from sbaes.errors import SbaesValueError
 from sbaes.model.experiment import Release
 from sbaes.sampling.worker import LabelConfig, label_states
 from sbaes.sim.engine import BatchEngine, EngineSettings
@@ -137,4 +138,11 @@ def test_keep_others_false_drops_stays(cluttered, tmp_path):
     run, description = cluttered
     loose = dataclasses.replace(run.setup, experiment=dataclasses.replace(run.setup.experiment,
                                                                           keep_others=False))
-    assert "stays(crisp_can)" not in Run(loose, tmp_path, writable=False).postcondition_for(description.end).required
+    post = Run(loose, tmp_path, writable=False).postcondition_for(description.end)
+    assert "stays(crisp_can)" not in post.required
+
+
+@pytest.mark.parametrize("cells", [0, 31])
+def test_a_cell_count_out_of_range_is_refused_by_name(cells):
+    with pytest.raises(SbaesValueError, match="'cells' parameter of EngineSettings"):
+        EngineSettings(cells=cells)
