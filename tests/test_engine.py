@@ -146,3 +146,25 @@ def test_keep_others_false_drops_stays(cluttered, tmp_path):
 def test_a_cell_count_out_of_range_is_refused_by_name(cells):
     with pytest.raises(SbaesValueError, match="'cells' parameter of EngineSettings"):
         EngineSettings(cells=cells)
+
+
+def test_a_nominal_batch_after_a_perturbed_one_ends_as_in_a_fresh_engine(setups):
+    from sbaes.model.uncertainty import Nominal, draw
+    setup = setups["die_on_table"]
+    exp, world = setup.experiment, setup.world
+    rng = np.random.default_rng(1)
+    states = np.column_stack([rng.uniform(-0.2, 0.2, (8, 2)), rng.uniform(0.76, 0.8, 8),
+                              np.zeros((8, 3))])
+    perturbation = draw(world.uncertainty, Nominal.of(world, exp.object, exp.target), 3, (9, 1),
+                        np.arange(2))
+
+    def engine():
+        return BatchEngine(world, exp.scene, exp.object, "middle", EngineSettings(cells=8),
+                           max_time=exp.max_time, target=exp.target)
+    with engine() as fresh:
+        want = fresh.run(states)
+    with engine() as used:
+        used.run(states[:2], perturbation)       # cells 2..7 never run a release
+        got = used.run(states)
+    assert got.status == want.status and all(s == "ok" for s in got.status)
+    assert np.array_equal(got.final, want.final) and np.array_equal(got.settle_time, want.settle_time)

@@ -113,7 +113,7 @@ class _Slot:
     """One cell of the engine: its bodies, and the release it runs."""
 
     cell: Cell
-    mass: float = 0.0           # nominal mass of the last release spawned here (0.0: none yet)
+    mass: float                 # nominal mass of the cell's object (of its last release's size)
     index: int = -1             # the running release
     radius: float = 0.0         # ... its half diagonal
     floor: float = 0.0          # ... the height below which its centre has plainly failed
@@ -166,8 +166,10 @@ class BatchEngine:
         ph, world = self.physics, self.world
         floor = add_floor(ph, world, cells=True)
         poses = [(position, rpy) for _, position, rpy in clutter_poses(world, scene, clutter)]
+        # A cell that never runs a release keeps the nominal mass: resetting the materials
+        # after a perturbed batch must not leave it a static (massless) body.
         self.slots = [_Slot(add_cell(ph, world, floor, scene, clutter, poses, self.spec,
-                                     self.geometry, _park(c), group=1 << c))
+                                     self.geometry, _park(c), group=1 << c), self.mass)
                       for c in range(self.settings.cells)]
         first = self.slots[0].cell
         # Every cell is at the same place: the first one's boxes stand for all.
