@@ -5,7 +5,7 @@ import math
 
 import pytest
 
-from sbaes.sim.state import BodyState, Contact, SimState
+from sbaes.model.state import BodyState, Contact, SimState
 from sbaes.stages.describe import sentences
 
 TABLE_AABB = ((-0.3, -0.3, 0.70), (0.3, 0.3, 0.74))

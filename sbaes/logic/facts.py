@@ -16,7 +16,7 @@ from clingo import Function, Number, Symbol
 
 from sbaes.errors import SbaesValueError
 from sbaes.model.world import Physics
-from sbaes.sim.state import SimState
+from sbaes.model.state import SimState
 from sbaes.units import to_fact
 
 Fact = tuple  # (name, *args): args are int or a constant name

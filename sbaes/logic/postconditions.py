@@ -18,7 +18,7 @@ from sbaes.logic.facts import observation_facts, parameter_facts, scene_facts
 from sbaes.logic.solver import solve
 from sbaes.model.operator import Operator
 from sbaes.model.world import Physics
-from sbaes.sim.state import SimState
+from sbaes.model.state import SimState
 
 POSTCONDITIONS = PROGRAMS / "postconditions.lp"
 VOCABULARY = PROGRAMS / "vocabulary.lp"

@@ -44,7 +44,7 @@ from sbaes.sim.clutter import clutter_pose as _clutter_pose
 from sbaes.sim._bullet import pybullet as bullet
 from sbaes.sim.physics import Physics, quaternion, tilt
 from sbaes.sim.settle import WINDOW_PARTS
-from sbaes.sim.state import BodyState, Contact, SimState
+from sbaes.model.state import BodyState, Contact, SimState
 
 FLOOR_GROUP = 1 << 30
 MAX_CELLS = 30

@@ -5,7 +5,7 @@ from sbaes.model.experiment import Release
 from sbaes.model.setup import Setup
 from sbaes.sim.scene import build_scene
 from sbaes.sim.settle import settle
-from sbaes.sim.state import Trajectory
+from sbaes.model.state import Trajectory
 
 
 def simulate_release(setup: Setup, release: Release | None = None, size: str | float | None = None,

@@ -9,7 +9,7 @@ from sbaes.model.experiment import Release
 from sbaes.model.world import Geometry, ObjectSpec, World
 from sbaes.sim.clutter import clutter_pose as _clutter_pose
 from sbaes.sim.physics import Physics, quaternion, tilt
-from sbaes.sim.state import BodyState, Contact, SimState
+from sbaes.model.state import BodyState, Contact, SimState
 
 
 @dataclass

@@ -13,7 +13,7 @@ from sbaes.logic.facts import atoms_by_state, parameter_facts, scene_facts, stat
 from sbaes.logic.solver import solve
 from sbaes.model.setup import Setup
 from sbaes.sim.example import simulate_release
-from sbaes.sim.state import SimState, Trajectory
+from sbaes.model.state import SimState, Trajectory
 
 VOCABULARY = PROGRAMS / "vocabulary.lp"
 SHOW = PROGRAMS / "describe.lp"
