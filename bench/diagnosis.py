@@ -59,7 +59,7 @@ from sbaes.io.experiments import load_setup
 from sbaes.model.constants import PARAMETERS, SIZES
 from sbaes.model.experiment import Release
 from sbaes.model.frame import frame_of
-from sbaes.sampling.worker import label_states
+from sbaes.labeller import label_states
 
 # kind: what goes wrong, the parameters moved, which side of the start they go
 # (+1: up only, 0: either), the region held against and the object's size.

@@ -30,7 +30,7 @@ from sbaes.learn import (
 )
 from sbaes.model.constants import PARAMETERS
 from sbaes.sampling.store import SampleStore
-from sbaes.sampling.worker import LabelConfig, label_states
+from sbaes.labeller import LabelConfig, label_states
 from sbaes.stages import ensure_description
 
 THRESHOLD = 0.9

@@ -52,7 +52,7 @@ from sbaes.planning.asp import RULES, get_asp
 from sbaes.planning.certified import CertifiedRegion
 from sbaes.planning.household import Household, household
 from sbaes.planning.pddl import FLUENTS, named_poses
-from sbaes.sampling.worker import LabelConfig, label_states
+from sbaes.labeller import LabelConfig, label_states
 from sbaes.stages.describe import ensure_description
 from sbaes.stages.export import load_release
 from sbaes.units import from_fact, to_fact

@@ -50,7 +50,7 @@ from scipy.spatial import cKDTree
 
 from sbaes.io.experiments import load_setup
 from sbaes.sampling.executors import make_executor
-from sbaes.sampling.worker import label_states
+from sbaes.labeller import label_states
 from sbaes.stages.describe import ensure_description
 from sbaes.stages.label import label_config, shared_limits
 from sbaes.stages.validate import held_out_extents, size_key

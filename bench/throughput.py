@@ -29,7 +29,7 @@ import numpy as np
 
 from sbaes.io.experiments import load_setup
 from sbaes.sampling.sampler import chunk_rng, sample_uniform
-from sbaes.sampling.worker import LabelConfig, label_states
+from sbaes.labeller import LabelConfig, label_states
 from sbaes.sim.engine import EngineSettings
 from sbaes.sim.physics import quaternion
 from sbaes.sim.scene import build_scene

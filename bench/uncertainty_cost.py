@@ -30,7 +30,7 @@ from sbaes.logic.postconditions import required_end_atoms
 from sbaes.model.constants import PARAMETERS, SIZES
 from sbaes.sampling.executors import make_executor
 from sbaes.sampling.store import SampleStore
-from sbaes.sampling.worker import LabelConfig
+from sbaes.labeller import LabelConfig
 from sbaes.stages.describe import ensure_description
 from sbaes.stages.label import label_step
 from sbaes.stages.learn import LearnOptions, learn_step

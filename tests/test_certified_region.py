@@ -10,7 +10,7 @@ from sbaes.errors import InputError, SbaesValueError
 from sbaes.model.frame import frame_of
 from sbaes.planning.certified import CertifiedRegion
 from sbaes.io.experiments import PROJECT_ROOT
-from sbaes.sampling.worker import LabelConfig, label_states
+from sbaes.labeller import LabelConfig, label_states
 from sbaes.sim.engine import EngineSettings
 from sbaes.sim.scene_spec import scene_block
 from support.export import die_document, write_run

@@ -21,7 +21,7 @@ from sbaes.model.frame import WORLD, Frame
 from sbaes.model.region import Box, Region
 from sbaes.model.size_range import SIZE_STREAM, SizeRange
 from sbaes.sampling import LocalExecutor, SampleStore
-from sbaes.sampling.worker import LabelConfig, label_states
+from sbaes.labeller import LabelConfig, label_states
 from sbaes.sim.engine import BatchEngine, EngineSettings
 from sbaes.sim.scene_spec import scene_block
 from sbaes.stages import ensure_description, postcondition

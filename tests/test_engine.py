@@ -5,7 +5,7 @@ import numpy as np
 import pytest
 
 from sbaes.model.experiment import Release
-from sbaes.sampling.worker import LabelConfig, label_states
+from sbaes.labeller import LabelConfig, label_states
 from sbaes.sim.engine import BatchEngine, EngineSettings
 from sbaes.sim.example import simulate_release
 from sbaes.stages import ensure_description, postcondition

@@ -60,7 +60,7 @@ def _household(runs, form, tmp_path):
 
 def _simulate_die(runs, poses: np.ndarray, tmp_path: Path) -> np.ndarray:
     from sbaes.io.experiments import load_setup
-    from sbaes.sampling.worker import LabelConfig, label_states
+    from sbaes.labeller import LabelConfig, label_states
     from sbaes.stages import ensure_description
 
     setup = load_setup("die_on_table")

@@ -7,7 +7,7 @@ import numpy as np
 import pytest
 
 from sbaes.io.experiments import load_setup
-from sbaes.sampling.worker import LabelConfig, label_states
+from sbaes.labeller import LabelConfig, label_states
 from sbaes.learn.findhist import FindHist
 from sbaes.logic.limits import derive_limits
 from sbaes.model.experiment import PARAMETERS

@@ -21,7 +21,7 @@ import pytest
 
 from sbaes.stages.describe import describe
 from sbaes.io.experiments import PROJECT_ROOT, load_setup
-from sbaes.sampling.worker import LabelConfig, label_states
+from sbaes.labeller import LabelConfig, label_states
 from sbaes.logic.limits import derive_limits
 from sbaes.logic.postconditions import Postcondition, required_end_atoms
 from sbaes.sampling.sampler import chunk_rng, sample_uniform

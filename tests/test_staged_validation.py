@@ -8,7 +8,7 @@ from sbaes.learn.validation import ALPHA, decided, from_looks, looks
 from sbaes.logic.postconditions import required_end_atoms
 from sbaes.model.region import Box, Region
 from sbaes.sampling import LocalExecutor
-from sbaes.sampling.worker import LabelConfig
+from sbaes.labeller import LabelConfig
 from sbaes.stages import ensure_description
 from sbaes.stages.validate import Request, validate, validate_many
 

@@ -36,7 +36,7 @@ from sbaes.model.experiment import Release
 from sbaes.model.frame import frame_of
 from sbaes.model.setup import Setup
 from sbaes.model.uncertainty import Uncertainty
-from sbaes.sampling.worker import LabelConfig, label_states, perturbations_for
+from sbaes.labeller import LabelConfig, label_states, perturbations_for
 from sbaes.sim.example import simulate_release
 from sbaes.stages.describe import Description, describe, read_description, sentences
 from sbaes.stages.limits import postcondition

@@ -16,7 +16,7 @@ from sbaes.learn.adaptive import AdaptiveOptions
 from sbaes.sampling.labelling import LabelSummary, label_run, run_config
 from sbaes.sampling.rounds import label_adaptive
 from sbaes.sampling.store import SampleStore, config_changes
-from sbaes.sampling.worker import LabelConfig, label_chunk
+from sbaes.labeller import LabelConfig, label_chunk
 from sbaes.sim.engine import EngineSettings
 from sbaes.stages.describe import Description, ensure_description
 from sbaes.stages.limits import limits_step, postcondition

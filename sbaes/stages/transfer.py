@@ -20,7 +20,7 @@ from sbaes.logic.postconditions import required_end_atoms
 from sbaes.model.constants import SIZES
 from sbaes.model.setup import Setup
 from sbaes.sampling.executors import make_executor
-from sbaes.sampling.worker import LabelConfig
+from sbaes.labeller import LabelConfig
 from sbaes.stages.describe import ensure_description
 from sbaes.stages.export import load_run_region
 from sbaes.stages.validate import validate

@@ -22,7 +22,7 @@ from sbaes.model.size_range import VALIDATION_SIZE_STREAM, SizeRange
 from sbaes.model.uncertainty import VALIDATION_PERTURBATION_STREAM
 from sbaes.sampling.executors import Executor
 from sbaes.sampling.progress import Progress
-from sbaes.sampling.worker import LabelConfig, label_states, perturbations_for
+from sbaes.labeller import LabelConfig, label_states, perturbations_for
 
 VALIDATION_STREAM = 7_000_000  # spawn key offset: validation draws never meet training draws
 CHUNK = 1000
