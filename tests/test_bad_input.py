@@ -81,6 +81,18 @@ def test_operator_unknown_variable(project_copy, capsys):
     assert f"{path}:6:23:" in err and "variable ?t is not a parameter" in err
 
 
+def test_operator_predicate_outside_the_vocabulary_is_refused_before_the_run_is_made(
+        project_copy, capsys, tmp_path):
+    path = project_copy / "operators" / "release_on.pddl"
+    _edit(path, "(at_rest ?o)", "(lyin ?o)")
+    run = tmp_path / "run"
+    code, out, err = _run(capsys, "describe", str(project_copy / "simulations" / "die_on_table.yaml"),
+                          "--run", str(run))
+    assert code == 2 and out == ""
+    assert f"{path}:6:28: unknown predicate 'lyin'" in err and "did you mean 'lying'?" in err
+    assert not (run / "run.json").exists()
+
+
 def test_target_of_the_wrong_type(project_copy, capsys):
     sim = project_copy / "simulations" / "pencil_into_box.yaml"
     _edit(sim, "operator: drop_into", "operator: release_on")

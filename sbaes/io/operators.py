@@ -7,22 +7,20 @@
       :effect (and (on ?o ?s) (at_rest ?o) (not (held ?o))))
 
 Every syntax error names the file, line and column.  An operator file is
-untrusted: its size and nesting are bounded, and every predicate of its
-precondition and effect must be one the vocabulary (``vocabulary.lp``) derives,
-with its arity, so no effect can silently never hold.
+untrusted: its size and nesting are bounded.  Each literal keeps its place in the
+file (``Operator.spans``), so the check of its predicates against the vocabulary
+(``sbaes.logic.vocabulary.check_operator``, above this reader) names the line too.
 """
 from __future__ import annotations
 
-import difflib
 import re
 from dataclasses import dataclass
 from pathlib import Path
 
 from sbaes.errors import InputError
-from sbaes.io.yamlfile import read_text
-from sbaes.logic.vocabulary import predicates
 from sbaes.model.constants import PARAMETERS
-from sbaes.model.operator import Literal, Operator
+from sbaes.model.operator import Literal, Operator, Span
+from sbaes.textfile import read_text
 
 _TOKEN = re.compile(r"\s+|;[^\n]*|\(|\)|[^\s()]+")
 _NAME = re.compile(r"^[a-z][a-z0-9_]*$")
@@ -161,14 +159,16 @@ def _operator(root: Sexp, path: Path) -> Operator:
                                     f"expected some of {' '.join(PARAMETERS)}")
     effect = _conjunction(sections[":effect"], path, variables)
     _refuse_contradictions(sections[":effect"], effect, path)
+    precondition = _conjunction(sections[":precondition"], path, variables)
     return Operator(name=name, parameters=parameters, release=release,
-                    precondition=_conjunction(sections[":precondition"], path, variables),
-                    effect=effect, source=str(path))
+                    precondition=tuple(lit for lit, _ in precondition),
+                    effect=tuple(lit for lit, _ in effect), source=str(path),
+                    spans=tuple(span for _, span in (*precondition, *effect)))
 
 
-def _refuse_contradictions(node: Sexp, effect: tuple[Literal, ...], path: Path) -> None:
+def _refuse_contradictions(node: Sexp, effect: tuple[tuple[Literal, Span], ...], path: Path) -> None:
     signs: dict[tuple[str, tuple[str, ...]], bool] = {}
-    for literal in effect:
+    for literal, _ in effect:
         atom = (literal.predicate, literal.args)
         if signs.get(atom, literal.positive) != literal.positive:
             shown = f"({' '.join(atom[:1] + atom[1])})"
@@ -203,7 +203,7 @@ def _parameters(node: Sexp, path: Path) -> tuple[tuple[str, str], ...]:
     return tuple(out)
 
 
-def _conjunction(node: Sexp, path: Path, variables: set[str]) -> tuple[Literal, ...]:
+def _conjunction(node: Sexp, path: Path, variables: set[str]) -> tuple[tuple[Literal, Span], ...]:
     if not node.is_list or not node.value:
         raise _fail(node, path, "expected (and ...) or a single literal")
     first = node.value[0]
@@ -212,25 +212,17 @@ def _conjunction(node: Sexp, path: Path, variables: set[str]) -> tuple[Literal, 
     return (_literal(node, path, variables),)
 
 
-def _literal(node: Sexp, path: Path, variables: set[str]) -> Literal:
+def _literal(node: Sexp, path: Path, variables: set[str]) -> tuple[Literal, Span]:
+    """The literal ``node`` and where it stands (for ``(not ...)``, the negated atom)."""
     if not node.is_list or not node.value:
         raise _fail(node, path, "expected a literal such as (on ?o ?s)")
     head = node.value[0]
     if not head.is_list and head.value == "not":
         if len(node.value) != 2:
             raise _fail(node, path, "(not ...) takes exactly one literal")
-        inner = _literal(node.value[1], path, variables)
-        return Literal(inner.predicate, inner.args, not inner.positive)
+        inner, span = _literal(node.value[1], path, variables)
+        return Literal(inner.predicate, inner.args, not inner.positive), span
     predicate = _name(head, path, "a predicate name")
-    vocabulary = predicates()
-    if predicate not in vocabulary:
-        close = difflib.get_close_matches(predicate, list(vocabulary), n=1, cutoff=0.6)
-        hint = f"did you mean {close[0]!r}? " if close else ""
-        raise _fail(head, path, f"unknown predicate {predicate!r}: the vocabulary cannot tell "
-                                f"whether it holds; {hint}known: {', '.join(sorted(vocabulary))}")
-    if len(node.value) - 1 != vocabulary[predicate]:
-        raise _fail(node, path, f"{predicate} takes {vocabulary[predicate]} argument(s), "
-                                f"got {len(node.value) - 1}")
     args = []
     for arg in node.value[1:]:
         if arg.is_list:
@@ -238,4 +230,4 @@ def _literal(node: Sexp, path: Path, variables: set[str]) -> Literal:
         if arg.value.startswith("?") and arg.value not in variables:
             raise _fail(arg, path, f"variable {arg.value} is not a parameter of the operator")
         args.append(arg.value)
-    return Literal(predicate, tuple(args))
+    return Literal(predicate, tuple(args)), Span(node.line, node.column, head.line, head.column)

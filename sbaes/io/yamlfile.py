@@ -18,6 +18,7 @@ from typing import Any
 import yaml
 
 from sbaes.errors import InputError
+from sbaes.textfile import read_text
 
 MAX_BYTES = 1 << 20      # 1 MiB: the largest domain file is a few kB
 MAX_DEPTH = 32           # mappings and lists inside each other; the domain needs 5
@@ -104,34 +105,10 @@ def _index_lines(root: yaml.Node, out: dict[str, int]) -> None:
                 stack.append((item, key))
 
 
-def read_text(path: Path, what: str = "file", max_bytes: int = MAX_BYTES) -> str:
-    """A user's text file: bounded in size, UTF-8, no NUL bytes; errors name the file."""
-    try:
-        with open(path, "rb") as fh:
-            data = fh.read(max_bytes + 1)
-    except FileNotFoundError:
-        raise InputError(f"{what} not found", path=path) from None
-    except IsADirectoryError:
-        raise InputError(f"expected a {what}, found a directory", path=path) from None
-    except OSError as exc:
-        raise InputError(f"cannot read {what} ({exc.strerror or exc})", path=path) from None
-    if len(data) > max_bytes:
-        raise InputError(f"{what} larger than {max_bytes // 1024} KiB; refusing to read it",
-                         path=path)
-    if b"\x00" in data:
-        raise InputError(f"{what} is binary (holds NUL bytes), expected text", path=path)
-    try:
-        return data.decode("utf-8")
-    except UnicodeDecodeError as exc:
-        line = data.count(b"\n", 0, exc.start) + 1
-        raise InputError(f"{what} is not UTF-8 text (byte 0x{data[exc.start]:02x})",
-                         path=path, line=line) from None
-
-
 def load_yaml(path: str | Path) -> Located:
     """Load one YAML file; every problem becomes an ``InputError`` with line and column."""
     path = Path(path)
-    text = read_text(path, "YAML file")
+    text = read_text(path, "YAML file", MAX_BYTES)
     loader = _BoundedLoader(text)
     try:
         node = loader.get_single_node()

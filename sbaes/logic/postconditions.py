@@ -16,6 +16,7 @@ from clingo import Function, Symbol, parse_term
 from sbaes.logic import PROGRAMS
 from sbaes.logic.facts import observation_facts, parameter_facts, scene_facts
 from sbaes.logic.solver import solve
+from sbaes.logic.vocabulary import check_operator
 from sbaes.model.operator import Operator
 from sbaes.model.world import Physics
 from sbaes.model.state import SimState
@@ -48,6 +49,7 @@ class Postcondition:
     @classmethod
     def compile(cls, operator: Operator, obj: str, target: str, end_atoms: Sequence[str],
                 physics: Physics) -> "Postcondition":
+        check_operator(operator)
         binding = operator.bind(obj, target)
         facts = []
         for literal in operator.effect:
@@ -105,6 +107,7 @@ def refuse_unsatisfiable(setup, end_atoms: Sequence[str]) -> None:
     from sbaes.units import to_fact
 
     exp, world = setup.experiment, setup.world
+    check_operator(setup.operator)
     binding = setup.operator.bind(exp.object, exp.target)
     goals = [(Function("effect" if g.positive else "effect_not",
                        [_literal_term(g.predicate, g.args)]), str(g))

@@ -18,6 +18,7 @@ import clingo
 from clingo import ast
 
 from sbaes.errors import InputError, LogicError
+from sbaes.textfile import read_text
 
 
 MAX_PROGRAM_BYTES = 16 << 20  # description.lp is a few lines; the largest program a few kB
@@ -34,7 +35,6 @@ def _checked(path: str, mtime: float) -> str:
             problems.append(InputError("logic files may not run scripts (#script)",
                                        path=path, line=loc.line, column=loc.column))
 
-    from sbaes.io.yamlfile import read_text
     text = read_text(Path(path), "logic file", max_bytes=MAX_PROGRAM_BYTES)
     for number, line in enumerate(text.splitlines(), 1):
         if line.lstrip().startswith("#include"):

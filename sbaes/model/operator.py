@@ -1,7 +1,10 @@
 """Planning operators of releasing actions, as read from ``operators/*.pddl``."""
 from __future__ import annotations
 
-from dataclasses import dataclass
+from collections.abc import Iterator
+from dataclasses import dataclass, field
+
+from sbaes.errors import SbaesValueError
 
 
 @dataclass(frozen=True, slots=True)
@@ -22,6 +25,16 @@ class Literal:
 
 
 @dataclass(frozen=True, slots=True)
+class Span:
+    """Where a literal stands in its operator file (1-based): its '(' and its predicate name."""
+
+    line: int
+    column: int
+    predicate_line: int
+    predicate_column: int
+
+
+@dataclass(frozen=True, slots=True)
 class Operator:
     """A releasing operator: typed parameters, the continuous releasing state,
     preconditions and effects."""
@@ -32,6 +45,24 @@ class Operator:
     precondition: tuple[Literal, ...]
     effect: tuple[Literal, ...]
     source: str = ""
+    # Where each literal of ``precondition`` then ``effect`` stands in ``source`` (empty for an
+    # operator built in code): for errors found after reading, such as a predicate the
+    # vocabulary does not derive.  Not part of what the operator means.
+    spans: tuple[Span, ...] = field(default=(), compare=False, repr=False)
+
+    def __post_init__(self) -> None:
+        literals = len(self.precondition) + len(self.effect)
+        if self.spans and len(self.spans) != literals:
+            raise SbaesValueError(f"operator {self.name} has {literals} literals but "
+                                  f"{len(self.spans)} spans")
+
+    def located(self) -> Iterator[tuple[Literal, Span | None]]:
+        """Every literal with its span (None: unknown), the effects first (the order the
+        reader parses them, so the first problem found is the one it would meet first)."""
+        spans = self.spans or (None,) * (len(self.precondition) + len(self.effect))
+        n = len(self.precondition)
+        yield from zip(self.effect, spans[n:])
+        yield from zip(self.precondition, spans[:n])
 
     def bind(self, *args: str) -> dict[str, str]:
         """Map the operator's variables to constants, in parameter order."""

@@ -16,6 +16,7 @@ from typing import Any
 
 from sbaes.errors import StoreError
 from sbaes.io.files import plain, write_json
+from sbaes.logic.vocabulary import check_operator
 from sbaes.model.setup import Setup
 from sbaes.sampling.store import config_changes, config_hash
 
@@ -29,7 +30,8 @@ def identity(setup: Setup) -> dict[str, Any]:
     exp, world, op = setup.experiment, setup.world, setup.operator
     experiment = {f.name: getattr(exp, f.name) for f in dataclasses.fields(exp)
                   if f.name not in _NOT_IDENTITY}
-    operator = {f.name: getattr(op, f.name) for f in dataclasses.fields(op) if f.name != "source"}
+    operator = {f.name: getattr(op, f.name) for f in dataclasses.fields(op)
+                if f.name not in ("source", "spans")}
     bodies = {name: world.body(name) for name in exp.scene}
     return plain({
         "experiment": experiment,
@@ -56,8 +58,10 @@ def _legacy_owner(run_dir: Path) -> str | None:
 
 def claim_run(setup: Setup, run_dir: str | Path, *, create: bool = True) -> None:
     """Refuse ``run_dir`` if it belongs to another experiment or configuration
-    (``StoreError``: exit status 2); record this setup's identity if none is recorded
-    and ``create``."""
+    (``StoreError``: exit status 2), and a setup whose operator the vocabulary cannot
+    evaluate (``InputError``); record this setup's identity if none is recorded and
+    ``create``."""
+    check_operator(setup.operator)   # no run is made for effects the labeller cannot evaluate
     run_dir = Path(run_dir)
     name = setup.experiment.name
     if run_dir.exists() and not run_dir.is_dir():

@@ -6,6 +6,7 @@ import pytest
 
 from sbaes.io.experiments import load_setup
 from sbaes.logic.limits import derive_limits
+from sbaes.logic.vocabulary import check_operator
 from sbaes.errors import InputError
 from tests.hostile._edit import edit, refused
 
@@ -56,8 +57,11 @@ def test_integer_fields_must_be_integers(project_copy, value):
 ])
 def test_operator_effects_outside_the_vocabulary_are_refused(project_copy, old, new, message):
     edit(project_copy / "operators" / "release_on.pddl", old, new)
-    err = refused(project_copy, match=message)
-    assert err.path.endswith("release_on.pddl")
+    with pytest.raises(InputError, match=message) as info:
+        # The reader refuses contradictions; the vocabulary (logic) refuses the rest.
+        check_operator(load_setup(project_copy / "simulations" / "die_on_table.yaml").operator)
+    assert "\n" not in str(info.value)
+    assert info.value.path.endswith("release_on.pddl")
 
 
 END = ("at_rest(die)", "on(die,table)", "touching(die,table)", "upright(die)")
