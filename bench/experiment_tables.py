@@ -38,7 +38,8 @@ from sbaes.io.files import write_json
 from sbaes.io.safe_region import load_safe_region
 from sbaes.model.constants import SIZES
 from sbaes.sampling.labelling import run_config
-from sbaes.sampling.store import SampleStore, config_hash
+from sbaes.io.canonical import config_hash
+from sbaes.sampling.store import SampleStore
 from sbaes.sim.engine import EngineSettings
 from sbaes.stages.describe import ensure_description
 from sbaes.stages.label import label_config_hash

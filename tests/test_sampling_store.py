@@ -23,11 +23,10 @@ from sbaes.sampling import (
     RESULT_SCHEMA,
     ChunkTask,
     SampleStore,
-    config_hash,
     validate_result,
 )
+from sbaes.io.canonical import config_changes, config_hash
 from sbaes.sampling.analytic import analytic_labeller
-from sbaes.sampling.store import config_changes
 
 
 def chunk_files(run_dir, size="small"):

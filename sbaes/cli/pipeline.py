@@ -240,7 +240,8 @@ def _run_args(parser: argparse.ArgumentParser) -> None:
 
 
 def _setup_digest(*parts) -> str:
-    from sbaes.io.files import json_text, plain
+    from sbaes.io.canonical import plain
+    from sbaes.io.files import json_text
     return hashlib.sha256(json_text(plain(list(parts))).encode("utf-8")).hexdigest()
 
 

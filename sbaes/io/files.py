@@ -7,17 +7,14 @@ so a crash leaves either the old file or the new one.
 """
 from __future__ import annotations
 
-import dataclasses
 import json
-import math
 import os
 import secrets
 from pathlib import Path
 from typing import Any
 
-import numpy as np
-
 from sbaes.errors import InputError
+from sbaes.io.canonical import plain
 
 TEMPORARY_PREFIX = ".tmp-"  # what a crash may leave behind; cleaned by the store
 
@@ -49,30 +46,6 @@ def atomic_write(path: str | Path, data: bytes | str) -> Path:
             pass
         raise InputError(f"cannot write ({exc.strerror or exc})", path=path) from None
     return path
-
-
-def plain(value: Any) -> Any:
-    """``value`` as plain JSON values, by one rule for every document sbaes writes.
-
-    Dataclasses become objects, tuples and arrays lists, numpy scalars numbers,
-    paths strings; NaN (unknown) becomes ``null``; an infinite float becomes the
-    string ``"inf"`` or ``"-inf"`` (JSON has no infinity, and ``null`` would lose it).
-    """
-    if isinstance(value, dict):
-        return {str(k): plain(v) for k, v in value.items()}
-    if isinstance(value, (list, tuple)):
-        return [plain(v) for v in value]
-    if dataclasses.is_dataclass(value) and not isinstance(value, type):
-        return {f.name: plain(getattr(value, f.name)) for f in dataclasses.fields(value)}
-    if isinstance(value, np.ndarray):
-        return plain(value.tolist())
-    if isinstance(value, np.generic):
-        value = value.item()
-    if isinstance(value, Path):
-        return str(value)
-    if isinstance(value, float) and not math.isfinite(value):
-        return None if math.isnan(value) else ("inf" if value > 0 else "-inf")
-    return value
 
 
 def json_text(data: Any, *, indent: int | None = 2) -> str:

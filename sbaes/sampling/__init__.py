@@ -15,11 +15,11 @@ from sbaes.sampling.sampler import (
     sample_uniform,
 )
 from sbaes.sampling.schema import RESULT_SCHEMA, STATUSES, result_table, validate_result
-from sbaes.sampling.store import SampleStore, SizeTally, StoreSummary, config_hash
+from sbaes.sampling.store import SampleStore, SizeTally, StoreSummary
 
 __all__ = [
     "RESULT_SCHEMA", "STATUSES", "ChunkTask", "Executor", "LabelSummary",
     "LocalExecutor", "Progress", "RayExecutor", "SampleStore", "SizeTally", "StoreSummary",
-    "chunk_layout", "chunk_rng", "config_hash", "label_run", "make_executor", "normalize_limits",
+    "chunk_layout", "chunk_rng", "label_run", "make_executor", "normalize_limits",
     "result_table", "run_config", "sample_uniform", "summary_line", "validate_result",
 ]

@@ -17,11 +17,12 @@ from typing import Any
 import pyarrow as pa
 
 from sbaes.errors import SbaesValueError
+from sbaes.io.canonical import plain
 from sbaes.model.constants import SAMPLE_SETS
 from sbaes.sampling.executors import Executor
 from sbaes.sampling.progress import Progress, endings_legend, summary_line
 from sbaes.sampling.sampler import ChunkTask, chunk_layout, normalize_limits, size_index
-from sbaes.sampling.store import SampleStore, SizeTally, canonical_config
+from sbaes.sampling.store import SampleStore, SizeTally
 
 Labeller = Callable[[ChunkTask], pa.Table]
 
@@ -65,11 +66,11 @@ def run_config(*, run_id: str, experiment: str, limits_by_size: Mapping[str, Any
 
     A key of ``config_for_hash`` that repeats one of those arguments must agree with it.
     """
-    fixed = canonical_config({
+    fixed = plain({
         "run_id": run_id, "experiment": experiment, "seed": seed, "chunk_size": chunk_size,
         "limits": {size: {name: [lo, hi] for name, lo, hi in normalize_limits(limits_by_size[size])}
                    for size in SAMPLE_SETS if size in limits_by_size}})
-    config = canonical_config(config_for_hash)
+    config = plain(config_for_hash)
     for key, value in fixed.items():
         if key in config and config[key] != value:
             raise SbaesValueError(f"config_for_hash['{key}'] ({config[key]!r}) disagrees with the "

@@ -20,7 +20,6 @@ import dataclasses
 import hashlib
 import json
 import logging
-import math
 import os
 from collections.abc import Iterator, Mapping, Sequence
 from contextlib import contextmanager
@@ -34,6 +33,7 @@ import pyarrow.compute as pc
 import pyarrow.parquet as pq
 
 from sbaes.errors import InputError, SbaesValueError, StoreError
+from sbaes.io.canonical import config_changes, config_hash, plain
 from sbaes.io.files import TEMPORARY_PREFIX, atomic_write
 from sbaes.model.constants import SAMPLE_SETS
 from sbaes.sampling.sampler import ChunkTask, size_index
@@ -48,65 +48,6 @@ FORMAT = "sbaes.samples/1"
 MANIFEST = "manifest.json"
 
 log = logging.getLogger(__name__)
-
-
-# -- configuration identity ---------------------------------------------------------------
-
-def _plain(value: Any, key: str) -> Any:
-    if isinstance(value, Mapping):
-        out = {}
-        for k, v in value.items():
-            if not isinstance(k, str):
-                raise SbaesValueError(f"Configuration keys must be strings. Got {k!r} at '{key or '<root>'}'.")
-            out[k] = _plain(v, f"{key}.{k}" if key else k)
-        return out
-    if isinstance(value, (list, tuple)):
-        return [_plain(v, f"{key}[{i}]") for i, v in enumerate(value)]
-    if dataclasses.is_dataclass(value) and not isinstance(value, type):
-        return _plain({f.name: getattr(value, f.name) for f in dataclasses.fields(value)}, key)
-    if isinstance(value, np.ndarray):
-        return _plain(value.tolist(), key)
-    if isinstance(value, np.generic):
-        value = value.item()
-    if isinstance(value, Path):
-        return str(value)
-    if isinstance(value, float) and not math.isfinite(value):
-        raise SbaesValueError(f"Configuration values must be finite. Got {value!r} at '{key}'.")
-    if value is None or isinstance(value, (bool, int, float, str)):
-        return value
-    raise SbaesValueError(
-        f"Configuration values must be JSON-like (dict, list, str, number, bool, None). "
-        f"Got {type(value).__name__} at '{key}'.")
-
-
-def canonical_config(config: Mapping[str, Any]) -> dict[str, Any]:
-    """``config`` as plain JSON values (tuples become lists, numpy scalars numbers)."""
-    return _plain(config, "")
-
-
-def canonical_json(config: Mapping[str, Any]) -> str:
-    """The one JSON text of a configuration: sorted keys, no whitespace, shortest floats."""
-    return json.dumps(canonical_config(config), sort_keys=True, separators=(",", ":"),
-                      ensure_ascii=False, allow_nan=False)
-
-
-def config_hash(config: Mapping[str, Any]) -> str:
-    """sha256 of ``canonical_json(config)``: the identity of a labelling configuration."""
-    return hashlib.sha256(canonical_json(config).encode("utf-8")).hexdigest()
-
-
-def config_changes(old: Any, new: Any, prefix: str = "") -> list[str]:
-    """Dotted paths of the leaves that differ between two plain configurations."""
-    if isinstance(old, dict) and isinstance(new, dict):
-        changed = []
-        for key in sorted(set(old) | set(new)):
-            path = f"{prefix}.{key}" if prefix else key
-            if key not in old or key not in new:
-                changed.append(path)
-            else:
-                changed.extend(config_changes(old[key], new[key], path))
-        return changed
-    return [] if old == new else [prefix or "<root>"]
 
 
 # -- manifest entries ---------------------------------------------------------------------
@@ -336,7 +277,7 @@ class SampleStore:
         per size do not, so a later call may ask for more (never fewer).
         Raises ``StoreError`` naming the changed keys when the hash differs.
         """
-        config = canonical_config(config)
+        config = plain(config)
         for key, value in (("seed", seed), ("chunk_size", chunk_size)):
             if config.setdefault(key, value) != value:
                 raise SbaesValueError(f"The configuration's '{key}' ({config[key]!r}) differs from "

@@ -15,10 +15,10 @@ from pathlib import Path
 from typing import Any
 
 from sbaes.errors import StoreError
-from sbaes.io.files import plain, write_json
+from sbaes.io.canonical import config_changes, config_hash, plain
+from sbaes.io.files import write_json
 from sbaes.logic.vocabulary import check_operator
 from sbaes.model.setup import Setup
-from sbaes.sampling.store import config_changes, config_hash
 
 FORMAT = "sbaes.run/1"
 RUN_FILE = "run.json"

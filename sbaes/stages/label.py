@@ -4,7 +4,7 @@ from __future__ import annotations
 from pathlib import Path
 
 from sbaes.errors import StoreError
-from sbaes.io.files import plain
+from sbaes.io.canonical import plain
 from sbaes.logic.postconditions import Postcondition, required_end_atoms
 from sbaes.errors import SbaesValueError
 from sbaes.model.constants import PARAMETERS, RANGE, SAMPLE_SETS, SIZES
@@ -15,7 +15,8 @@ from sbaes.sampling.executors import make_executor
 from sbaes.learn.adaptive import AdaptiveOptions
 from sbaes.sampling.labelling import LabelSummary, label_run, run_config
 from sbaes.sampling.rounds import label_adaptive
-from sbaes.sampling.store import SampleStore, config_changes
+from sbaes.io.canonical import config_changes
+from sbaes.sampling.store import SampleStore
 from sbaes.labeller import LabelConfig, label_chunk
 from sbaes.sim.engine import EngineSettings
 from sbaes.stages.describe import Description, ensure_description

@@ -15,7 +15,8 @@ from collections.abc import Iterable, Mapping
 from pathlib import Path
 from typing import Any
 
-from sbaes.io.files import plain, write_json
+from sbaes.io.canonical import plain
+from sbaes.io.files import write_json
 
 STAMPS = "stamps.json"
 FORMAT = "sbaes.stamps/1"

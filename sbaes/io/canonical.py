@@ -1,0 +1,78 @@
+"""Plain JSON values and the canonical JSON text: one rule for every document and every hash.
+
+:func:`plain` turns what sbaes writes (dataclasses, tuples, numpy values, paths) into
+JSON values; every document goes through it (``sbaes.io.files.json_text``), and so
+does every configuration that identifies something: a sample store's (its manifest's
+``config_hash``) and a run directory's (``run.json``).  :func:`canonical_json` is
+the one text of such a configuration, :func:`config_hash` its sha256 and
+:func:`config_changes` what differs between two of them.
+"""
+from __future__ import annotations
+
+import dataclasses
+import hashlib
+import json
+import math
+from collections.abc import Mapping
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+from sbaes.errors import SbaesValueError
+
+
+def plain(value: Any) -> Any:
+    """``value`` as plain JSON values, by one rule for every document sbaes writes.
+
+    Mappings and dataclasses become objects (keys strings), tuples and arrays lists,
+    numpy scalars numbers, paths strings; NaN (unknown) becomes ``null``; an infinite
+    float becomes the string ``"inf"`` or ``"-inf"`` (JSON has no infinity, and
+    ``null`` would lose it).  Anything else is returned as it is (and refused by
+    ``json``).
+    """
+    if isinstance(value, Mapping):
+        return {str(k): plain(v) for k, v in value.items()}
+    if isinstance(value, (list, tuple)):
+        return [plain(v) for v in value]
+    if dataclasses.is_dataclass(value) and not isinstance(value, type):
+        return {f.name: plain(getattr(value, f.name)) for f in dataclasses.fields(value)}
+    if isinstance(value, np.ndarray):
+        return plain(value.tolist())
+    if isinstance(value, np.generic):
+        value = value.item()
+    if isinstance(value, Path):
+        return str(value)
+    if isinstance(value, float) and not math.isfinite(value):
+        return None if math.isnan(value) else ("inf" if value > 0 else "-inf")
+    return value
+
+
+def canonical_json(config: Mapping[str, Any]) -> str:
+    """The one JSON text of a configuration: :func:`plain` values, sorted keys, no
+    whitespace, shortest floats."""
+    try:
+        return json.dumps(plain(config), sort_keys=True, separators=(",", ":"),
+                          ensure_ascii=False, allow_nan=False)
+    except TypeError as exc:
+        raise SbaesValueError(f"Configuration values must be JSON-like (dict, list, str, number, "
+                              f"bool, None). {exc}.") from None
+
+
+def config_hash(config: Mapping[str, Any]) -> str:
+    """sha256 of ``canonical_json(config)``: the identity of a configuration."""
+    return hashlib.sha256(canonical_json(config).encode("utf-8")).hexdigest()
+
+
+def config_changes(old: Any, new: Any, prefix: str = "") -> list[str]:
+    """Dotted paths of the leaves that differ between two plain configurations."""
+    if isinstance(old, dict) and isinstance(new, dict):
+        changed = []
+        for key in sorted(set(old) | set(new)):
+            path = f"{prefix}.{key}" if prefix else key
+            if key not in old or key not in new:
+                changed.append(path)
+            else:
+                changed.extend(config_changes(old[key], new[key], path))
+        return changed
+    return [] if old == new else [prefix or "<root>"]
