@@ -59,6 +59,7 @@ from sbaes.io.experiments import load_setup
 from sbaes.model.constants import PARAMETERS, SIZES
 from sbaes.model.experiment import Release
 from sbaes.model.frame import frame_of
+from sbaes.model.streams import CASE_STREAM
 from sbaes.labeller import label_states
 
 # kind: what goes wrong, the parameters moved, which side of the start they go
@@ -67,7 +68,6 @@ KINDS = {"die_on_table": ("past the edge", ("x", "y"), 0, "all", "middle"),
          "die_on_inclined_table": ("too high on the incline", ("z",), +1, "all", "middle"),
          "pencil_into_box": ("tilted into the holder's wall", ("roll", "pitch"), 0, "all", "middle"),
          "die_on_cluttered_table": ("onto the clutter", ("x", "y"), 0, "all", "middle")}
-CASE_STREAM = 9_200_000
 
 
 @dataclass(frozen=True, slots=True)

@@ -46,6 +46,7 @@ from sbaes.io.experiments import load_setup
 from sbaes.learn.validation import wilson
 from sbaes.logic.postconditions import required_end_atoms
 from sbaes.model.constants import PARAMETERS
+from sbaes.model.streams import EXECUTION_STREAM
 from sbaes.model.uncertainty import Nominal, draw
 from sbaes.planning import PDDLWriter
 from sbaes.planning.asp import RULES, get_asp
@@ -58,7 +59,6 @@ from sbaes.stages.export import load_release
 from sbaes.units import from_fact, to_fact
 
 EXPERIMENTS = {"die": "die_on_table", "pencil": "pencil_into_box"}
-EXECUTION_STREAM = 9_100_000        # perturbations of the executions: their own spawn keys
 # carry brings each object to a pose outside its safe region: the planner must fix it
 APPROACH = {"table": {"x": 0.33, "y": -0.33, "z": 0.86, "roll": 0.0, "pitch": 0.0, "yaw": 0.0},
             "box": {"x": 0.05, "y": 0.0, "z": 0.9, "roll": 0.3, "pitch": 0.0, "yaw": 0.0}}

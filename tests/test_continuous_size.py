@@ -19,7 +19,8 @@ from sbaes.logic.postconditions import required_end_atoms
 from sbaes.model.constants import PARAMETERS, RANGE
 from sbaes.model.frame import WORLD, Frame
 from sbaes.model.region import Box, Region
-from sbaes.model.size_range import SIZE_STREAM, SizeRange
+from sbaes.model.size_range import SizeRange
+from sbaes.model.streams import SIZE_STREAM
 from sbaes.sampling import LocalExecutor, SampleStore
 from sbaes.labeller import LabelConfig, label_states
 from sbaes.sim.engine import BatchEngine, EngineSettings

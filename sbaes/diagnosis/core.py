@@ -35,6 +35,7 @@ from sbaes.model.constants import PARAMETERS
 from sbaes.model.experiment import Release
 from sbaes.model.frame import frame_of
 from sbaes.model.setup import Setup
+from sbaes.model.streams import DIAGNOSIS_STREAM
 from sbaes.model.uncertainty import Uncertainty
 from sbaes.labeller import LabelConfig, label_states, perturbations_for
 from sbaes.sim.example import simulate_release
@@ -42,7 +43,6 @@ from sbaes.stages.describe import Description, describe, read_description, sente
 from sbaes.stages.limits import postcondition
 
 DEFAULT_TRIALS = 200
-DIAGNOSIS_STREAM = 9_300_000      # perturbations of the jittered copies, under a region's model
 LEARN_HINT = "sbaes run {simulation} --samples 60000"
 
 

@@ -23,8 +23,9 @@ from sbaes.logic.postconditions import Postcondition
 from sbaes.model.constants import RANGE
 from sbaes.model.frame import Frame, frame_of
 from sbaes.model.setup import Setup
-from sbaes.model.size_range import SIZE_STREAM, SizeRange
-from sbaes.model.uncertainty import PERTURBATION_STREAM, Nominal, Uncertainty, draw
+from sbaes.model.size_range import SizeRange
+from sbaes.model.streams import PERTURBATION_STREAM, SIZE_STREAM
+from sbaes.model.uncertainty import Nominal, Uncertainty, draw
 from sbaes.sampling.sampler import ChunkTask
 from sbaes.sampling.schema import result_table
 from sbaes.sim.engine import BatchEngine, BatchResult, EngineSettings

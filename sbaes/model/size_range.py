@@ -23,9 +23,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from sbaes.errors import SbaesValueError
-
-SIZE_STREAM = 6_000_000            # spawn-key head of the training releases' sizes
-VALIDATION_SIZE_STREAM = 6_500_000  # ... of the validation releases' sizes (never met in training)
+from sbaes.model.streams import SIZE_STREAM, VALIDATION_SIZE_STREAM
 
 DRAW = ("extent = lo + (hi - lo) * u, u = numpy.random.default_rng(numpy.random.SeedSequence("
         "seed, spawn_key=(stream, *key, sample_id))).random(); the geometry is the object's "

@@ -23,9 +23,6 @@ import numpy as np
 
 from sbaes.errors import SbaesValueError
 
-PERTURBATION_STREAM = 8_000_000      # spawn-key head of the training perturbations
-VALIDATION_PERTURBATION_STREAM = 7_500_000
-
 # The applied values, in the order the engine reads them (stored as Parquet columns).
 PERTURBATION = ("u_target_friction", "u_target_restitution", "u_object_friction",
                 "u_object_restitution", "u_object_density",

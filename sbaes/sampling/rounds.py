@@ -32,6 +32,7 @@ from sbaes.sampling.executors import Executor
 from sbaes.sampling.labelling import Labeller, LabelSummary, run_config, write_results
 from sbaes.sampling.progress import Progress
 from sbaes.model.constants import PARAMETERS, SAMPLE_SETS
+from sbaes.model.streams import ROUND_STREAM
 from sbaes.sampling.sampler import ChunkTask, normalize_limits, sample_uniform, size_index
 from sbaes.sampling.store import SampleStore, SizeTally
 
@@ -39,7 +40,6 @@ from sbaes.sampling.store import SampleStore, SizeTally
 # same boxes (the cover of the cells every size can reach), planned together; 4: small
 # boxes are pooled, and the plan spends only what raises the expected kept mass
 ROUNDS_VERSION = "sbaes.rounds/4"
-ROUND_STREAM = 5_000_000   # spawn-key word: round draws never meet the uniform chunks' streams
 
 Part = tuple[int, int, int, int, tuple]   # round, key, part, count, box ((name, lo, hi), ...)
 

@@ -15,7 +15,8 @@ from importlib import metadata
 from typing import Any
 
 from sbaes.model.frame import frame_of
-from sbaes.model.uncertainty import PERTURBATION_STREAM, VALIDATION_PERTURBATION_STREAM, Nominal
+from sbaes.model.streams import PERTURBATION_STREAM, VALIDATION_PERTURBATION_STREAM
+from sbaes.model.uncertainty import Nominal
 from sbaes.model.world import Geometry, Material, World
 from sbaes.sim.clutter import clutter_pose as _clutter_pose
 from sbaes.sim.engine import (DIVERGED_SPEED, FALL_MARGIN, EngineSettings, check_steps_for,

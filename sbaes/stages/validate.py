@@ -18,13 +18,12 @@ import numpy as np
 from sbaes.learn.validation import ValidationResult, decided, from_counts, from_looks, looks
 from sbaes.model.constants import PARAMETERS, RANGE
 from sbaes.model.region import Region
-from sbaes.model.size_range import VALIDATION_SIZE_STREAM, SizeRange
-from sbaes.model.uncertainty import VALIDATION_PERTURBATION_STREAM
+from sbaes.model.size_range import SizeRange
+from sbaes.model.streams import VALIDATION_PERTURBATION_STREAM, VALIDATION_SIZE_STREAM, VALIDATION_STREAM
 from sbaes.sampling.executors import Executor
 from sbaes.sampling.progress import Progress
 from sbaes.labeller import LabelConfig, label_states, perturbations_for
 
-VALIDATION_STREAM = 7_000_000  # spawn key offset: validation draws never meet training draws
 CHUNK = 1000
 MIN_CHUNK = 25    # releases: smaller jobs cost more in setting up than they spread
 
