@@ -64,7 +64,29 @@ class PhysicsError(SbaesError, RuntimeError):
 
 
 class StoreError(SbaesError, OSError):
-    """The sample store is corrupt, incomplete or belongs to another configuration."""
+    """The sample store or run directory is corrupt, incomplete or belongs to another
+    configuration.
+
+    Parameters
+    ----------
+    message:
+        What is wrong.
+    path:
+        The file or run directory it is about, if any.
+    hint:
+        What to do about it, in the words of the command line (``--run``, ``--seed``,
+        ``--samples``); shown after the message.
+    """
+
+    def __init__(self, message: str, *, path: str | Path | None = None,
+                 hint: str | None = None) -> None:
+        self.message = message
+        self.path = None if path is None else str(path)
+        self.hint = hint
+        super().__init__(self.__str__())
+
+    def __str__(self) -> str:
+        return f"{self.message}; {self.hint}" if self.hint else self.message
 
 
 class NotFittedError(SbaesError, AttributeError):

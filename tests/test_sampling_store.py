@@ -79,8 +79,11 @@ def test_another_configuration_is_refused_naming_what_changed(tmp_path):
     with pytest.raises(StoreError, match=r"was labelled with another configuration "
                                          r"\(changed: limits\.small\.x, seed\); use --run another directory, or delete .*samples"):
         run(tmp_path, limits_by_size=changed, seed=8)
-    with pytest.raises(StoreError, match=r"changed: labeller"):
+    with pytest.raises(StoreError, match=r"changed: labeller") as caught:
         run(tmp_path, config_for_hash={"labeller": "physics"})
+    assert caught.value.path == str(tmp_path)
+    assert caught.value.message.endswith("(changed: labeller)")
+    assert caught.value.hint == f"use --run another directory, or delete {tmp_path / 'samples'}"
     with pytest.raises(StoreError, match=r"changed: chunk_size"):
         run(tmp_path, chunk_size=200)
     assert SampleStore(tmp_path).counts()["small"] == 1000
@@ -88,8 +91,9 @@ def test_another_configuration_is_refused_naming_what_changed(tmp_path):
 
 def test_fewer_samples_than_stored_are_refused(tmp_path):
     run(tmp_path)
-    with pytest.raises(StoreError, match="already holds more samples per size"):
+    with pytest.raises(StoreError, match="already holds more samples per size") as caught:
         run(tmp_path, samples=500)
+    assert caught.value.hint == "pass --samples 1000 (or more) to use them, or --run another directory"
 
 
 def test_config_changes_lists_dotted_leaves():

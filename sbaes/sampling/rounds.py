@@ -206,7 +206,7 @@ def replay(run_dir: str | Path) -> dict[str, Refinement]:
     version = settings.pop("version")
     if version != ROUNDS_VERSION:
         raise StoreError(f"run directory {run_dir} was labelled in rounds of format {version!r}; "
-                         f"this version reads {ROUNDS_VERSION!r}: label it again in a new --out")
+                         f"this version reads {ROUNDS_VERSION!r}: label it again in a new --run")
     options = AdaptiveOptions(**settings)
     limits = {size: normalize_limits({p: tuple(v) for p, v in per.items()})
               for size, per in config["limits"].items()}
@@ -246,5 +246,5 @@ def adaptive_learners(store: SampleStore, threshold: float) -> dict[str, Adaptiv
     if labelled != threshold:
         raise SbaesValueError(f"run directory {store.run_dir} was labelled adaptively for threshold "
                               f"{labelled}; learn it with --threshold {labelled}, or label again in a "
-                              f"new --out for {threshold}")
+                              f"new --run for {threshold}")
     return {size: AdaptiveLearner(r) for size, r in replay(store.run_dir).items()}

@@ -117,10 +117,11 @@ def validate_result(table: pa.Table, where: str, task: ChunkTask | None = None) 
     Raises ``StoreError`` naming the offending column.
     """
     def fail(column: str, problem: str) -> StoreError:
-        return StoreError(f"chunk file {where}: column '{column}' {problem}")
+        return StoreError(f"chunk file {where}: column '{column}' {problem}", path=where)
 
     if not isinstance(table, pa.Table):
-        raise StoreError(f"chunk file {where}: expected a pyarrow Table, got {type(table).__name__}")
+        raise StoreError(f"chunk file {where}: expected a pyarrow Table, got {type(table).__name__}",
+                         path=where)
     names = table.column_names
     for f in RESULT_SCHEMA:
         if f.name not in names:

@@ -47,6 +47,10 @@ except ImportError:  # pragma: no cover - non-POSIX
 FORMAT = "sbaes.samples/1"
 MANIFEST = "manifest.json"
 
+# The advice of a StoreError, as the command line words it.
+ANOTHER_RUN = "use --run another directory"
+LABEL_AGAIN = "label again to recompute it"
+
 log = logging.getLogger(__name__)
 
 
@@ -152,10 +156,10 @@ def _checked_bytes(path: Path, record) -> bytes:
         data = path.read_bytes()
     except OSError as exc:
         raise StoreError(f"chunk file {path} is listed in the manifest but cannot be read "
-                         f"({exc.strerror or exc}); label again to recompute it") from exc
+                         f"({exc.strerror or exc})", path=path, hint=LABEL_AGAIN) from exc
     if _sha256(data) != record.sha256:
-        raise StoreError(f"chunk file {path} does not match its checksum in the manifest; "
-                         f"label again to recompute it")
+        raise StoreError(f"chunk file {path} does not match its checksum in the manifest",
+                         path=path, hint=LABEL_AGAIN)
     return data
 
 
@@ -163,7 +167,7 @@ def _atomic_write(path: Path, data: bytes) -> None:
     try:
         atomic_write(path, data)
     except InputError as exc:
-        raise StoreError(f"{path}: {exc.message}") from None
+        raise StoreError(f"{path}: {exc.message}", path=path) from None
 
 
 class SampleStore:
@@ -190,20 +194,22 @@ class SampleStore:
         except FileNotFoundError:
             return
         except OSError as exc:
-            raise StoreError(f"could not read {self.manifest_path}: {exc.strerror or exc}") from exc
+            raise StoreError(f"could not read {self.manifest_path}: {exc.strerror or exc}",
+                             path=self.manifest_path) from exc
         try:
             data = json.loads(text)
             if data.get("format") != FORMAT:
                 raise StoreError(f"{self.manifest_path} has format {data.get('format')!r}, "
-                                 f"expected {FORMAT!r}")
+                                 f"expected {FORMAT!r}", path=self.manifest_path)
             header = {key: data[key] for key in
                       ("format", "config_hash", "config", "seed", "chunk_size", "samples_per_size")}
             chunks = [ChunkRecord.from_json(entry) for entry in data["chunks"]]
         except StoreError:
             raise
         except (ValueError, KeyError, TypeError, AttributeError) as exc:
-            raise StoreError(f"{self.manifest_path} is unreadable ({type(exc).__name__}: {exc}); delete it "
-                             f"and label again: finished chunk files are re-verified and kept") from exc
+            raise StoreError(f"{self.manifest_path} is unreadable ({type(exc).__name__}: {exc})",
+                             path=self.manifest_path, hint="delete it and label again: finished "
+                             "chunk files are re-verified and kept") from exc
         self._header = header
         self._chunks = {(r.size, r.index): r for r in chunks}
 
@@ -224,7 +230,7 @@ class SampleStore:
     def _require(self) -> dict[str, Any]:
         if self._header is None:
             raise StoreError(f"run directory {self.run_dir} holds no labelled samples "
-                             f"({self.manifest_path} is missing)")
+                             f"({self.manifest_path} is missing)", path=self.run_dir)
         return self._header
 
     @property
@@ -260,8 +266,9 @@ class SampleStore:
             try:
                 fcntl.flock(fd, fcntl.LOCK_EX | fcntl.LOCK_NB)
             except BlockingIOError:
-                raise StoreError(f"run directory {self.run_dir} is being labelled by another process; "
-                                 f"wait for it to finish or use --run another directory") from None
+                raise StoreError(f"run directory {self.run_dir} is being labelled by another process",
+                                 path=self.run_dir,
+                                 hint=f"wait for it to finish or {ANOTHER_RUN}") from None
             try:
                 yield
             finally:
@@ -295,21 +302,23 @@ class SampleStore:
                 changed = config_changes(self._header["config"], config) or ["<serialisation>"]
                 if changed == ["seed"]:
                     raise StoreError(f"run directory {self.run_dir} was labelled with seed "
-                                     f"{self._header['seed']}, not {seed}; pass --seed "
-                                     f"{self._header['seed']} to reuse or extend it, or --run another "
-                                     f"directory for seed {seed}")
+                                     f"{self._header['seed']}, not {seed}", path=self.run_dir,
+                                     hint=f"pass --seed {self._header['seed']} to reuse or extend "
+                                          f"it, or --run another directory for seed {seed}")
                 shown = ", ".join(changed[:8]) + (f", and {len(changed) - 8} more" if len(changed) > 8 else "")
                 raise StoreError(f"run directory {self.run_dir} was labelled with another configuration "
-                                 f"(changed: {shown}); use --run another directory, or delete {self.root}")
+                                 f"(changed: {shown})", path=self.run_dir,
+                                 hint=f"{ANOTHER_RUN}, or delete {self.root}")
             old = self._header["samples_per_size"]
             fewer = {s: (old[s], n) for s, n in targets.items() if n < old.get(s, 0)}
             if fewer:
                 held = max(a for a, _ in fewer.values())
                 detail = ", ".join(f"{s} {a}" for s, (a, _) in fewer.items())
                 raise StoreError(f"run directory {self.run_dir} already holds more samples per size "
-                                 f"({detail}) than the {min(b for _, b in fewer.values())} asked for; "
-                                 f"pass --samples {held} (or more) to use them, or --run another "
-                                 f"directory")
+                                 f"({detail}) than the {min(b for _, b in fewer.values())} asked for",
+                                 path=self.run_dir,
+                                 hint=f"pass --samples {held} (or more) to use them, or --run "
+                                      f"another directory")
             if targets == {s: old[s] for s in targets} and set(old) <= set(targets):
                 self._remove_stale_temporaries()
                 return
@@ -354,7 +363,7 @@ class SampleStore:
                 del self._chunks[(task.size, task.chunk_index)]
                 return False
             except OSError as exc:
-                raise StoreError(f"could not read {path}: {exc.strerror or exc}") from exc
+                raise StoreError(f"could not read {path}: {exc.strerror or exc}", path=path) from exc
             if _sha256(data) == record.sha256:
                 return True
             self._warn(path, f"chunk file {path} is corrupt (checksum mismatch); recomputing it")
@@ -367,7 +376,7 @@ class SampleStore:
         except FileNotFoundError:
             return False
         except OSError as exc:
-            raise StoreError(f"could not read {path}: {exc.strerror or exc}") from exc
+            raise StoreError(f"could not read {path}: {exc.strerror or exc}", path=path) from exc
         try:
             table = pq.read_table(pa.BufferReader(data))
         except (pa.ArrowException, OSError) as exc:
@@ -423,7 +432,8 @@ class SampleStore:
         record = self._chunks.get((size, index))
         path = self.chunk_path(size, index)
         if record is None:
-            raise StoreError(f"chunk file {path} is not listed in the manifest; label again to compute it")
+            raise StoreError(f"chunk file {path} is not listed in the manifest", path=path,
+                             hint="label again to compute it")
         data = _checked_bytes(path, record)
         return pq.read_table(pa.BufferReader(data), columns=None if columns is None else list(columns))
 
