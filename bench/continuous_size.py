@@ -47,9 +47,9 @@ def _test_set(setup, cache: Path, n: int, workers: int) -> tuple[np.ndarray, np.
     run = cache / "test"
     label_step(setup, run, samples=n, seed=TEST_SEED, workers=workers, progress=False,
                size_mode="continuous")
-    table = SampleStore(run).read(RANGE)
-    X = np.column_stack([table.column(p).to_numpy() for p in PARAMETERS])
-    return X, table.column("label").to_numpy() == 1, table.column("extent").to_numpy()
+    store = SampleStore(run)
+    X, y = store.xy(RANGE)
+    return X, y == 1, store.read(RANGE, ["extent"]).column("extent").to_numpy()
 
 
 def _score(doc, X, ok, extents, lo, hi) -> dict:

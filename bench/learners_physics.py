@@ -28,7 +28,6 @@ from sbaes.learn import (
     NBins,
     validate_predicate,
 )
-from sbaes.model.constants import PARAMETERS
 from sbaes.sampling.store import SampleStore
 from sbaes.labeller import LabelConfig, label_states
 from sbaes.stages import ensure_description
@@ -37,11 +36,8 @@ THRESHOLD = 0.9
 
 
 def _load(store, size):
-    X, y = [], []
-    for table in store.iter_chunks(size, list(PARAMETERS) + ["label"]):
-        X.append(np.column_stack([table.column(p).to_numpy() for p in PARAMETERS]))
-        y.append(table.column("label").to_numpy())
-    return X, y
+    chunks = list(store.iter_xy(size))
+    return [X for X, _ in chunks], [y for _, y in chunks]
 
 
 def main() -> int:

@@ -80,9 +80,8 @@ def _ints(text: str) -> list[int]:
 
 
 def _load(run_dir: Path, size: str) -> tuple[np.ndarray, np.ndarray]:
-    table = SampleStore(run_dir).read(size, list(PARAMETERS) + ["label"])
-    X = np.column_stack([table.column(p).to_numpy() for p in PARAMETERS])
-    return X, table.column("label").to_numpy() == 1
+    X, y = SampleStore(run_dir).xy(size)
+    return X, y == 1
 
 
 def _uniform(setup, run_dir: Path, n: int, seed: int, workers: int) -> float:

@@ -43,9 +43,8 @@ def _recall(region, run_dir: Path) -> float:
     store = SampleStore(run_dir)
     inside = positives = 0
     for size in SIZES:
-        for table in store.iter_chunks(size, list(PARAMETERS) + ["label"]):
-            X = np.column_stack([table.column(p).to_numpy() for p in PARAMETERS])
-            pos = table.column("label").to_numpy() == 1
+        for X, y in store.iter_xy(size):
+            pos = y == 1
             positives += int(pos.sum())
             inside += int(region.contains(X[pos], PARAMETERS).sum())
     return inside / positives if positives else float("nan")

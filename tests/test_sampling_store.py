@@ -18,7 +18,7 @@ from support.sampling import (
 )
 
 from sbaes.errors import SbaesValueError, StoreError
-from sbaes.model.constants import SIZES
+from sbaes.model.constants import PARAMETERS, SIZES
 from sbaes.sampling import (
     RESULT_SCHEMA,
     ChunkTask,
@@ -264,3 +264,18 @@ def test_samples_per_size_cannot_be_hashed(tmp_path):
         run(tmp_path, config_for_hash={"samples_per_size": 1000})
     with pytest.raises(SbaesValueError, match=r"config_for_hash\['seed'\].*disagrees"):
         run(tmp_path, config_for_hash={"seed": 3})
+
+
+def test_xy_reads_states_in_parameter_order_and_the_labels(tmp_path):
+    run(tmp_path)
+    store = SampleStore(tmp_path)
+    table = store.read("small")
+    X, y = store.xy("small")
+    assert X.shape == (1000, len(PARAMETERS)) and X.dtype == np.float64 and y.dtype == np.int8
+    for k, p in enumerate(PARAMETERS):
+        assert np.array_equal(X[:, k], table.column(p).to_numpy())
+    assert np.array_equal(y, table.column("label").to_numpy())
+    chunks = list(store.iter_xy("small"))
+    assert len(chunks) == len(store.records("small")) > 1
+    assert np.array_equal(np.concatenate([c[0] for c in chunks]), X)
+    assert np.array_equal(np.concatenate([c[1] for c in chunks]), y)

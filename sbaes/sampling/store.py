@@ -35,7 +35,7 @@ import pyarrow.parquet as pq
 from sbaes.errors import InputError, SbaesValueError, StoreError
 from sbaes.io.canonical import config_changes, config_hash, plain
 from sbaes.io.files import TEMPORARY_PREFIX, atomic_write
-from sbaes.model.constants import SAMPLE_SETS
+from sbaes.model.constants import PARAMETERS, SAMPLE_SETS
 from sbaes.sampling.sampler import ChunkTask, size_index
 from sbaes.sampling.schema import COLUMNS, RESULT_SCHEMA, STATUSES, schema_for, validate_result
 
@@ -170,12 +170,17 @@ def _atomic_write(path: Path, data: bytes) -> None:
         raise StoreError(f"{path}: {exc.message}", path=path) from None
 
 
+def _xy(table: pa.Table) -> tuple[np.ndarray, np.ndarray]:
+    return (np.column_stack([table.column(p).to_numpy() for p in PARAMETERS]),
+            table.column("label").to_numpy())
+
+
 class SampleStore:
     """The labelled samples of one run directory (see the module docstring for the layout).
 
     Opening never writes: ``prepare`` creates or checks the manifest,
     ``chunk_complete`` and ``write_chunk`` are used while labelling (under
-    ``lock``), and ``iter_chunks``/``read``/``counts``/``summary`` read.
+    ``lock``), and ``iter_chunks``/``read``/``iter_xy``/``xy``/``counts``/``summary`` read.
     """
 
     def __init__(self, run_dir: str | os.PathLike) -> None:
@@ -426,6 +431,17 @@ class SampleStore:
         for record in self.records(size):
             data = _checked_bytes(self.root / record.file, record)
             yield pq.read_table(pa.BufferReader(data), columns=columns)
+
+    def iter_xy(self, size: str) -> Iterator[tuple[np.ndarray, np.ndarray]]:
+        """Stream one size's samples chunk by chunk as ``(X, y)``: ``X`` the releasing
+        states (float64, one column per parameter in ``PARAMETERS`` order), ``y`` the
+        labels (int8, +1 success, -1 failure)."""
+        for table in self.iter_chunks(size, [*PARAMETERS, "label"]):
+            yield _xy(table)
+
+    def xy(self, size: str) -> tuple[np.ndarray, np.ndarray]:
+        """All of one size's samples as one ``(X, y)`` (see :meth:`iter_xy`)."""
+        return _xy(self.read(size, [*PARAMETERS, "label"]))
 
     def read_chunk(self, size: str, index: int, columns: Sequence[str] | None = None) -> pa.Table:
         """One listed chunk as a table, checked against its sha256."""

@@ -12,8 +12,6 @@ from __future__ import annotations
 from dataclasses import dataclass
 from pathlib import Path
 
-import numpy as np
-
 from sbaes.errors import InputError
 from sbaes.io.files import write_text
 from sbaes.io.safe_region import SafeRegionDocument
@@ -71,12 +69,8 @@ class LearnResult:
 
 def chunk_source(store: SampleStore, size: str):
     """A re-iterable source of ``(X, y)`` chunks of one size, for streaming learners."""
-    columns = list(PARAMETERS) + ["label"]
-
     def source():
-        for table in store.iter_chunks(size, columns):
-            X = np.column_stack([table.column(p).to_numpy() for p in PARAMETERS])
-            yield X, table.column("label").to_numpy()
+        yield from store.iter_xy(size)
     return source
 
 
