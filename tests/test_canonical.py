@@ -51,5 +51,5 @@ def test_any_mapping_becomes_an_object():
 
 
 def test_a_value_json_cannot_hold_is_refused_by_name():
-    with pytest.raises(SbaesValueError, match="JSON-like.*set"):
-        config_hash({"a": {1, 2}})
+    with pytest.raises(SbaesValueError, match=r"JSON-like .* Got set at 'a\.b\[1\]'\."):
+        config_hash({"a": {"b": [0, {1, 2}]}})

@@ -51,12 +51,30 @@ def plain(value: Any) -> Any:
 def canonical_json(config: Mapping[str, Any]) -> str:
     """The one JSON text of a configuration: :func:`plain` values, sorted keys, no
     whitespace, shortest floats."""
-    try:
-        return json.dumps(plain(config), sort_keys=True, separators=(",", ":"),
-                          ensure_ascii=False, allow_nan=False)
-    except TypeError as exc:
+    values = plain(config)
+    where = _not_json(values, "")
+    if where is not None:
         raise SbaesValueError(f"Configuration values must be JSON-like (dict, list, str, number, "
-                              f"bool, None). {exc}.") from None
+                              f"bool, None). Got {where[1]} at '{where[0]}'.")
+    return json.dumps(values, sort_keys=True, separators=(",", ":"), ensure_ascii=False,
+                      allow_nan=False)
+
+
+def _not_json(value: Any, key: str) -> tuple[str, str] | None:
+    """The key path and type of the first value in ``value`` (plain) that JSON cannot hold."""
+    if isinstance(value, dict):
+        items = ((f"{key}.{k}" if key else k, v) for k, v in value.items())
+    elif isinstance(value, list):
+        items = ((f"{key}[{i}]", v) for i, v in enumerate(value))
+    elif value is None or isinstance(value, (bool, int, float, str)):
+        return None
+    else:
+        return key or "<root>", type(value).__name__
+    for path, item in items:
+        found = _not_json(item, path)
+        if found is not None:
+            return found
+    return None
 
 
 def config_hash(config: Mapping[str, Any]) -> str:
