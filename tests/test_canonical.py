@@ -2,6 +2,7 @@
 from __future__ import annotations
 
 import json
+import dataclasses
 from dataclasses import dataclass
 from pathlib import Path
 from types import MappingProxyType
@@ -53,3 +54,10 @@ def test_any_mapping_becomes_an_object():
 def test_a_value_json_cannot_hold_is_refused_by_name():
     with pytest.raises(SbaesValueError, match=r"JSON-like .* Got set at 'a\.b\[1\]'\."):
         config_hash({"a": {"b": [0, {1, 2}]}})
+
+
+def test_where_an_operator_was_read_from_is_no_part_of_its_value(setups):
+    operator = next(iter(setups.values())).operator
+    assert operator.spans                       # read from a file: every literal located
+    assert "spans" not in plain(operator)
+    assert plain(operator) == plain(dataclasses.replace(operator, spans=()))

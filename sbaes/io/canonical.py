@@ -29,14 +29,17 @@ def plain(value: Any) -> Any:
     numpy scalars numbers, paths strings; NaN (unknown) becomes ``null``; an infinite
     float becomes the string ``"inf"`` or ``"-inf"`` (JSON has no infinity, and
     ``null`` would lose it).  Anything else is returned as it is (and refused by
-    ``json``).
+    ``json``).  A dataclass field marked ``metadata={"plain": False}`` (where a value
+    was read from, not what it is: ``Operator.spans``) is left out, so it never enters
+    a document or a hash.
     """
     if isinstance(value, Mapping):
         return {str(k): plain(v) for k, v in value.items()}
     if isinstance(value, (list, tuple)):
         return [plain(v) for v in value]
     if dataclasses.is_dataclass(value) and not isinstance(value, type):
-        return {f.name: plain(getattr(value, f.name)) for f in dataclasses.fields(value)}
+        return {f.name: plain(getattr(value, f.name)) for f in dataclasses.fields(value)
+                if f.metadata.get("plain", True)}
     if isinstance(value, np.ndarray):
         return plain(value.tolist())
     if isinstance(value, np.generic):

@@ -47,8 +47,10 @@ class Operator:
     source: str = ""
     # Where each literal of ``precondition`` then ``effect`` stands in ``source`` (empty for an
     # operator built in code): for errors found after reading, such as a predicate the
-    # vocabulary does not derive.  Not part of what the operator means.
-    spans: tuple[Span, ...] = field(default=(), compare=False, repr=False)
+    # vocabulary does not derive.  Not part of what the operator means: left out of
+    # comparisons and of every document and hash (``sbaes.io.canonical.plain``).
+    spans: tuple[Span, ...] = field(default=(), compare=False, repr=False,
+                                    metadata={"plain": False})
 
     def __post_init__(self) -> None:
         literals = len(self.precondition) + len(self.effect)
