@@ -5,6 +5,9 @@ import math
 
 import pytest
 
+from sbaes.errors import InputError, SbaesValueError
+from sbaes.logic.vocabulary import check_operator
+from sbaes.model.operator import Literal, Operator, Span
 from sbaes.model.state import BodyState, Contact, SimState
 from sbaes.stages.describe import sentences
 
@@ -108,3 +111,23 @@ def test_many_states_in_one_solve_do_not_mix(setups):
     found = sentences(states, physics)
     assert "on(die,table)" in found["a"] and "on_floor(die)" not in found["a"]
     assert "on_floor(die)" in found["b"] and "on(die,table)" not in found["b"]
+
+
+def _operator(effect, spans=()):
+    return Operator(name="put", parameters=(("?o", "object"), ("?s", "surface")), release=(),
+                    precondition=(Literal("held", ("?o",)),),
+                    effect=tuple(Literal(p, a) for p, a in effect), source="put.pddl", spans=spans)
+
+
+def test_an_operator_built_in_code_is_checked_without_a_line():
+    check_operator(_operator([("on", ("?o", "?s")), ("at_rest", ("?o",))]))
+    with pytest.raises(InputError, match=r"^put\.pddl: unknown predicate 'levitating'") as info:
+        check_operator(_operator([("on", ("?o", "?s")), ("levitating", ("?o",))]))
+    assert info.value.line is None
+    with pytest.raises(InputError, match=r"^put\.pddl: on takes 2 argument\(s\), got 1$"):
+        check_operator(_operator([("on", ("?o",))]))
+
+
+def test_an_operator_needs_one_span_per_literal_or_none():
+    with pytest.raises(SbaesValueError, match="2 literals but 1 spans"):
+        _operator([("at_rest", ("?o",))], spans=(Span(1, 1, 1, 2),))
