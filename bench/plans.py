@@ -46,19 +46,19 @@ from sbaes.io.experiments import load_setup
 from sbaes.learn.validation import wilson
 from sbaes.logic.postconditions import required_end_atoms
 from sbaes.model.constants import PARAMETERS
+from sbaes.model.streams import EXECUTION_STREAM
 from sbaes.model.uncertainty import Nominal, draw
 from sbaes.planning import PDDLWriter
 from sbaes.planning.asp import RULES, get_asp
 from sbaes.planning.certified import CertifiedRegion
 from sbaes.planning.household import Household, household
 from sbaes.planning.pddl import FLUENTS, named_poses
-from sbaes.sampling.worker import LabelConfig, label_states
+from sbaes.labeller import LabelConfig, label_states
 from sbaes.stages.export import load_release
 from sbaes.units import from_fact, to_fact
 from sbaes.stages import Run
 
 EXPERIMENTS = {"die": "die_on_table", "pencil": "pencil_into_box"}
-EXECUTION_STREAM = 9_100_000        # perturbations of the executions: their own spawn keys
 # carry brings each object to a pose outside its safe region: the planner must fix it
 APPROACH = {"table": {"x": 0.33, "y": -0.33, "z": 0.86, "roll": 0.0, "pitch": 0.0, "yaw": 0.0},
             "box": {"x": 0.05, "y": 0.0, "z": 0.9, "roll": 0.3, "pitch": 0.0, "yaw": 0.0}}

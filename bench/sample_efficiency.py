@@ -50,7 +50,7 @@ from scipy.spatial import cKDTree
 
 from sbaes.io.experiments import load_setup
 from sbaes.sampling.executors import make_executor
-from sbaes.sampling.worker import label_states
+from sbaes.labeller import label_states
 from sbaes.stages.label import label_config, shared_limits
 from sbaes.stages.validate import held_out_extents, size_key
 from sbaes.learn.validation import wilson
@@ -79,9 +79,8 @@ def _ints(text: str) -> list[int]:
 
 
 def _load(run_dir: Path, size: str) -> tuple[np.ndarray, np.ndarray]:
-    table = SampleStore(run_dir).read(size, list(PARAMETERS) + ["label"])
-    X = np.column_stack([table.column(p).to_numpy() for p in PARAMETERS])
-    return X, table.column("label").to_numpy() == 1
+    X, y = SampleStore(run_dir).xy(size)
+    return X, y == 1
 
 
 def _uniform(setup, run_dir: Path, n: int, seed: int, workers: int) -> float:

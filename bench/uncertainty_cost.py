@@ -30,7 +30,7 @@ from sbaes.logic.postconditions import required_end_atoms
 from sbaes.model.constants import PARAMETERS, SIZES
 from sbaes.sampling.executors import make_executor
 from sbaes.sampling.store import SampleStore
-from sbaes.sampling.worker import LabelConfig
+from sbaes.labeller import LabelConfig
 from sbaes.stages.label import label_step
 from sbaes.stages.learn import LearnOptions, learn_step
 from sbaes.stages.validate import held_out_extents, validate
@@ -43,9 +43,8 @@ def _recall(region, run_dir: Path) -> float:
     store = SampleStore(run_dir)
     inside = positives = 0
     for size in SIZES:
-        for table in store.iter_chunks(size, list(PARAMETERS) + ["label"]):
-            X = np.column_stack([table.column(p).to_numpy() for p in PARAMETERS])
-            pos = table.column("label").to_numpy() == 1
+        for X, y in store.iter_xy(size):
+            pos = y == 1
             positives += int(pos.sum())
             inside += int(region.contains(X[pos], PARAMETERS).sum())
     return inside / positives if positives else float("nan")

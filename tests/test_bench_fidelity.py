@@ -11,7 +11,7 @@ from pathlib import Path
 import numpy as np
 
 from sbaes.logic.postconditions import required_end_atoms
-from sbaes.sampling.worker import LabelConfig, label_states
+from sbaes.labeller import LabelConfig, label_states
 from sbaes.stages.describe import describe
 
 ROOT = Path(__file__).resolve().parents[1]

@@ -6,7 +6,7 @@ import pytest
 
 from sbaes.errors import SbaesValueError
 from sbaes.model.experiment import Release
-from sbaes.sampling.worker import LabelConfig, label_states
+from sbaes.labeller import LabelConfig, label_states
 from sbaes.sim.engine import BatchEngine, EngineSettings
 from sbaes.sim.example import simulate_release
 from sbaes.stages.describe import sentences

@@ -18,16 +18,15 @@ from support.sampling import (
 )
 
 from sbaes.errors import SbaesValueError, StoreError
-from sbaes.model.constants import SIZES
+from sbaes.model.constants import PARAMETERS, SIZES
 from sbaes.sampling import (
     RESULT_SCHEMA,
     ChunkTask,
     SampleStore,
-    config_hash,
     validate_result,
 )
+from sbaes.io.canonical import config_changes, config_hash
 from sbaes.sampling.analytic import analytic_labeller
-from sbaes.sampling.store import config_changes
 
 
 def chunk_files(run_dir, size="small"):
@@ -80,8 +79,11 @@ def test_another_configuration_is_refused_naming_what_changed(tmp_path):
     with pytest.raises(StoreError, match=r"was labelled with another configuration "
                                          r"\(changed: limits\.small\.x, seed\); use --run another directory, or delete .*samples"):
         run(tmp_path, limits_by_size=changed, seed=8)
-    with pytest.raises(StoreError, match=r"changed: labeller"):
+    with pytest.raises(StoreError, match=r"changed: labeller") as caught:
         run(tmp_path, config_for_hash={"labeller": "physics"})
+    assert caught.value.path == str(tmp_path)
+    assert caught.value.message.endswith("(changed: labeller)")
+    assert caught.value.hint == f"use --run another directory, or delete {tmp_path / 'samples'}"
     with pytest.raises(StoreError, match=r"changed: chunk_size"):
         run(tmp_path, chunk_size=200)
     assert SampleStore(tmp_path).counts()["small"] == 1000
@@ -89,8 +91,9 @@ def test_another_configuration_is_refused_naming_what_changed(tmp_path):
 
 def test_fewer_samples_than_stored_are_refused(tmp_path):
     run(tmp_path)
-    with pytest.raises(StoreError, match="already holds more samples per size"):
+    with pytest.raises(StoreError, match="already holds more samples per size") as caught:
         run(tmp_path, samples=500)
+    assert caught.value.hint == "pass --samples 1000 (or more) to use them, or --run another directory"
 
 
 def test_config_changes_lists_dotted_leaves():
@@ -261,3 +264,18 @@ def test_samples_per_size_cannot_be_hashed(tmp_path):
         run(tmp_path, config_for_hash={"samples_per_size": 1000})
     with pytest.raises(SbaesValueError, match=r"config_for_hash\['seed'\].*disagrees"):
         run(tmp_path, config_for_hash={"seed": 3})
+
+
+def test_xy_reads_states_in_parameter_order_and_the_labels(tmp_path):
+    run(tmp_path)
+    store = SampleStore(tmp_path)
+    table = store.read("small")
+    X, y = store.xy("small")
+    assert X.shape == (1000, len(PARAMETERS)) and X.dtype == np.float64 and y.dtype == np.int8
+    for k, p in enumerate(PARAMETERS):
+        assert np.array_equal(X[:, k], table.column(p).to_numpy())
+    assert np.array_equal(y, table.column("label").to_numpy())
+    chunks = list(store.iter_xy("small"))
+    assert len(chunks) == len(store.records("small")) > 1
+    assert np.array_equal(np.concatenate([c[0] for c in chunks]), X)
+    assert np.array_equal(np.concatenate([c[1] for c in chunks]), y)

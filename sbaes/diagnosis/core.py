@@ -33,9 +33,10 @@ from sbaes.diagnosis.world import world_changes
 from sbaes.learn.validation import wilson
 from sbaes.model.constants import PARAMETERS, RANGE, SIZES
 from sbaes.model.experiment import Release
+from sbaes.labeller import LabelConfig, label_states, perturbations_for
+from sbaes.model.streams import DIAGNOSIS_STREAM
 from sbaes.model.uncertainty import PERTURBATION, Uncertainty
 from sbaes.sampling.schema import EXTENT
-from sbaes.sampling.worker import LabelConfig, label_states, perturbations_for
 from sbaes.sim.example import simulate_release
 from sbaes.stages.describe import sentences
 from sbaes.stages.run import Run
@@ -43,7 +44,6 @@ from sbaes.stages.run import Run
 DEFAULT_TRIALS = 200
 NEIGHBOURS = 200                  # labelled releases nearest a pose that estimate its success
 REPLAYED = 40                     # of them, simulated again to see if the world is the same
-DIAGNOSIS_STREAM = 9_300_000      # perturbations of the jittered copies, under a region's model
 LEARN_HINT = "sbaes run {simulation} --samples 60000"
 
 

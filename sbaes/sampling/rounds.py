@@ -17,9 +17,8 @@ from typing import Protocol
 import numpy as np
 
 from sbaes.errors import SbaesValueError
+from sbaes.model.streams import ROUND_STREAM
 from sbaes.sampling.sampler import ChunkTask, sample_uniform
-
-ROUND_STREAM = 5_000_000   # spawn-key word: round draws never meet the uniform chunks' streams
 
 Part = tuple[int, int, int, int, tuple]   # round, key, part, count, box ((name, lo, hi), ...)
 

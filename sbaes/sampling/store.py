@@ -20,7 +20,6 @@ import dataclasses
 import hashlib
 import json
 import logging
-import math
 import os
 from collections.abc import Iterator, Mapping, Sequence
 from contextlib import contextmanager
@@ -34,8 +33,9 @@ import pyarrow.compute as pc
 import pyarrow.parquet as pq
 
 from sbaes.errors import InputError, SbaesValueError, StoreError
+from sbaes.io.canonical import config_changes, config_hash, plain
 from sbaes.io.files import TEMPORARY_PREFIX, atomic_write
-from sbaes.model.constants import SAMPLE_SETS
+from sbaes.model.constants import PARAMETERS, SAMPLE_SETS
 from sbaes.sampling.sampler import ChunkTask, size_index
 from sbaes.sampling.schema import COLUMNS, RESULT_SCHEMA, STATUSES, schema_for, validate_result
 
@@ -47,66 +47,11 @@ except ImportError:  # pragma: no cover - non-POSIX
 FORMAT = "sbaes.samples/1"
 MANIFEST = "manifest.json"
 
+# The advice of a StoreError, as the command line words it.
+ANOTHER_RUN = "use --run another directory"
+LABEL_AGAIN = "label again to recompute it"
+
 log = logging.getLogger(__name__)
-
-
-# -- configuration identity ---------------------------------------------------------------
-
-def _plain(value: Any, key: str) -> Any:
-    if isinstance(value, Mapping):
-        out = {}
-        for k, v in value.items():
-            if not isinstance(k, str):
-                raise SbaesValueError(f"Configuration keys must be strings. Got {k!r} at '{key or '<root>'}'.")
-            out[k] = _plain(v, f"{key}.{k}" if key else k)
-        return out
-    if isinstance(value, (list, tuple)):
-        return [_plain(v, f"{key}[{i}]") for i, v in enumerate(value)]
-    if dataclasses.is_dataclass(value) and not isinstance(value, type):
-        return _plain({f.name: getattr(value, f.name) for f in dataclasses.fields(value)}, key)
-    if isinstance(value, np.ndarray):
-        return _plain(value.tolist(), key)
-    if isinstance(value, np.generic):
-        value = value.item()
-    if isinstance(value, Path):
-        return str(value)
-    if isinstance(value, float) and not math.isfinite(value):
-        raise SbaesValueError(f"Configuration values must be finite. Got {value!r} at '{key}'.")
-    if value is None or isinstance(value, (bool, int, float, str)):
-        return value
-    raise SbaesValueError(
-        f"Configuration values must be JSON-like (dict, list, str, number, bool, None). "
-        f"Got {type(value).__name__} at '{key}'.")
-
-
-def canonical_config(config: Mapping[str, Any]) -> dict[str, Any]:
-    """``config`` as plain JSON values (tuples become lists, numpy scalars numbers)."""
-    return _plain(config, "")
-
-
-def canonical_json(config: Mapping[str, Any]) -> str:
-    """The one JSON text of a configuration: sorted keys, no whitespace, shortest floats."""
-    return json.dumps(canonical_config(config), sort_keys=True, separators=(",", ":"),
-                      ensure_ascii=False, allow_nan=False)
-
-
-def config_hash(config: Mapping[str, Any]) -> str:
-    """sha256 of ``canonical_json(config)``: the identity of a labelling configuration."""
-    return hashlib.sha256(canonical_json(config).encode("utf-8")).hexdigest()
-
-
-def config_changes(old: Any, new: Any, prefix: str = "") -> list[str]:
-    """Dotted paths of the leaves that differ between two plain configurations."""
-    if isinstance(old, dict) and isinstance(new, dict):
-        changed = []
-        for key in sorted(set(old) | set(new)):
-            path = f"{prefix}.{key}" if prefix else key
-            if key not in old or key not in new:
-                changed.append(path)
-            else:
-                changed.extend(config_changes(old[key], new[key], path))
-        return changed
-    return [] if old == new else [prefix or "<root>"]
 
 
 # -- manifest entries ---------------------------------------------------------------------
@@ -211,10 +156,10 @@ def _checked_bytes(path: Path, record) -> bytes:
         data = path.read_bytes()
     except OSError as exc:
         raise StoreError(f"chunk file {path} is listed in the manifest but cannot be read "
-                         f"({exc.strerror or exc}); label again to recompute it") from exc
+                         f"({exc.strerror or exc})", path=path, hint=LABEL_AGAIN) from exc
     if _sha256(data) != record.sha256:
-        raise StoreError(f"chunk file {path} does not match its checksum in the manifest; "
-                         f"label again to recompute it")
+        raise StoreError(f"chunk file {path} does not match its checksum in the manifest",
+                         path=path, hint=LABEL_AGAIN)
     return data
 
 
@@ -222,7 +167,12 @@ def _atomic_write(path: Path, data: bytes) -> None:
     try:
         atomic_write(path, data)
     except InputError as exc:
-        raise StoreError(f"{path}: {exc.message}") from None
+        raise StoreError(f"{path}: {exc.message}", path=path) from None
+
+
+def _xy(table: pa.Table) -> tuple[np.ndarray, np.ndarray]:
+    return (np.column_stack([table.column(p).to_numpy() for p in PARAMETERS]),
+            table.column("label").to_numpy())
 
 
 class SampleStore:
@@ -230,7 +180,7 @@ class SampleStore:
 
     Opening never writes: ``prepare`` creates or checks the manifest,
     ``chunk_complete`` and ``write_chunk`` are used while labelling (under
-    ``lock``), and ``iter_chunks``/``read``/``counts``/``summary`` read.
+    ``lock``), and ``iter_chunks``/``read``/``iter_xy``/``xy``/``counts``/``summary`` read.
     """
 
     def __init__(self, run_dir: str | os.PathLike) -> None:
@@ -249,20 +199,22 @@ class SampleStore:
         except FileNotFoundError:
             return
         except OSError as exc:
-            raise StoreError(f"could not read {self.manifest_path}: {exc.strerror or exc}") from exc
+            raise StoreError(f"could not read {self.manifest_path}: {exc.strerror or exc}",
+                             path=self.manifest_path) from exc
         try:
             data = json.loads(text)
             if data.get("format") != FORMAT:
                 raise StoreError(f"{self.manifest_path} has format {data.get('format')!r}, "
-                                 f"expected {FORMAT!r}")
+                                 f"expected {FORMAT!r}", path=self.manifest_path)
             header = {key: data[key] for key in
                       ("format", "config_hash", "config", "seed", "chunk_size", "samples_per_size")}
             chunks = [ChunkRecord.from_json(entry) for entry in data["chunks"]]
         except StoreError:
             raise
         except (ValueError, KeyError, TypeError, AttributeError) as exc:
-            raise StoreError(f"{self.manifest_path} is unreadable ({type(exc).__name__}: {exc}); delete it "
-                             f"and label again: finished chunk files are re-verified and kept") from exc
+            raise StoreError(f"{self.manifest_path} is unreadable ({type(exc).__name__}: {exc})",
+                             path=self.manifest_path, hint="delete it and label again: finished "
+                             "chunk files are re-verified and kept") from exc
         self._header = header
         self._chunks = {(r.size, r.index): r for r in chunks}
 
@@ -283,7 +235,7 @@ class SampleStore:
     def _require(self) -> dict[str, Any]:
         if self._header is None:
             raise StoreError(f"run directory {self.run_dir} holds no labelled samples "
-                             f"({self.manifest_path} is missing)")
+                             f"({self.manifest_path} is missing)", path=self.run_dir)
         return self._header
 
     @property
@@ -319,8 +271,9 @@ class SampleStore:
             try:
                 fcntl.flock(fd, fcntl.LOCK_EX | fcntl.LOCK_NB)
             except BlockingIOError:
-                raise StoreError(f"run directory {self.run_dir} is being labelled by another process; "
-                                 f"wait for it to finish or use --run another directory") from None
+                raise StoreError(f"run directory {self.run_dir} is being labelled by another process",
+                                 path=self.run_dir,
+                                 hint=f"wait for it to finish or {ANOTHER_RUN}") from None
             try:
                 yield
             finally:
@@ -336,7 +289,7 @@ class SampleStore:
         per size do not, so a later call may ask for more (never fewer).
         Raises ``StoreError`` naming the changed keys when the hash differs.
         """
-        config = canonical_config(config)
+        config = plain(config)
         for key, value in (("seed", seed), ("chunk_size", chunk_size)):
             if config.setdefault(key, value) != value:
                 raise SbaesValueError(f"The configuration's '{key}' ({config[key]!r}) differs from "
@@ -354,21 +307,23 @@ class SampleStore:
                 changed = config_changes(self._header["config"], config) or ["<serialisation>"]
                 if changed == ["seed"]:
                     raise StoreError(f"run directory {self.run_dir} was labelled with seed "
-                                     f"{self._header['seed']}, not {seed}; pass --seed "
-                                     f"{self._header['seed']} to reuse or extend it, or --run another "
-                                     f"directory for seed {seed}")
+                                     f"{self._header['seed']}, not {seed}", path=self.run_dir,
+                                     hint=f"pass --seed {self._header['seed']} to reuse or extend "
+                                          f"it, or --run another directory for seed {seed}")
                 shown = ", ".join(changed[:8]) + (f", and {len(changed) - 8} more" if len(changed) > 8 else "")
                 raise StoreError(f"run directory {self.run_dir} was labelled with another configuration "
-                                 f"(changed: {shown}); use --run another directory, or delete {self.root}")
+                                 f"(changed: {shown})", path=self.run_dir,
+                                 hint=f"{ANOTHER_RUN}, or delete {self.root}")
             old = self._header["samples_per_size"]
             fewer = {s: (old[s], n) for s, n in targets.items() if n < old.get(s, 0)}
             if fewer:
                 held = max(a for a, _ in fewer.values())
                 detail = ", ".join(f"{s} {a}" for s, (a, _) in fewer.items())
                 raise StoreError(f"run directory {self.run_dir} already holds more samples per size "
-                                 f"({detail}) than the {min(b for _, b in fewer.values())} asked for; "
-                                 f"pass --samples {held} (or more) to use them, or --run another "
-                                 f"directory")
+                                 f"({detail}) than the {min(b for _, b in fewer.values())} asked for",
+                                 path=self.run_dir,
+                                 hint=f"pass --samples {held} (or more) to use them, or --run "
+                                      f"another directory")
             if targets == {s: old[s] for s in targets} and set(old) <= set(targets):
                 self._remove_stale_temporaries()
                 return
@@ -413,7 +368,7 @@ class SampleStore:
                 del self._chunks[(task.size, task.chunk_index)]
                 return False
             except OSError as exc:
-                raise StoreError(f"could not read {path}: {exc.strerror or exc}") from exc
+                raise StoreError(f"could not read {path}: {exc.strerror or exc}", path=path) from exc
             if _sha256(data) == record.sha256:
                 return True
             self._warn(path, f"chunk file {path} is corrupt (checksum mismatch); recomputing it")
@@ -426,7 +381,7 @@ class SampleStore:
         except FileNotFoundError:
             return False
         except OSError as exc:
-            raise StoreError(f"could not read {path}: {exc.strerror or exc}") from exc
+            raise StoreError(f"could not read {path}: {exc.strerror or exc}", path=path) from exc
         try:
             table = pq.read_table(pa.BufferReader(data))
         except (pa.ArrowException, OSError) as exc:
@@ -477,12 +432,24 @@ class SampleStore:
             data = _checked_bytes(self.root / record.file, record)
             yield pq.read_table(pa.BufferReader(data), columns=columns)
 
+    def iter_xy(self, size: str) -> Iterator[tuple[np.ndarray, np.ndarray]]:
+        """Stream one size's samples chunk by chunk as ``(X, y)``: ``X`` the releasing
+        states (float64, one column per parameter in ``PARAMETERS`` order), ``y`` the
+        labels (int8, +1 success, -1 failure)."""
+        for table in self.iter_chunks(size, [*PARAMETERS, "label"]):
+            yield _xy(table)
+
+    def xy(self, size: str) -> tuple[np.ndarray, np.ndarray]:
+        """All of one size's samples as one ``(X, y)`` (see :meth:`iter_xy`)."""
+        return _xy(self.read(size, [*PARAMETERS, "label"]))
+
     def read_chunk(self, size: str, index: int, columns: Sequence[str] | None = None) -> pa.Table:
         """One listed chunk as a table, checked against its sha256."""
         record = self._chunks.get((size, index))
         path = self.chunk_path(size, index)
         if record is None:
-            raise StoreError(f"chunk file {path} is not listed in the manifest; label again to compute it")
+            raise StoreError(f"chunk file {path} is not listed in the manifest", path=path,
+                             hint="label again to compute it")
         data = _checked_bytes(path, record)
         return pq.read_table(pa.BufferReader(data), columns=None if columns is None else list(columns))
 

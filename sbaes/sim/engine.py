@@ -49,7 +49,7 @@ from sbaes.sim.bodies import Cell, add_cell, add_floor, add_object, body_kinds, 
 from sbaes.sim.clutter import clutter_poses
 from sbaes.sim.scene import ContactRule, object_state
 from sbaes.sim.settle import WINDOW_PARTS
-from sbaes.sim.state import BodyState, SimState
+from sbaes.model.state import BodyState, SimState
 
 MAX_CELLS = 30
 FALL_MARGIN = 0.005        # m: simulate the fall from this far above the highest body below

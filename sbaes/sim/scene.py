@@ -23,7 +23,7 @@ from sbaes.model.world import Geometry, ObjectSpec, World
 from sbaes.sim.bodies import Cell, add_cell, add_floor, body_kinds, cavities
 from sbaes.sim.clutter import clutter_poses
 from sbaes.sim.physics import Physics, quaternion, tilt
-from sbaes.sim.state import BodyState, Contact, SimState
+from sbaes.model.state import BodyState, Contact, SimState
 
 SCENE_PARK = (0.0, 0.0, 10.0)  # where a scene's object waits for its release
 NO_AABB = ((0, 0, 0), (0, 0, 0))

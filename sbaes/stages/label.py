@@ -4,15 +4,15 @@ from __future__ import annotations
 from pathlib import Path
 
 from sbaes.errors import SbaesValueError, StoreError
-from sbaes.io.files import plain
+from sbaes.io.canonical import config_changes, plain
 from sbaes.learn.adaptive import AdaptiveOptions
 from sbaes.model.constants import PARAMETERS, RANGE, SAMPLE_SETS, SIZES
 from sbaes.model.setup import Setup
 from sbaes.model.size_range import SizeRange
 from sbaes.sampling.executors import make_executor
 from sbaes.sampling.labelling import LabelSummary, label_run, run_config
-from sbaes.sampling.store import SampleStore, config_changes
-from sbaes.sampling.worker import LabelConfig, label_chunk
+from sbaes.labeller import LabelConfig, label_chunk
+from sbaes.sampling.store import SampleStore
 from sbaes.sim.engine import EngineSettings
 from sbaes.stages.rounds import label_adaptive
 from sbaes.stages.run import Run

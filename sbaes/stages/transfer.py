@@ -18,7 +18,7 @@ from sbaes.errors import InputError
 from sbaes.learn.validation import ValidationResult
 from sbaes.model.constants import SIZES
 from sbaes.sampling.executors import make_executor
-from sbaes.sampling.worker import LabelConfig
+from sbaes.labeller import LabelConfig
 from sbaes.stages.run import Run
 from sbaes.stages.validate import validate
 
