@@ -157,6 +157,15 @@ def _operator(root: Sexp, path: Path) -> Operator:
         if unknown:
             raise _fail(node, path, f"unknown releasing-state parameter {unknown[0]!r}; "
                                     f"expected some of {' '.join(PARAMETERS)}")
+        # Every release is sampled in all six parameters: a list that names fewer, or one
+        # twice, would say otherwise.
+        if sorted(release) != sorted(PARAMETERS):
+            twice = sorted({p for p in release if release.count(p) > 1})
+            what = f"names {' '.join(twice)} twice" if twice else \
+                f"leaves out {' '.join(p for p in PARAMETERS if p not in release)}"
+            raise _fail(node, path, f"the releasing state {what}; sbaes samples all six "
+                                    f"parameters, so :release must name each once: "
+                                    f"({' '.join(PARAMETERS)})")
     effect = _conjunction(sections[":effect"], path, variables)
     _refuse_contradictions(sections[":effect"], effect, path)
     precondition = _conjunction(sections[":precondition"], path, variables)

@@ -82,9 +82,24 @@ def load_world(domain_dir: str | Path) -> World:
         if "uncertainty" in sections else None
     for fields in {id(g): g for g, _ in sections.values()}.values():
         fields.check_unknown()
-    return World(surfaces=surfaces, containers=containers, objects=objects, robot=robot,
-                 physics=physics, floor=floor, limits=limits, source=str(domain_dir),
-                 uncertainty=uncertainty)
+    world = World(surfaces=surfaces, containers=containers, objects=objects, robot=robot,
+                  physics=physics, floor=floor, limits=limits, source=str(domain_dir),
+                  uncertainty=uncertainty)
+    _refuse_uncovered_sizes(world, sections["physics"][0])
+    return world
+
+
+def _refuse_uncovered_sizes(world: World, fields: Fields) -> None:
+    """Every size an object can be released at has its tier of time steps: a table that
+    stops short is refused, not extended with its last step."""
+    top = world.physics.time_steps[-1][0]
+    for name in world.objects:
+        largest = max(g.largest_extent for g in world.sizes(name).values())
+        if largest > top:
+            raise fields.error("physics.time_steps", f"the last tier ends at up_to_extent "
+                                                     f"{top:g} m, but the largest graspable {name} "
+                                                     f"is {largest:g} m; end the table with "
+                                                     "up_to_extent: .inf")
 
 
 def _named(fields: Fields, section: str, build):

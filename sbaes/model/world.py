@@ -209,7 +209,9 @@ class Physics:
         for up_to, step in self.time_steps:
             if geometry.largest_extent <= up_to:
                 return step
-        return self.time_steps[-1][1]
+        raise SbaesValueError(f"physics.time_steps has no step for an object of largest extent "
+                              f"{geometry.largest_extent:g} m (the last tier ends at "
+                              f"{self.time_steps[-1][0]:g} m): end it with up_to_extent: .inf")
 
 
 @dataclass(frozen=True, slots=True)

@@ -96,3 +96,30 @@ def test_no_step_writes_through_a_link_out_of_the_run(capsys, tmp_path, link):
         code, out, err = _sbaes(capsys, *argv, "--run", run)
         assert code == 2 and err.count("\n") == 1 and "outside the run directory" in err
     assert not outside.exists() or not any(outside.iterdir())
+
+
+def test_a_body_twice_in_the_scene_is_refused(project_copy):
+    from hostile._edit import refused
+    edit(_simulation(project_copy), "scene: [table]", "scene: [table, table]")
+    assert refused(project_copy, match="'table' is in the scene twice").key == "scene.1"
+
+
+@pytest.mark.parametrize("release, what", [
+    ("()", "leaves out x y z roll pitch yaw"),
+    ("(x x x)", "names x twice"),
+    ("(x y z)", "leaves out roll pitch yaw"),
+])
+def test_a_release_list_other_than_the_six_parameters_is_refused(project_copy, release, what):
+    from hostile._edit import refused
+    edit(project_copy / "operators" / "release_on.pddl", ":release (x y z roll pitch yaw)",
+         f":release {release}")
+    error = refused(project_copy, match=what)
+    assert error.path.endswith("release_on.pddl") and error.line is not None
+
+
+def test_time_step_tiers_that_stop_short_of_a_size_are_refused(project_copy):
+    from hostile._edit import refused
+    edit(project_copy / "domain" / "physics.yaml", "{up_to_extent: .inf, step: 0.001}",
+         "{up_to_extent: 0.02, step: 0.001}")
+    error = refused(project_copy, match="the last tier ends at up_to_extent 0.02 m")
+    assert error.key == "physics.time_steps" and error.path.endswith("physics.yaml")
