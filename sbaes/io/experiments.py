@@ -49,8 +49,16 @@ def load_setup(name_or_path: str | Path) -> Setup:
     if not isinstance(f.doc.data, dict):
         raise InputError("expected a mapping at the top level", path=path, line=1)
     base = path.resolve().parent
-    world = load_world((base / f.text("domain", "../domain")).resolve())
-    operators = load_operators((base / f.text("operators", "../operators")).resolve())
+    folders = {}
+    for key in ("domain", "operators"):
+        folder = (base / f.text(key, f"../{key}")).resolve()
+        if not folder.is_dir():
+            raise InputError(f"the {key} folder {folder} is not found; put the simulation in a "
+                             f"simulations/ folder beside {key}/, or name the folder with "
+                             f"'{key}: PATH' (relative to the simulation file)", path=path, key=key)
+        folders[key] = folder
+    world = load_world(folders["domain"])
+    operators = load_operators(folders["operators"])
     experiment = _experiment(f, path, world, operators)
     f.check_unknown()
     return Setup(experiment=experiment, world=world, operator=operators[experiment.operator])

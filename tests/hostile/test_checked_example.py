@@ -123,3 +123,12 @@ def test_time_step_tiers_that_stop_short_of_a_size_are_refused(project_copy):
          "{up_to_extent: 0.02, step: 0.001}")
     error = refused(project_copy, match="the last tier ends at up_to_extent 0.02 m")
     assert error.key == "physics.time_steps" and error.path.endswith("physics.yaml")
+
+
+@pytest.mark.parametrize("key", ["domain", "operators"])
+def test_a_missing_folder_says_how_to_name_it(project_copy, key):
+    import shutil
+    from hostile._edit import refused
+    shutil.rmtree(project_copy / key)
+    error = refused(project_copy, match=f"the {key} folder .* is not found")
+    assert error.key == key and f"'{key}: PATH'" in str(error)
