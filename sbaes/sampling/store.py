@@ -56,6 +56,14 @@ log = logging.getLogger(__name__)
 
 # -- manifest entries ---------------------------------------------------------------------
 
+def _count(entry: Mapping[str, Any], key: str) -> int:
+    """A whole number >= 0 of a manifest entry (a bool, a float or a string is refused)."""
+    value = entry[key]
+    if not isinstance(value, int) or isinstance(value, bool) or value < 0:
+        raise ValueError(f"{key!r} must be a whole number >= 0, got {value!r}")
+    return value
+
+
 def chunk_file(size: str, index: int) -> str:
     """A chunk's path relative to ``run_dir/samples``."""
     return f"{size}/chunk-{index:06d}.parquet"
@@ -85,10 +93,23 @@ class ChunkRecord:
 
     @classmethod
     def from_json(cls, entry: Mapping[str, Any]) -> ChunkRecord:
-        return cls(size=str(entry["size"]), index=int(entry["index"]), rows=int(entry["rows"]),
-                   first_id=int(entry["first_id"]), last_id=int(entry["last_id"]),
-                   sha256=str(entry["sha256"]), successes=int(entry["successes"]),
-                   statuses={str(k): int(v) for k, v in entry["statuses"].items()})
+        """A manifest entry, checked field by field (``ValueError`` naming the field)."""
+        size = entry["size"]
+        if size not in SAMPLE_SETS:
+            raise ValueError(f"chunk size {size!r} is not one of {list(SAMPLE_SETS)}")
+        record = cls(size=size, index=_count(entry, "index"), rows=_count(entry, "rows"),
+                     first_id=_count(entry, "first_id"), last_id=_count(entry, "last_id"),
+                     sha256=entry["sha256"], successes=_count(entry, "successes"),
+                     statuses={k: _count(entry["statuses"], k) for k in entry["statuses"]})
+        if entry.get("file", record.file) != record.file:
+            raise ValueError(f"chunk file {entry['file']!r} is not {record.file!r}, where the "
+                             "store keeps that chunk")
+        if not (isinstance(record.sha256, str) and len(record.sha256) == 64
+                and all(c in "0123456789abcdef" for c in record.sha256)):
+            raise ValueError(f"chunk {record.file}: sha256 is not a hex digest")
+        if record.successes > record.rows or sum(record.statuses.values()) != record.rows:
+            raise ValueError(f"chunk {record.file}: its counts do not add up to its rows")
+        return record
 
     @classmethod
     def of_table(cls, task: ChunkTask, table: pa.Table, sha256: str) -> ChunkRecord:
@@ -175,6 +196,22 @@ def _xy(table: pa.Table) -> tuple[np.ndarray, np.ndarray]:
             table.column("label").to_numpy())
 
 
+def _check_header(header: Mapping[str, Any]) -> None:
+    """The manifest's header fields have the types the store relies on (``ValueError``)."""
+    if not isinstance(header["config"], dict) or not isinstance(header["config_hash"], str):
+        raise ValueError("'config' must be a mapping and 'config_hash' a string")
+    _count(header, "seed")
+    if _count(header, "chunk_size") < 1:
+        raise ValueError("'chunk_size' must be >= 1")
+    targets = header["samples_per_size"]
+    if not isinstance(targets, dict):
+        raise ValueError("'samples_per_size' must be a mapping")
+    for size in targets:
+        if size not in SAMPLE_SETS:
+            raise ValueError(f"'samples_per_size' names {size!r}, not one of {list(SAMPLE_SETS)}")
+        _count(targets, size)
+
+
 class SampleStore:
     """The labelled samples of one run directory (see the module docstring for the layout).
 
@@ -208,7 +245,10 @@ class SampleStore:
                                  f"expected {FORMAT!r}", path=self.manifest_path)
             header = {key: data[key] for key in
                       ("format", "config_hash", "config", "seed", "chunk_size", "samples_per_size")}
+            _check_header(header)
             chunks = [ChunkRecord.from_json(entry) for entry in data["chunks"]]
+            if len({(r.size, r.index) for r in chunks}) != len(chunks):
+                raise ValueError("a chunk is listed twice")
         except StoreError:
             raise
         except (ValueError, KeyError, TypeError, AttributeError) as exc:

@@ -132,3 +132,33 @@ def test_a_missing_folder_says_how_to_name_it(project_copy, key):
     shutil.rmtree(project_copy / key)
     error = refused(project_copy, match=f"the {key} folder .* is not found")
     assert error.key == key and f"'{key}: PATH'" in str(error)
+
+
+@pytest.fixture(scope="module")
+def small_store(tmp_path_factory):
+    run = tmp_path_factory.mktemp("store") / "run"
+    assert main(["label", "die_on_table", "--samples", "5", "--workers", "1", "--run", str(run)]) == 0
+    return run
+
+
+@pytest.mark.parametrize("corrupt", [
+    lambda m: m["samples_per_size"].update(small="many"),
+    lambda m: m.update(seed="3"),
+    lambda m: m["chunks"][0].update(rows="5"),
+    lambda m: m["chunks"][0].update(file="../../../elsewhere.parquet"),
+    lambda m: m["chunks"][0].update(size="../small"),
+    lambda m: m["chunks"].append(dict(m["chunks"][0])),
+])
+def test_a_corrupt_manifest_is_refused_by_label_and_learn(capsys, tmp_path, small_store, corrupt):
+    import json
+    import shutil
+    run = tmp_path / "run"
+    shutil.copytree(small_store, run)
+    manifest = run / "samples" / "manifest.json"
+    data = json.loads(manifest.read_text())
+    corrupt(data)
+    manifest.write_text(json.dumps(data))
+    for argv in (["label", "die_on_table", "--samples", "5"], ["learn", "die_on_table"]):
+        code, _, err = _sbaes(capsys, *argv, "--workers", "1", "--run", run)
+        assert code == 2 and err.count("\n") <= 2 and "manifest.json" in err
+        assert "Traceback" not in err
