@@ -168,3 +168,21 @@ def test_a_nominal_batch_after_a_perturbed_one_ends_as_in_a_fresh_engine(setups)
         got = used.run(states)
     assert got.status == want.status and all(s == "ok" for s in got.status)
     assert np.array_equal(got.final, want.final) and np.array_equal(got.settle_time, want.settle_time)
+
+
+def test_a_runaway_upward_jerk_times_out_within_max_time(setups):
+    import time
+    from sbaes.model.uncertainty import LINEAR_VELOCITY, PERTURBATION, Nominal
+    setup = setups["die_on_table"]
+    exp, world = setup.experiment, setup.world
+    nominal = Nominal.of(world, exp.object, exp.target)
+    row = np.zeros((1, len(PERTURBATION)))
+    row[0, :5] = (nominal.target_friction, nominal.target_restitution, nominal.object_friction,
+                  nominal.object_restitution, nominal.object_density)
+    row[0, LINEAR_VELOCITY] = (0.0, 0.0, 1.0e5)            # 100 km/s upwards
+    start = time.perf_counter()
+    with BatchEngine(world, exp.scene, exp.object, "middle", EngineSettings(cells=1),
+                     max_time=exp.max_time, target=exp.target) as engine:
+        result = engine.run(np.array([[0.0, 0.0, 0.76, 0.0, 0.0, 0.0]]), row)
+    assert time.perf_counter() - start < 30
+    assert result.status[0] in ("timeout", "diverged")      # a failure either way

@@ -253,11 +253,14 @@ class BatchEngine:
         vxy = velocity[:, :2]
         steps = np.zeros(len(z0), dtype=np.int64)
         stop = ground + (self.radius if radius is None else radius) + FALL_MARGIN
-        active = z > stop
+        # A fall that outlasts max_time is handed over then, and times out at once: an
+        # upward jerk must not keep the loop going (bounded by max_time, as every release).
+        limit = math.ceil(self.max_time / dt)
+        active = (z > stop) & (steps < limit)
         while active.any():
             v_next = v + g * dt
             z_next = z + v_next * dt
-            go = active & (z_next > stop)
+            go = active & (z_next > stop) & (steps < limit)
             z = np.where(go, z_next, z)
             v = np.where(go, v_next, v)
             xy = np.where(go[:, None], xy + vxy * dt, xy)
