@@ -58,6 +58,10 @@ def _limits(args: argparse.Namespace) -> int:
               "z the clearance of the object's lowest point above it")
     for size, per in limits.items():
         print(f"  {size:<6} " + "  ".join(f"{p} [{lo:.4g}, {hi:.4g}]" for p, (lo, hi) in per.items()))
+    caps = run.reach_caps()
+    if caps:
+        print("  the robot's reach caps: " + ", ".join(f"{size} {p} ({side})"
+                                                       for size, p, side in caps))
     post = run.postcondition
     print("  success requires: " + ", ".join(post.required)
           + ("; and not " + ", ".join(post.forbidden) if post.forbidden else ""))

@@ -92,6 +92,15 @@ def surface_corners(surface) -> list[tuple[float, float, float]]:
             for sx in (-1, 1) for sy in (-1, 1)]
 
 
+def reach_caps(setup: Setup, frame: Frame, end_atoms: tuple[str, ...] = (),
+               program: Path = LIMITS_PROGRAM) -> list[tuple[str, str, str]]:
+    """``(size, parameter, "low" | "high")`` for each position limit that the robot's
+    workspace cuts short of what the target allows."""
+    return sorted((s.arguments[0].name, s.arguments[1].name, s.arguments[2].name)
+                  for s in solve([program], domain_facts(setup, frame, end_atoms))
+                  if s.name == "reach_cap" and len(s.arguments) == 3)
+
+
 def derive_limits(setup: Setup, frame: Frame, end_atoms: tuple[str, ...] = (),
                   program: Path = LIMITS_PROGRAM) -> Limits:
     """Per size category, the interval of each releasing-state parameter (SI).

@@ -17,7 +17,7 @@ from sbaes.errors import InputError, StoreError
 from sbaes.io.experiments import load_setup
 from sbaes.io.files import write_json
 from sbaes.io.safe_region import SafeRegionDocument, load_safe_region
-from sbaes.logic.limits import LIMITS_PROGRAM, Limits, derive_limits
+from sbaes.logic.limits import LIMITS_PROGRAM, Limits, derive_limits, reach_caps
 from sbaes.logic.postconditions import Postcondition, required_end_atoms
 from sbaes.model.constants import PARAMETERS, SIZES
 from sbaes.model.frame import Frame, frame_of
@@ -140,6 +140,10 @@ class Run:
                                               for size, per in limits.items()})
         stamps.record("limits", self._limits_inputs(), [path])
         return limits
+
+    def reach_caps(self) -> list[tuple[str, str, str]]:
+        """Where the robot's reach, not the target, bounds a position limit."""
+        return reach_caps(self.setup, self.frame, self.description.end)
 
     def _limits_inputs(self) -> dict:
         # run.json holds the setup's identity (claim_run checked it is the current one).

@@ -162,3 +162,12 @@ def test_a_corrupt_manifest_is_refused_by_label_and_learn(capsys, tmp_path, smal
         code, _, err = _sbaes(capsys, *argv, "--workers", "1", "--run", run)
         assert code == 2 and err.count("\n") <= 2 and "manifest.json" in err
         assert "Traceback" not in err
+
+
+def test_limits_says_where_the_robots_reach_caps_a_range(capsys, project_copy):
+    sim, run = _simulation(project_copy), project_copy / "run"
+    code, out, _ = _sbaes(capsys, "limits", sim, "--run", run)
+    assert code == 0 and "reach caps" not in out
+    edit(project_copy / "domain" / "robot.yaml", "z: [0.6, 1.3]", "z: [0.6, 0.9]")
+    code, out, _ = _sbaes(capsys, "limits", sim, "--run", project_copy / "capped")
+    assert code == 0 and "the robot's reach caps: large z (high)" in out

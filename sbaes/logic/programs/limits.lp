@@ -130,4 +130,10 @@ limit(Sz, P, 0, A) :- size(Sz), tilt_angle(P), reduced(P), symmetry(cylinder),
                       should_stand, fit_tilt(Sz, A).
 limit(Sz, yaw, 0, H) :- size(Sz), reduced(yaw), symmetry(cylinder), half_pi(H).
 
+% Where the robot's reach, not the target, bounds a position (``sbaes limits`` says so).
+reach_axis(x; y; z).
+reach_cap(Sz, A, low)  :- reach_axis(A), span(Sz, A, L, _), limit(Sz, A, Lo, _), Lo > L.
+reach_cap(Sz, A, high) :- reach_axis(A), span(Sz, A, _, H), limit(Sz, A, _, Hi), Hi < H.
+
 #show limit/4.
+#show reach_cap/3.
