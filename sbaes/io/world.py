@@ -174,23 +174,28 @@ def _object(f: Fields, key: str, name: str) -> ObjectSpec:
 def _robot(f: Fields, objects: dict[str, ObjectSpec]) -> Robot:
     f.mapping("robot")
     graspable = {}
-    for shape in f.mapping("robot.graspable"):
-        if shape not in SHAPES:
-            raise f.error(f"robot.graspable.{shape}", f"unknown shape; expected one of {', '.join(SHAPES)}")
-        lo, hi = f.interval(f"robot.graspable.{shape}", maximum=MAX_LENGTH)
+    for key in f.mapping("robot.graspable"):
+        if key not in SHAPES and key not in objects:
+            raise f.error(f"robot.graspable.{key}", f"neither a shape ({', '.join(SHAPES)}) nor "
+                                                    f"an object ({', '.join(objects)})")
+        lo, hi = f.interval(f"robot.graspable.{key}", maximum=MAX_LENGTH)
         if lo <= 0:
-            raise f.error(f"robot.graspable.{shape}", f"graspable extents must be positive, got {lo:g}")
-        graspable[shape] = (lo, hi)
+            raise f.error(f"robot.graspable.{key}", f"graspable extents must be positive, got {lo:g}")
+        graspable[key] = (lo, hi)
     for name, spec in objects.items():
         shape = spec.geometry.shape
-        if shape not in graspable:
-            raise f.error("robot.graspable", f"no graspable range for shape {shape!r} of object {name!r}")
-        lo, hi = graspable[shape]
+        key = name if name in graspable else shape
+        if key not in graspable:
+            raise f.error("robot.graspable", f"no graspable range for object {name!r} or its "
+                                             f"shape {shape!r}")
+        lo, hi = graspable[key]
         extent = spec.geometry.largest_extent
         if not lo <= extent <= hi:
-            raise f.error(f"robot.graspable.{shape}",
+            raise f.error(f"robot.graspable.{key}",
                           f"inconsistent sizes: object {name!r} has largest extent {extent:g} m, "
-                          f"outside the graspable range [{lo:g}, {hi:g}]")
+                          f"outside the graspable range [{lo:g}, {hi:g}]"
+                          + ("" if key == name else f"; give it its own range: "
+                             f"robot.graspable.{name}: [lo, hi]"))
     workspace = {axis: f.interval(f"robot.workspace.{axis}", minimum=-MAX_COORDINATE,
                                   maximum=MAX_COORDINATE) for axis in ("x", "y", "z")}
     return Robot(name=f.identifier("robot.name", "robot"), graspable=graspable,

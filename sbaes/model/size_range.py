@@ -47,7 +47,7 @@ class SizeRange:
 
     @classmethod
     def graspable(cls, world, object_name: str) -> "SizeRange":
-        """The robot's graspable range for the object's shape (small to large)."""
+        """The robot's graspable range for the object (its own, else its shape's)."""
         sizes = world.sizes(object_name)
         return cls(sizes["small"].largest_extent, sizes["large"].largest_extent)
 

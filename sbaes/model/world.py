@@ -185,9 +185,14 @@ class ObjectSpec:
 @dataclass(frozen=True, slots=True)
 class Robot:
     name: str
-    graspable: dict[str, tuple[float, float]]
+    graspable: dict[str, tuple[float, float]]   # by object name, else by shape
     release_clearance: tuple[float, float]
     workspace: dict[str, tuple[float, float]]
+
+    def graspable_range(self, object_name: str, shape: str) -> tuple[float, float]:
+        """The largest extents the gripper holds of this object: its own range if the
+        robot names it, else its shape's (a 4 cm cube and a 1 cm die in one domain)."""
+        return self.graspable.get(object_name) or self.graspable[shape]
 
 
 @dataclass(frozen=True, slots=True)
@@ -246,7 +251,7 @@ class World:
     def sizes(self, object_name: str) -> dict[str, Geometry]:
         """The object at the smallest graspable, actual and largest graspable size."""
         spec = self.objects[object_name]
-        lo, hi = self.robot.graspable[spec.geometry.shape]
+        lo, hi = self.robot.graspable_range(object_name, spec.geometry.shape)
         actual = spec.geometry.largest_extent
         return {"small": spec.geometry.scaled(lo / actual),
                 "middle": spec.geometry,
