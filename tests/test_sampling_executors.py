@@ -4,11 +4,12 @@ from __future__ import annotations
 import sys
 
 import pytest
-from support.sampling import all_rows, failing_labeller, interrupting_labeller, run
+from support.sampling import (all_rows, child_pythonpath, failing_labeller,
+                              interrupting_labeller, run)
 
 from sbaes.errors import SbaesError, SbaesValueError
 from sbaes.sampling import LocalExecutor, RayExecutor, SampleStore, make_executor
-from sbaes.sampling.analytic import analytic_labeller
+from support.analytic import analytic_labeller
 
 
 @pytest.fixture(scope="module")
@@ -25,7 +26,8 @@ def test_process_pool_gives_the_same_store(tmp_path, reference):
 
 
 @pytest.mark.ray
-def test_ray_gives_the_same_store(tmp_path, reference):
+def test_ray_gives_the_same_store(tmp_path, reference, monkeypatch):
+    monkeypatch.setenv("PYTHONPATH", child_pythonpath())     # the workers import support.*
     executor = RayExecutor(num_cpus=2)
     assert executor.workers == 2
     summary = run(tmp_path, executor=executor)

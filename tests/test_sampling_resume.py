@@ -15,10 +15,10 @@ SAMPLES, CHUNK = 1000, 50
 CHILD = """
 import sys
 from sbaes.sampling import LocalExecutor, label_run
-from sbaes.sampling.analytic import AnalyticConfig
+from support.analytic import AnalyticConfig
 label_run(sys.argv[1], run_id="run-1", experiment="die_on_table", limits_by_size={limits!r},
           samples_per_size={samples}, seed=7, chunk_size={chunk}, labeller=__import__(
-              "sbaes.sampling.analytic", fromlist=["x"]).analytic_labeller,
+              "support.analytic", fromlist=["x"]).analytic_labeller,
           labeller_config=AnalyticConfig(delay=0.02, timeout_z=1.15), config_for_hash={{"labeller": "analytic"}},
           executor=LocalExecutor(1), progress=False)
 """

@@ -9,9 +9,10 @@ import pytest
 from sbaes.errors import SbaesValueError, StoreError
 from sbaes.model.constants import SIZES
 from sbaes.sampling import LocalExecutor, RayExecutor, SampleStore
-from sbaes.sampling.analytic import AnalyticConfig, analytic_labeller
+from support.analytic import AnalyticConfig, analytic_labeller
 from sbaes.sampling.rounds import adaptive_learners, label_adaptive, replay, strategy_of
-from support.sampling import LIMITS_BY_SIZE, all_rows, count_chunks, kill_after_chunks, run
+from support.sampling import (LIMITS_BY_SIZE, all_rows, child_pythonpath, count_chunks,
+                              kill_after_chunks, run)
 
 BUDGET, CHUNK = 1500, 100
 
@@ -63,7 +64,8 @@ def test_two_workers_give_the_same_store_and_region(tmp_path, reference):
 
 
 @pytest.mark.ray
-def test_ray_gives_the_same_store(tmp_path, reference):
+def test_ray_gives_the_same_store(tmp_path, reference, monkeypatch):
+    monkeypatch.setenv("PYTHONPATH", child_pythonpath())     # the workers import support.*
     run_dir, _, _ = reference
     adaptive(tmp_path, RayExecutor(num_cpus=2))
     assert all_rows(SampleStore(tmp_path)).equals(all_rows(SampleStore(run_dir)))
@@ -98,7 +100,7 @@ def test_another_budget_is_refused(tmp_path):
 CHILD = """
 import sys
 from sbaes.sampling import LocalExecutor
-from sbaes.sampling.analytic import AnalyticConfig, analytic_labeller
+from support.analytic import AnalyticConfig, analytic_labeller
 from sbaes.sampling.rounds import label_adaptive
 label_adaptive(sys.argv[1], run_id="run-1", experiment="die_on_table", limits_by_size={limits!r},
                budget={budget}, seed=7, chunk_size={chunk}, labeller=analytic_labeller,

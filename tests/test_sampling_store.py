@@ -26,7 +26,7 @@ from sbaes.sampling import (
     config_hash,
     validate_result,
 )
-from sbaes.sampling.analytic import analytic_labeller
+from support.analytic import analytic_labeller
 from sbaes.sampling.store import config_changes
 
 

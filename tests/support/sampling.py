@@ -4,12 +4,15 @@ Labellers are module-level so they pickle into process pools and Ray workers.
 """
 from __future__ import annotations
 
+import os
+from pathlib import Path
+
 import numpy as np
 import pyarrow as pa
 
 from sbaes.model.constants import SIZES
 from sbaes.sampling import ChunkTask, LocalExecutor, label_run
-from sbaes.sampling.analytic import AnalyticConfig, analytic_labeller
+from support.analytic import AnalyticConfig, analytic_labeller
 
 LIMITS = {"x": (-0.4, 0.4), "y": (-0.4, 0.4), "z": (0.75, 1.2),
           "roll": (-3.1416, 3.1416), "pitch": (-3.1416, 3.1416), "yaw": (-3.1416, 3.1416)}
@@ -67,6 +70,13 @@ def wrong_type_labeller(task: ChunkTask) -> pa.Table:
                             table.column("label").cast(pa.int64()))
 
 
+def child_pythonpath() -> str:
+    """``PYTHONPATH`` under which a process the tests start (a ``python -c`` child, a Ray
+    worker) imports the test labellers (``support.*``) as the tests do."""
+    tests = str(Path(__file__).resolve().parents[1])
+    return os.pathsep.join(filter(None, [tests, os.environ.get("PYTHONPATH")]))
+
+
 def count_chunks(run_dir) -> int:
     """Chunk files written under ``run_dir/samples`` so far."""
     return len(list((run_dir / "samples").glob("*/chunk-*.parquet")))
@@ -75,13 +85,13 @@ def count_chunks(run_dir) -> int:
 def kill_after_chunks(code: str, run_dir, kill_after: int, timeout: float) -> int:
     """Run ``python -c code run_dir``, SIGKILL it once it wrote ``kill_after`` chunks;
     returns its exit status (``-SIGKILL`` when the kill landed)."""
-    import os
     import signal
     import subprocess
     import sys
     import time
 
     child = subprocess.Popen([sys.executable, "-c", code, str(run_dir)],
+                             env={**os.environ, "PYTHONPATH": child_pythonpath()},
                              stdout=subprocess.PIPE, stderr=subprocess.PIPE)
     deadline = time.monotonic() + timeout
     try:

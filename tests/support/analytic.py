@@ -1,4 +1,5 @@
-"""A labeller with a closed-form answer, to test and benchmark the labelling machinery without physics.
+"""A labeller with a closed-form answer, to test the labelling machinery without physics
+(a test helper, not part of the package).
 
 A release succeeds iff its centre is within ``half_width`` of the origin in x
 and y; the object stays exactly where it was released. It obeys the labeller
