@@ -114,9 +114,9 @@ def _check_bench(command: str) -> None:
         assert option in helptext, f"{command}: {option} not among the script's options"
 
 
-def _run_sbaes(argv: list[str], capsys) -> tuple[int, str]:
+def _run_sbaes(argv: list[str], capsys) -> tuple[int, str, str]:
     code = main(argv)
-    return code, capsys.readouterr().out
+    return code, *capsys.readouterr()
 
 
 EXTRAS = ("unified_planning", "matplotlib", "ray")     # a block needing an extra not installed
@@ -127,8 +127,15 @@ def test_every_command_in_the_docs_runs(project_copy, monkeypatch, capsys):
     for folder in ("bench", "sbaes"):
         (project_copy / folder).symlink_to(PROJECT_ROOT / folder)
     monkeypatch.chdir(project_copy)
-    assert demo.run(DEMO) in (0, 1)
-    assert "grows this run" in capsys.readouterr().out
+    # The demo's default seed is fixed, so its outcome is too: 300 releases per size give
+    # 2 bins per parameter, no cell reaches 0.9, the region is empty and fails (exit 1).
+    assert demo.run(DEMO) == 1
+    out, err = capsys.readouterr()
+    assert "The whole pipeline on die_on_table, 300 releases per size:" in out
+    assert "die_on_table: the safe region over (x, y) is empty" in out
+    assert "sbaes: validation FAILED for the intersection" in err and "--samples 450" in err
+    assert "Results: runs/die_on_table/ (safe_region.json, report.md" in out
+    assert "grows this run to 60000 per size" in out.splitlines()[-1]
     ran, last_code = [], None
     for path, command, shown, options in commands():
         where = f"{path.name}: {command}"
@@ -168,8 +175,8 @@ def test_every_command_in_the_docs_runs(project_copy, monkeypatch, capsys):
             if option in argv:
                 assert int(argv[argv.index(option) + 1]) <= cap, \
                     f"{where}: too big for a test; give its block a '# tests:' line"
-        last_code, out = _run_sbaes(argv[1:], capsys)
-        assert last_code in EXPECTED.get(argv[1], (0,)), (where, out)
+        last_code, out, err = _run_sbaes(argv[1:], capsys)
+        assert last_code in EXPECTED.get(argv[1], (0,)), (where, out, err)
         if pipe:
             proc = subprocess.run(shlex.split(pipe.replace("python", sys.executable, 1)),
                                   input=out, capture_output=True, text=True, timeout=60)

@@ -1,10 +1,13 @@
 """Helpers shared by the hostile-input tests."""
 from __future__ import annotations
 
+import io
+from contextlib import redirect_stderr, redirect_stdout
 from pathlib import Path
 
 import pytest
 
+from sbaes.cli import main
 from sbaes.errors import InputError
 from sbaes.io.experiments import load_setup
 
@@ -22,8 +25,15 @@ def append(path: Path, text: str) -> Path:
 
 
 def refused(project: Path, *, experiment: str = "die_on_table", match: str) -> InputError:
-    """Loading the experiment fails with one ``InputError`` matching ``match``."""
+    """Loading the experiment fails with one ``InputError`` matching ``match``, and the
+    command line says so as docs/input.md promises: exit status 2, that one line on
+    stderr, nothing on stdout, no traceback."""
+    simulation = project / "simulations" / f"{experiment}.yaml"
     with pytest.raises(InputError, match=match) as info:
-        load_setup(project / "simulations" / f"{experiment}.yaml")
+        load_setup(simulation)
     assert "\n" not in str(info.value)
+    out, err = io.StringIO(), io.StringIO()
+    with redirect_stdout(out), redirect_stderr(err):
+        code = main(["describe", str(simulation)])
+    assert (code, out.getvalue(), err.getvalue()) == (2, "", f"sbaes: error: {info.value}\n")
     return info.value

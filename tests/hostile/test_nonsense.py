@@ -4,9 +4,11 @@ from __future__ import annotations
 
 import pytest
 
+from sbaes.errors import InputError
 from sbaes.io.experiments import load_setup
 from sbaes.logic.limits import derive_limits
-from sbaes.errors import InputError
+from sbaes.model.constants import PARAMETERS, SIZES
+from sbaes.stages import describe, postcondition
 from tests.hostile._edit import edit, refused
 
 
@@ -78,7 +80,16 @@ def test_a_postcondition_that_can_never_hold_is_refused_at_limits_time(project_c
     assert all(atom in str(info.value) for atom in culprits.split(", "))
 
 
-def test_the_reference_postconditions_are_satisfiable(setups):
-    for setup in setups.values():
-        end = ("at_rest(die)",) if setup.experiment.object == "die" else ()
-        derive_limits(setup, end if setup.experiment.name == "die_on_table" else ())
+def test_the_reference_postconditions_are_satisfiable_and_their_examples_meet_them(setups):
+    """The refusal above lets every reference experiment through: its example's end state
+    meets the postcondition, and every size gets an interval of every parameter."""
+    for name, setup in setups.items():
+        description = describe(setup)
+        limits = derive_limits(setup, description.end)
+        required = postcondition(setup, description)
+        assert set(required.required) <= set(description.end), name
+        assert not set(required.forbidden) & set(description.end), name
+        assert set(limits) == set(SIZES), name
+        for size, per in limits.items():
+            assert set(per) == set(PARAMETERS), (name, size)
+            assert all(lo < hi for lo, hi in per.values()), (name, size, per)
