@@ -6,10 +6,13 @@ import subprocess
 import sys
 from pathlib import Path
 
+import pytest
 from support.documents import document, write_region_run, write_run
 
 ROOT = Path(__file__).resolve().parents[1]
 BENCH = str(ROOT / "bench" / "diagnosis.py")
+
+pytestmark = pytest.mark.slow       # the benchmark script, run whole
 
 
 def _bench(*argv, check=True):

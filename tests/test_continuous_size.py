@@ -167,12 +167,14 @@ def test_the_store_holds_each_release_size(continuous_run, die):
     assert 0 < (labels == 1).sum() < len(labels)
 
 
+@pytest.mark.slow
 def test_two_workers_give_the_same_store(continuous_run, die, tmp_path):
     setup, _, _ = die
     _label(setup, tmp_path, workers=2)
     assert _table(tmp_path).equals(_table(continuous_run))
 
 
+@pytest.mark.slow
 @pytest.mark.ray
 def test_ray_gives_the_same_store(continuous_run, die, tmp_path):
     setup, _, _ = die
@@ -190,6 +192,7 @@ def test_the_store_refuses_samples_of_the_other_size_mode(continuous_run, die, t
         _label(setup, tmp_path)
 
 
+@pytest.mark.slow
 def test_plain_pybullet_reproduces_the_labels_of_a_continuous_run(continuous_run, die, world_die):
     setup, config, description = die
     post = postcondition(setup, description)

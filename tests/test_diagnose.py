@@ -127,6 +127,7 @@ def test_bad_release_is_one_line_naming_the_key(run, capsys, release, key):
     assert err.count("\n") == 1 and key in err
 
 
+@pytest.mark.slow
 def test_bad_release_from_the_shell_has_no_traceback(run):
     proc = subprocess.run([sys.executable, "-m", "sbaes", "diagnose", SIMULATION, "--release",
                            "x=abc,y=0,z=0.8", "--run", str(run)],

@@ -101,7 +101,8 @@ def test_round_trip_through_unified_planning(exported):
 
 
 @pytest.mark.skipif(shutil.which("java") is None, reason="ENHSP needs a Java runtime (java on PATH)")
-@pytest.mark.parametrize("domain", ["numeric_domain.pddl", "numeric_box_domain.pddl"])
+@pytest.mark.parametrize("domain", ["numeric_domain.pddl",
+                                    pytest.param("numeric_box_domain.pddl", marks=pytest.mark.slow)])
 def test_enhsp_reads_the_exported_files_themselves(exported, domain):
     """unified-planning rewrites a problem before calling ENHSP; here ENHSP's own parser
     reads our text, negative init values and (- 0 v) included."""

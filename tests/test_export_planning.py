@@ -115,6 +115,7 @@ def _release_states(problem, plan) -> list[tuple[str, str, dict[str, float]]]:
     return out
 
 
+@pytest.mark.slow
 @pytest.mark.skipif(shutil.which("java") is None, reason="ENHSP needs a Java runtime (java on PATH)")
 def test_numeric_household_is_solved_by_enhsp(runs, tmp_path):
     d, p = _household(runs, "numeric", tmp_path)
@@ -133,6 +134,7 @@ def test_numeric_household_is_solved_by_enhsp(runs, tmp_path):
     assert labels.tolist() == [1]
 
 
+@pytest.mark.slow
 def test_unsafe_approach_without_shift_moves_is_unsolvable(runs, tmp_path):
     """Control: the region really constrains the plan (no shift moves, unsafe approach)."""
     d, p = _household(runs, "numeric", tmp_path)

@@ -58,6 +58,7 @@ def test_moving_the_table_keeps_limits_and_moves_the_origin(moved):
     np.testing.assert_allclose(np.subtract(o2, o1), MOVE, atol=1e-12)
 
 
+@pytest.mark.slow
 def test_a_region_learned_at_one_table_position_holds_after_moving_it(moved):
     before, after = moved
     end = ("on(die,table)", "at_rest(die)", "upright(die)")

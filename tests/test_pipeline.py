@@ -19,6 +19,7 @@ def _table(run_dir):
     return pa.concat_tables([store.read(s) for s in ("small", "middle", "large")])
 
 
+@pytest.mark.slow
 def test_one_seed_gives_identical_samples_with_one_and_two_workers(setups, tmp_path):
     setup = setups["die_on_table"]
     label_step(setup, tmp_path / "one", samples=240, seed=4, workers=1, chunk_size=80)
@@ -30,6 +31,7 @@ def test_one_seed_gives_identical_samples_with_one_and_two_workers(setups, tmp_p
     assert 0.2 < np.mean(labels == 1) < 0.9
 
 
+@pytest.mark.slow
 @pytest.mark.ray
 def test_ray_gives_the_same_samples(setups, tmp_path):
     pytest.importorskip("ray")
@@ -69,6 +71,7 @@ def learned(setups, tmp_path_factory):
     return run_dir, result
 
 
+@pytest.mark.slow
 def test_learned_region_excludes_the_edge_and_includes_the_centre(learned):
     run_dir, result = learned
     region = load_safe_region(run_dir / "safe_region.json")
@@ -78,6 +81,7 @@ def test_learned_region_excludes_the_edge_and_includes_the_centre(learned):
     assert list(region.all.contains(probe)) == [True, False, False, False]
 
 
+@pytest.mark.slow
 def test_learned_document_follows_the_contract(learned):
     run_dir, result = learned
     doc = json.loads((run_dir / "safe_region.json").read_text())
@@ -98,6 +102,7 @@ def test_learned_document_follows_the_contract(learned):
     assert "Validation" in text and "Connected pieces" in text and "all 1" in text
 
 
+@pytest.mark.slow
 def test_the_written_scene_block_reproduces_the_stored_labels(learned):
     """The run's own safe_region.json and sample store: plain pybullet from the JSON alone
     gives the stored label of each of the first 100 samples of every size."""
@@ -118,6 +123,7 @@ def test_learn_without_samples_is_a_clear_error(tmp_path, capsys):
     assert "holds no labelled samples" in capsys.readouterr().err
 
 
+@pytest.mark.slow
 def test_diagnose_prints_exactly_the_facts_export_writes(learned, capsys):
     """One writer: every fact diagnose proposes is a line of safe_region.lp, and the
     proposed release lies inside the region as exported (rounded inward)."""

@@ -48,6 +48,7 @@ def test_plot_writes_the_region_and_the_scene(store_run, capsys):
     assert red_share(paths[1], colour=REGION[:3]) > 0.03
 
 
+@pytest.mark.slow
 def test_an_empty_region_draws_no_red(store_run, tmp_path):
     run = tmp_path / "empty"
     run.mkdir()
@@ -57,6 +58,7 @@ def test_an_empty_region_draws_no_red(store_run, tmp_path):
     assert red_share(paths[1], colour=REGION[:3]) < 0.001
 
 
+@pytest.mark.slow
 def test_training_samples_are_drawn(store_run, tmp_path):
     with_samples = plot_run(load_setup(SIMULATION), store_run, tmp_path / "a")[0]
     bare = tmp_path / "bare"
@@ -78,6 +80,7 @@ def test_top_view_puts_the_region_where_it_is(tmp_path):
     assert rows.size and rows.max() < h / 2 and cols.min() > w / 2
 
 
+@pytest.mark.slow
 def test_a_three_dim_region_gets_slices(tmp_path):
     doc = region_document()
     box = {"x": [-0.2, 0.2], "y": [-0.25, 0.25], "z": [0.02, 0.16]}

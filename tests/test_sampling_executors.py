@@ -25,6 +25,7 @@ def test_process_pool_gives_the_same_store(tmp_path, reference):
     assert all_rows(SampleStore(tmp_path)).equals(reference)
 
 
+@pytest.mark.slow
 @pytest.mark.ray
 def test_ray_gives_the_same_store(tmp_path, reference, monkeypatch):
     monkeypatch.setenv("PYTHONPATH", child_pythonpath())     # the workers import support.*
@@ -59,6 +60,7 @@ def test_labeller_error_propagates_and_keeps_finished_chunks(tmp_path):
     assert run(tmp_path).chunks_labelled == 6
 
 
+@pytest.mark.slow
 def test_pool_error_propagates(tmp_path):
     with pytest.raises(RuntimeError, match="simulated failure"):
         run(tmp_path, labeller=failing_labeller, executor=LocalExecutor(2))

@@ -24,6 +24,7 @@ label_run(sys.argv[1], run_id="run-1", experiment="die_on_table", limits_by_size
 """
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize("kill_after", [5, 23])
 def test_sigkill_mid_run_then_resume(tmp_path, kill_after):
     run_dir = tmp_path / "killed"

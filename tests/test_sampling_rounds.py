@@ -56,6 +56,7 @@ def test_budget_rounds_and_region(reference):
     assert summary.new_releases == sum(r.used for r in refinements.values())
 
 
+@pytest.mark.slow
 def test_two_workers_give_the_same_store_and_region(tmp_path, reference):
     run_dir, _, refinements = reference
     _, again = adaptive(tmp_path, LocalExecutor(2))
@@ -63,6 +64,7 @@ def test_two_workers_give_the_same_store_and_region(tmp_path, reference):
     assert all(again[s].region() == refinements[s].region() for s in SIZES)
 
 
+@pytest.mark.slow
 @pytest.mark.ray
 def test_ray_gives_the_same_store(tmp_path, reference, monkeypatch):
     monkeypatch.setenv("PYTHONPATH", child_pythonpath())     # the workers import support.*
@@ -109,6 +111,7 @@ label_adaptive(sys.argv[1], run_id="run-1", experiment="die_on_table", limits_by
 """
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize("kill_after", [4, 20])
 def test_sigkill_mid_round_then_resume(tmp_path, reference, kill_after):
     run_dir = tmp_path / "killed"

@@ -32,6 +32,7 @@ def _staged(p: float, planned: int, threshold: float, rng: np.random.Generator) 
     raise AssertionError("the last look always decides")
 
 
+@pytest.mark.slow
 def test_a_region_at_the_threshold_passes_no_more_often_than_one_look_allows():
     rng = np.random.default_rng(0)
     passed = np.mean([_staged(0.9, 400, 0.9, rng) for _ in range(4000)])
@@ -65,6 +66,7 @@ def test_a_die_region_in_the_table_centre_stops_early_and_one_past_the_edge_fail
     assert inside["middle"].to_dict()["planned"] == 800
 
 
+@pytest.mark.slow
 def test_the_verdicts_are_the_same_for_one_worker_and_two(config):
     # Chunks follow the number of workers; every release keeps its state and its outcome.
     near_edge = Region(("x", "y", "z"), [Box({"x": (0.25, 0.31), "y": (-0.1, 0.1),

@@ -12,6 +12,8 @@ import re
 import shlex
 from pathlib import Path
 
+import pytest
+
 from sbaes.cli import main
 from sbaes.io.experiments import PROJECT_ROOT
 
@@ -39,6 +41,7 @@ def test_tutorial_blocks_are_what_the_test_knows():
                      ("text", []), ("sh", []), ("sh", [])]
 
 
+@pytest.mark.slow
 def test_tutorial_runs(project_copy, monkeypatch, capsys):
     _as_shipped(project_copy)
     assert not (project_copy / "runs").exists()

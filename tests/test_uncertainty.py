@@ -195,6 +195,7 @@ def _uncertain(setup, model):
                                                                      uncertainty=model))
 
 
+@pytest.mark.slow
 def test_labels_under_uncertainty_are_stored_with_their_perturbation(setups, tmp_path):
     setup = _uncertain(setups["die_on_table"], setups["die_on_table"].world.uncertainty)
     label_step(setup, tmp_path / "one", samples=60, seed=4, workers=1, chunk_size=30,

@@ -102,6 +102,7 @@ def test_unreachable_ray_address_fails_fast():
     assert time.perf_counter() - start < 5
 
 
+@pytest.mark.slow
 def test_no_traceback_from_a_subprocess(tmp_path):
     (tmp_path / "f").write_text("x")
     proc = subprocess.run([sys.executable, "-m", "sbaes", "limits", "die_on_table", "--run",

@@ -33,6 +33,7 @@ def wait_for(predicate, timeout: float, step: float = 0.1) -> bool:
     return predicate()
 
 
+@pytest.mark.slow
 @pytest.mark.skipif(not sys.platform.startswith("linux"), reason="reads /proc")
 def test_sigkill_of_label_leaves_no_process_behind(tmp_path):
     run = tmp_path / "run"
