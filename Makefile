@@ -1,11 +1,11 @@
 PYTHON ?= python3
 VENV   ?= .venv
 BIN    := $(VENV)/bin
-# make install / make demo: the core and figures; make test: every extra the tests exercise.
+# make install / make demo: the core and figures; make test / make check: every extra the tests exercise.
 EXTRAS ?= plot
 TEST_EXTRAS ?= dev,plot,ray,planning
 
-.PHONY: install demo test bench reference clean
+.PHONY: install demo test check bench reference clean
 
 $(BIN)/activate:
 	$(PYTHON) -m venv $(VENV)
@@ -20,6 +20,11 @@ demo: install
 test: EXTRAS = $(TEST_EXTRAS)
 test: install
 	$(BIN)/python -m pytest -q
+
+# While working: every test but the long physics runs (marked slow), under a minute on two cores.
+check: EXTRAS = $(TEST_EXTRAS)
+check: install
+	$(BIN)/python -m pytest -q -m "not slow"
 
 bench: install
 	$(BIN)/python bench/throughput.py
