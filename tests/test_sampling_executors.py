@@ -4,11 +4,12 @@ from __future__ import annotations
 import sys
 
 import pytest
-from support.sampling import all_rows, failing_labeller, interrupting_labeller, run
+from support.sampling import (all_rows, child_pythonpath, failing_labeller,
+                              interrupting_labeller, run)
 
 from sbaes.errors import SbaesError, SbaesValueError
 from sbaes.sampling import LocalExecutor, RayExecutor, SampleStore, make_executor
-from sbaes.sampling.analytic import analytic_labeller
+from support.analytic import analytic_labeller
 
 
 @pytest.fixture(scope="module")
@@ -24,8 +25,10 @@ def test_process_pool_gives_the_same_store(tmp_path, reference):
     assert all_rows(SampleStore(tmp_path)).equals(reference)
 
 
+@pytest.mark.slow
 @pytest.mark.ray
-def test_ray_gives_the_same_store(tmp_path, reference):
+def test_ray_gives_the_same_store(tmp_path, reference, monkeypatch):
+    monkeypatch.setenv("PYTHONPATH", child_pythonpath())     # the workers import support.*
     executor = RayExecutor(num_cpus=2)
     assert executor.workers == 2
     summary = run(tmp_path, executor=executor)
@@ -57,6 +60,7 @@ def test_labeller_error_propagates_and_keeps_finished_chunks(tmp_path):
     assert run(tmp_path).chunks_labelled == 6
 
 
+@pytest.mark.slow
 def test_pool_error_propagates(tmp_path):
     with pytest.raises(RuntimeError, match="simulated failure"):
         run(tmp_path, labeller=failing_labeller, executor=LocalExecutor(2))

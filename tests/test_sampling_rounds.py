@@ -10,10 +10,11 @@ import pytest
 from sbaes.errors import SbaesValueError, StoreError
 from sbaes.model.constants import SIZES
 from sbaes.sampling import LocalExecutor, RayExecutor, SampleStore
-from sbaes.sampling.analytic import AnalyticConfig, analytic_labeller
 from sbaes.learn.adaptive import AdaptiveOptions
 from sbaes.stages.rounds import adaptive_config, adaptive_learners, label_adaptive, replay, strategy_of
-from support.sampling import LIMITS_BY_SIZE, all_rows, count_chunks, kill_after_chunks, run
+from support.analytic import AnalyticConfig, analytic_labeller
+from support.sampling import (LIMITS_BY_SIZE, all_rows, child_pythonpath, count_chunks,
+                              kill_after_chunks, run)
 
 BUDGET, CHUNK = 1500, 100
 
@@ -58,6 +59,7 @@ def test_budget_rounds_and_region(reference):
     assert summary.new_releases == sum(r.used for r in refinements.values())
 
 
+@pytest.mark.slow
 def test_two_workers_give_the_same_store_and_region(tmp_path, reference):
     run_dir, _, refinements = reference
     _, again = adaptive(tmp_path, LocalExecutor(2))
@@ -65,8 +67,10 @@ def test_two_workers_give_the_same_store_and_region(tmp_path, reference):
     assert all(again[s].region() == refinements[s].region() for s in SIZES)
 
 
+@pytest.mark.slow
 @pytest.mark.ray
-def test_ray_gives_the_same_store(tmp_path, reference):
+def test_ray_gives_the_same_store(tmp_path, reference, monkeypatch):
+    monkeypatch.setenv("PYTHONPATH", child_pythonpath())     # the workers import support.*
     run_dir, _, _ = reference
     adaptive(tmp_path, RayExecutor(num_cpus=2))
     assert all_rows(SampleStore(tmp_path)).equals(all_rows(SampleStore(run_dir)))
@@ -114,8 +118,8 @@ def test_another_budget_is_refused(tmp_path):
 CHILD = """
 import sys
 from sbaes.sampling import LocalExecutor
-from sbaes.sampling.analytic import AnalyticConfig, analytic_labeller
 from sbaes.stages.rounds import label_adaptive
+from support.analytic import AnalyticConfig, analytic_labeller
 label_adaptive(sys.argv[1], run_id="run-1", experiment="die_on_table", limits_by_size={limits!r},
                budget={budget}, threshold=0.9, seed=7, chunk_size={chunk}, labeller=analytic_labeller,
                labeller_config=AnalyticConfig(delay=0.02),
@@ -123,6 +127,7 @@ label_adaptive(sys.argv[1], run_id="run-1", experiment="die_on_table", limits_by
 """
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize("kill_after", [4, 20])
 def test_sigkill_mid_round_then_resume(tmp_path, reference, kill_after):
     run_dir = tmp_path / "killed"

@@ -26,7 +26,7 @@ from sbaes.sampling import (
     validate_result,
 )
 from sbaes.io.canonical import config_changes, config_hash
-from sbaes.sampling.analytic import analytic_labeller
+from support.analytic import analytic_labeller
 
 
 def chunk_files(run_dir, size="small"):

@@ -4,10 +4,13 @@ from __future__ import annotations
 
 import pytest
 
+from sbaes.errors import InputError
 from sbaes.io.experiments import load_setup
 from sbaes.logic.limits import derive_limits
-from sbaes.logic.vocabulary import check_operator
 from sbaes.errors import InputError
+from sbaes.logic.vocabulary import check_operator
+from sbaes.model.constants import PARAMETERS, SIZES
+from sbaes.stages import Run
 from support.frames import experiment_frame
 from tests.hostile._edit import edit, refused
 
@@ -83,8 +86,18 @@ def test_a_postcondition_that_can_never_hold_is_refused_at_limits_time(project_c
     assert all(atom in str(info.value) for atom in culprits.split(", "))
 
 
-def test_the_reference_postconditions_are_satisfiable(setups):
-    for setup in setups.values():
-        end = ("at_rest(die)",) if setup.experiment.object == "die" else ()
-        derive_limits(setup, experiment_frame(setup),
-                      end if setup.experiment.name == "die_on_table" else ())
+def test_the_reference_postconditions_are_satisfiable_and_their_examples_meet_them(setups,
+                                                                                   tmp_path):
+    """The refusal above lets every reference experiment through: its example's end state
+    meets the postcondition, and every size gets an interval of every parameter."""
+    for name, setup in setups.items():
+        run = Run(setup, tmp_path / name, writable=False)
+        description = run.description
+        limits = derive_limits(setup, experiment_frame(setup), description.end)
+        required = run.postcondition
+        assert set(required.required) <= set(description.end), name
+        assert not set(required.forbidden) & set(description.end), name
+        assert set(limits) == set(SIZES), name
+        for size, per in limits.items():
+            assert set(per) == set(PARAMETERS), (name, size)
+            assert all(lo < hi for lo, hi in per.values()), (name, size, per)
