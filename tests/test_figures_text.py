@@ -5,6 +5,7 @@ import matplotlib.pyplot as plt
 
 from sbaes.figures import _legend, _panel, number, plural, share_text
 from sbaes.model.region import Box, Region
+from sbaes.stages import Run
 
 LIMITS = {"x": (-0.4, 0.4), "y": (-0.4, 0.4), "z": (0.75, 1.05), "roll": (-3.1, 3.1),
           "pitch": (-3.1, 3.1), "yaw": (-3.1, 3.1)}
@@ -18,7 +19,9 @@ def test_numbers_for_a_person():
 
 def _drawn(setup, region, fixed=None):
     fig, ax = plt.subplots()
-    _panel(ax, setup, region, "x", "y", fixed or {}, None, "title")
+    # A read-only run of no directory: the panels read the setup and the frame only.
+    _panel(ax, Run(setup, "no-such-run", writable=False), region, "x", "y", fixed or {}, None,
+           "title")
     return fig, ax
 
 
