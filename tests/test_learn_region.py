@@ -202,3 +202,23 @@ def test_largest_box_of_two_overlapping_boxes_and_its_fallback():
     assert u.fraction() == pytest.approx(0.25 + 0.5 - 0.125)
     assert u.largest_box(max_work=1).volume() == pytest.approx(0.5)   # a listed box
     assert u.largest_box().volume() == pytest.approx(0.5)
+
+
+def test_the_boundary_strip_lies_inside_the_outer_faces_and_skips_a_shared_one():
+    import numpy as np
+    from sbaes.model.region import Box, Region
+    limits = {"x": (-1, 1), "y": (-1, 1), "z": (0, 1), "roll": (-3, 3), "pitch": (-3, 3),
+              "yaw": (-3, 3)}
+    # two boxes sharing the face x = 0: together the square [-0.5, 0.5]^2
+    region = Region(("x", "y"), (Box({"x": (-0.5, 0.0), "y": (-0.5, 0.5)}),
+                                 Box({"x": (0.0, 0.5), "y": (-0.5, 0.5)})), limits)
+    points = region.sample_strip(4000, np.random.default_rng(0), {"x": 0.05, "y": 0.05})
+    x, y = points[:, 0], points[:, 1]
+    assert region.contains(points).all()
+    assert ((np.abs(np.abs(x) - 0.5) <= 0.05) | (np.abs(np.abs(y) - 0.5) <= 0.05)).all()
+    # the shared face is no boundary: near x = 0 only the strips along y = +-0.5 reach
+    near_shared = np.abs(x) < 0.05
+    assert (np.abs(np.abs(y[near_shared]) - 0.5) <= 0.05).all()
+    assert 0.03 < near_shared.mean() < 0.07
+    # the free parameters stay uniform in their limits
+    assert points[:, 2].min() >= 0 and points[:, 2].max() <= 1 and points[:, 2].std() > 0.25

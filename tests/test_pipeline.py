@@ -100,6 +100,9 @@ def test_learned_document_follows_the_contract(learned):
     assert "on(die,table)" in scene["success"]["required"]
     text = (run_dir / "report.md").read_text()
     assert "Validation" in text and "Connected pieces" in text and "all 1" in text
+    # the boundary strips are measured beside the validation, for the intersection too
+    assert "## The boundary strips" in text and "| all | middle (10 mm) |" in text
+    assert result.strips["all"]["middle"].n > 0
 
 
 @pytest.mark.slow

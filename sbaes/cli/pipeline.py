@@ -169,10 +169,26 @@ def _size_warning(doc, failing) -> str:
             f"validation: {rates}; the exported intersection passed at every size")
 
 
+def _strip_line(result) -> str | None:
+    """The intersection's boundary strips, when they fall short of the threshold."""
+    measured = [r for r in result.strips.get("all", {}).values() if r.n]
+    threshold = result.document.threshold
+    if not measured or min(r.wilson95[1] for r in measured) >= threshold:
+        return None
+    rates = [r.success_rate for r in measured]
+    return (f"  its boundary strips (1 cm, 0.05 rad inside the faces) succeed "
+            f"{min(rates):.3f}-{max(rates):.3f}, below the threshold at "
+            f"{sum(r.wilson95[1] < threshold for r in measured)} of {len(measured)} sizes: the "
+            "region's bound is an average over its boxes, not a rate at every pose (report.md)")
+
+
 def _learn_report(result) -> int:
     doc = result.document
     print(_region_line(doc))
     print(_validation_line(doc, result.passed))
+    strip = _strip_line(result)
+    if strip:
+        print(strip)
     print(f"  written to {result.path} and {result.report_path}")
     failing = result.failing_sizes
     if not result.passed:

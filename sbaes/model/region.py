@@ -506,6 +506,65 @@ class Region:
             got += take
         return out
 
+    def sample_strip(self, n: int, rng: np.random.Generator, width: Mapping[str, float],
+                     parameters: Sequence[str] = PARAMETERS) -> np.ndarray:
+        """``n`` states in the region's inner boundary strip: within ``width[d]`` inside a
+        box face (dimension ``d``) beyond which the region ends, where a planner that
+        moves a release to the nearest safe pose puts it.
+
+        A face slab is chosen with probability proportional to its volume and a point
+        drawn uniformly in it; a point whose mirror just across the face is still inside
+        the region (a face two boxes share) is rejected.  Free parameters are uniform
+        within their limits.  An (n, len(parameters)) array."""
+        parameters = tuple(parameters)
+        if n <= 0:
+            return np.empty((0, len(parameters)))
+        if not self.boxes or not self.dims:
+            raise SbaesValueError("cannot sample the boundary strip of an empty or unbounded region.")
+        lo_b, hi_b = self._arrays()
+        slabs = []      # (box, dim, side, lo, hi) of each face slab
+        for b in range(len(self.boxes)):
+            for j, d in enumerate(self.dims):
+                w = min(float(width[d]), float(hi_b[b, j] - lo_b[b, j]))
+                lo, hi = lo_b[b].copy(), hi_b[b].copy()
+                slabs.append((b, j, -1, lo.copy(), np.where(np.arange(len(lo)) == j, lo + w, hi)))
+                slabs.append((b, j, +1, np.where(np.arange(len(lo)) == j, hi - w, lo), hi.copy()))
+        vols = np.array([np.prod(s[4] - s[3]) for s in slabs])
+        if vols.sum() <= 0:
+            raise SbaesValueError("the region's boxes have no volume to draw a strip from.")
+        prob = vols / vols.sum()
+        idx = [parameters.index(d) for d in self.dims]
+        out = np.empty((n, len(parameters)))
+        got = tries = 0
+        while got < n:
+            tries += 1
+            if tries > 1000:
+                raise SbaesValueError("the region has (almost) no boundary faces to draw from.")
+            draw = max(n - got, 64)
+            which = rng.choice(len(slabs), size=draw, p=prob)
+            u = rng.random((draw, len(parameters)))
+            pts = np.empty_like(u)
+            for j, p in enumerate(parameters):
+                if p in self.dims:
+                    jd = self.dims.index(p)
+                    lo = np.array([slabs[k][3][jd] for k in which])
+                    hi = np.array([slabs[k][4][jd] for k in which])
+                else:
+                    lo, hi = self.limits[p]
+                pts[:, j] = lo + u[:, j] * (hi - lo)
+            mirror = pts.copy()
+            for row, k in enumerate(which):
+                b, jd, side = slabs[k][:3]
+                face = hi_b[b, jd] if side > 0 else lo_b[b, jd]
+                step = 1e-9 * max(1.0, abs(face))
+                mirror[row, idx[jd]] = face + side * step
+            keep = ~self.contains(mirror, parameters)
+            pts = pts[keep]
+            take = min(n - got, pts.shape[0])
+            out[got:got + take] = pts[:take]
+            got += take
+        return out
+
 
 # --------------------------------------------------------------------------
 # helpers

@@ -9,7 +9,7 @@ is the one exported as ``all`` (and stands for each size category, all in the ra
 """
 from __future__ import annotations
 
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 from pathlib import Path
 
 from sbaes.errors import InputError
@@ -30,7 +30,7 @@ from sbaes.sim.scene_spec import scene_block
 from sbaes.stages.report import report
 from sbaes.stages.rounds import adaptive_learners, strategy_of
 from sbaes.stages.run import Run
-from sbaes.stages.validate import Request, held_out_extents, size_key, validate_many
+from sbaes.stages.validate import STRIP_WIDTH, Request, held_out_extents, size_key, validate_many
 
 
 @dataclass(frozen=True, slots=True)
@@ -55,6 +55,7 @@ class LearnResult:
     passed: bool            # the exported intersection passed at every size, held-out included
     why: tuple[str, ...] = ()   # why each empty or failing region is so (sbaes.learn.advice)
     advice: str = ""            # what to do about it ('' when every region passed)
+    strips: dict = field(default_factory=dict)   # per region and size: its boundary strip measured
 
     @property
     def failing_sizes(self) -> tuple[str, ...]:
@@ -138,6 +139,13 @@ def learn_step(run: Run, options: LearnOptions = LearnOptions(),
                                 threshold=options.threshold, executor=pool,
                                 desc="validating the regions" if mode == "categories"
                                 else "validating the range")
+        # The boundary strips: measured (report.md), not a verdict.
+        strip_sizes = {name: req.sizes if name != "all" else SIZES for name, req in zip(names, requests)}
+        strips = dict(zip(names, validate_many(
+            [Request(regions[name], strip_sizes[name], options.seed, strip=STRIP_WIDTH)
+             for name in names],
+            config, n=max(100, options.validation_samples // 4), threshold=options.threshold,
+            executor=pool, desc="measuring the boundary strips")))
     validation = {name: pooled(r, options.threshold) for name, r in zip(names, results)}
     recall = _recall(store, regions["all"], adaptive, sets)
     if mode == "continuous":
@@ -174,8 +182,8 @@ def learn_step(run: Run, options: LearnOptions = LearnOptions(),
     pieces = {name: len(r.components()) for name, r in regions.items()}
     text = report(document.to_json(), history, recall, pieces, seed=store.seed,
                   validation_seed=options.seed, why=why, advice=hint,
-                  extents={s: geometries[s].largest_extent for s in SIZES})
+                  extents={s: geometries[s].largest_extent for s in SIZES}, strips=strips)
     report_path = write_text(run_dir / "report.md", text)
     # The verdict is the exported intersection's (what planners assert); a failing per-size
     # region is reported beside it (docs/learning.md, "The verdict").
-    return LearnResult(path, report_path, document, document.passed, why, hint)
+    return LearnResult(path, report_path, document, document.passed, why, hint, strips)

@@ -2,6 +2,7 @@
 from __future__ import annotations
 
 from collections.abc import Mapping, Sequence
+from typing import Any
 
 from sbaes.model.constants import RANGE, SIZES
 
@@ -77,16 +78,39 @@ def _boxes(doc: dict) -> list[str]:
     return lines + [""]
 
 
+def _strips(strips: Mapping[str, Mapping[str, Any]], threshold: float,
+            extents: Mapping[str, float]) -> list[str]:
+    lines = ["", "## The boundary strips", "",
+             "A region's bound is its *average* success over each box; a planner that moves a "
+             "release to the nearest safe pose puts it just inside a face.  Fresh releases "
+             "drawn in the inner strip along the region's boundary faces (1 cm, 0.05 rad wide) "
+             "measure that part; a strip whose Wilson upper bound lies below the threshold "
+             "fails more often than the region's average promises.", "",
+             "| region | size | n | success rate | Wilson 95% | |", "|---|---|---|---|---|---|"]
+    for name, by_size in strips.items():
+        for size, r in by_size.items():
+            if not r.n:
+                continue
+            lo, hi = r.wilson95
+            mark = "below the threshold" if hi < threshold else \
+                ("at or above" if lo >= threshold else "undecided")
+            lines.append(f"| {name} | {size_label(size, extents)} | {r.n} | {_fmt(r.success_rate)} "
+                         f"| [{_fmt(lo)}, {_fmt(hi)}] | {mark} |")
+    return lines
+
+
 def report(doc: dict, history: dict[str, list], recall: dict[str, float],
            pieces: dict[str, int] | None = None, *, seed: int | None = None,
            validation_seed: int | None = None, extents: Mapping[str, float] | None = None,
-           why: Sequence[str] = (), advice: str = "") -> str:
+           why: Sequence[str] = (), advice: str = "",
+           strips: Mapping[str, Mapping[str, Any]] | None = None) -> str:
     """``report.md``: settings and seeds, verdict (and why), limits, weights, FIND-HIST, boxes,
     validation, recall.
 
     ``pieces`` counts each region's connected pieces; ``extents`` maps each size category
     to the object's largest extent in metres; ``why``
-    and ``advice`` explain an empty or failing region (``sbaes.learn.advice``).
+    and ``advice`` explain an empty or failing region (``sbaes.learn.advice``); ``strips``
+    holds, per region and size, the measured success inside its boundary strip.
     """
     params = doc["parameters"]
     extents = extents or {}
@@ -155,6 +179,8 @@ def report(doc: dict, history: dict[str, list], recall: dict[str, float],
             lines.append(f"| {name} | {size_label(size, extents)} | {r['n']} | {rate} | "
                          f"[{_fmt(r['wilson95'][0])}, {_fmt(r['wilson95'][1])}] | "
                          f"{'yes' if r['passed'] else 'NO'} |")
+    if strips:
+        lines += _strips(strips, doc["threshold"], extents)
     if recall:
         lines += ["", "## Recall", "",
                   "Share of the training releases that succeeded which the intersection contains:", ""]

@@ -16,10 +16,12 @@ from dataclasses import dataclass
 import numpy as np
 
 from sbaes.learn.validation import ValidationResult, decided, from_counts, from_looks, looks
-from sbaes.model.constants import PARAMETERS, RANGE
+from sbaes.model.constants import ANGLES, PARAMETERS, RANGE
 from sbaes.model.region import Region
 from sbaes.model.size_range import SizeRange
-from sbaes.model.streams import VALIDATION_PERTURBATION_STREAM, VALIDATION_SIZE_STREAM, VALIDATION_STREAM
+from sbaes.model.streams import (STRIP_PERTURBATION_STREAM, STRIP_STREAM,
+                                 VALIDATION_PERTURBATION_STREAM, VALIDATION_SIZE_STREAM,
+                                 VALIDATION_STREAM)
 from sbaes.sampling.executors import Executor
 from sbaes.sampling.progress import Progress
 from sbaes.labeller import LabelConfig, label_states, perturbations_for
@@ -56,14 +58,32 @@ def size_key(size: str | float) -> str:
     return size if isinstance(size, str) else f"{size:.4g}"
 
 
+# The inner boundary strip measured beside each region: where diagnose's nearest repair
+# moves a release (a margin of 1 cm or 0.05 rad inside the face).
+STRIP_WIDTH = {p: (0.05 if p in ANGLES else 0.01) for p in PARAMETERS}
+
+
 @dataclass(frozen=True, slots=True)
 class Request:
-    """One region to validate at ``sizes``, its draws from ``seed``."""
+    """One region to validate at ``sizes``, its draws from ``seed``; with ``strip``, its
+    inner boundary strip of that width instead (``Region.sample_strip``)."""
 
     region: Region
     sizes: tuple[str | float, ...]
     seed: int
     size_range: SizeRange | None = None
+    strip: dict[str, float] | None = None
+
+    @property
+    def streams(self) -> tuple[int, int]:
+        """The spawn-key words of its states and its perturbations."""
+        return (STRIP_STREAM, STRIP_PERTURBATION_STREAM) if self.strip else \
+            (VALIDATION_STREAM, VALIDATION_PERTURBATION_STREAM)
+
+    def draw(self, n: int, rng: np.random.Generator) -> np.ndarray:
+        if self.strip:
+            return self.region.sample_strip(n, rng, self.strip, PARAMETERS)
+        return self.region.sample(n, rng, PARAMETERS)
 
 
 def validate(region: Region, sizes: list[str | float], config: LabelConfig, *, n: int,
@@ -90,8 +110,8 @@ def validate_many(requests: list[Request], config: LabelConfig, *, n: int, thres
         if req.region.is_empty():
             continue
         for k, size in enumerate(req.sizes):
-            rng = np.random.default_rng(np.random.SeedSequence(req.seed, spawn_key=(VALIDATION_STREAM, k)))
-            states[r, k] = req.region.sample(n, rng, PARAMETERS)
+            rng = np.random.default_rng(np.random.SeedSequence(req.seed, spawn_key=(req.streams[0], k)))
+            states[r, k] = req.draw(n, rng)
             extents[r, k] = req.size_range.draw(req.seed, (VALIDATION_SIZE_STREAM, k), np.arange(n)) \
                 if size == RANGE else None
             pending.append((r, k))
@@ -118,7 +138,7 @@ def validate_many(requests: list[Request], config: LabelConfig, *, n: int, thres
                     ids = np.arange(start, stop) if config.uncertainty is not None else None
                     ext = extents[r, k]
                     jobs.append(_Job(config, req.sizes[k], states[r, k][start:stop], req.seed,
-                                     (VALIDATION_PERTURBATION_STREAM, k), ids,
+                                     (req.streams[1], k), ids,
                                      None if ext is None else ext[start:stop], r))
             for job, labels in executor.map_unordered(_simulate, jobs):
                 won = int(np.sum(labels == 1))
