@@ -72,7 +72,7 @@ def _boxes(doc: dict) -> list[str]:
         lines += [f"- **{name}** over ({', '.join(dims)}): {len(boxes)} "
                   f"{'box' if len(boxes) == 1 else 'boxes'}"]
         for i, box in enumerate(boxes[:SHOWN_BOXES]):
-            lines.append(f"  - box {i}: " + ", ".join(f"{d} in {_interval(d, *box[d])}" for d in dims))
+            lines.append(f"  - box {i + 1}: " + ", ".join(f"{d} in {_interval(d, *box[d])}" for d in dims))
         if len(boxes) > SHOWN_BOXES:
             lines.append(f"  - ... and {len(boxes) - SHOWN_BOXES} more (all in safe_region.json)")
     return lines + [""]
