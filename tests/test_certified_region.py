@@ -120,7 +120,7 @@ def test_a_target_frame_document_is_asked_in_world_poses(setups, tmp_path):
     setup = setups["pencil_into_box"]
     exp = setup.experiment
     assert exp.frame == "target"
-    doc = pencil_document()
+    doc = pencil_document(frame=experiment_frame(setup))   # the frame and the scene agree
     doc["scene"] = scene_block(setup, experiment_frame(setup),
                                {"required": ["inside(pencil,box)"], "forbidden": []},
                                EngineSettings(), {})

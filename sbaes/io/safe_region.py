@@ -6,26 +6,56 @@
 through :func:`load_safe_region`, so a corrupt, foreign or hand-edited file gets
 one message naming the file and the key.  The layout is documented for third
 parties in docs/formats.md.
+
+A document is checked against itself, not only field by field: strict JSON (no
+duplicate key, no NaN), no key the format does not have, validation numbers that
+are probabilities and counts, a releasing-state frame the scene agrees with, and
+``regions.all`` inside the per-size regions it is the intersection of.  Reading is
+bounded: a regular file of at most :data:`MAX_BYTES`, at most :data:`MAX_BOXES`
+boxes per region.
 """
 from __future__ import annotations
 
 import json
 import math
+import os
+import re
+import stat
 from collections.abc import Mapping
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
 
+import numpy as np
+
 from sbaes.errors import InputError, SbaesValueError
 from sbaes.io.fields import identifier_problem
 from sbaes.io.files import write_json
-from sbaes.model.constants import PARAMETERS, RANGE, REGION_NAMES
+from sbaes.model.constants import PARAMETERS, RANGE, REGION_NAMES, SIZES
 from sbaes.model.frame import WORLD, Frame
 from sbaes.model.region import Region
 
 FORMAT = "sbaes.safe_region/2"
 FORMAT_1 = "sbaes.safe_region/1"   # still read: world-frame, without the frame block
 MAX_BYTES = 64 * 1024 * 1024  # a region document is kilobytes; refuse before parsing a huge one
+# Per region. FIND-HIST makes at most one box per safe cell of its grid (about one cell per
+# 50 samples: 1,200 at 60,000 samples), the adaptive strategy a few dozen confirmed boxes;
+# learned documents hold tens. The cap keeps a tampered file from costing minutes.
+MAX_BOXES = 10_000
+# Float slack (m, rad) when checking that regions.all lies inside the per-size regions: the
+# intersection is computed exactly from the written edges, so a nanometre is plenty.
+CONTAINMENT_TOLERANCE = 1e-9
+_CONTAINMENT_WORK = 2_000_000    # box fragments the containment check may make in all
+
+SIZE_MODES = ("categories", "continuous")
+LEARNING_KEYS = ("size_mode", "certified", "grid", "samples_per_bin", "min_count", "strategy",
+                 "adaptive")
+# Every top-level key the format has, in the order to_json writes them.
+KEYS = ("format", "frame", "experiment", "operator", "object", "target", "threshold",
+        *LEARNING_KEYS, "parameters", "limits", "limits_by_size", "weights", "weights_by_size",
+        "regions", "coverage", "largest_box", "recall", "samples", "validation", "scene")
+VALIDATION_KEYS = ("n", "planned", "success_rate", "wilson95", "threshold", "passed", "by_size")
+SAMPLE_SETS = (*SIZES, RANGE)
 
 Interval = tuple[float, float]
 
@@ -68,6 +98,189 @@ def _weights(value: Any, path: Path | None, key: str) -> dict[str, float]:
         raise _fail(path, f"{key}.{unknown[0]}", f"unknown parameter; expected some of "
                                                  f"{', '.join(PARAMETERS)}")
     return {str(p): _number(w, path, f"{key}.{p}") for p, w in raw.items()}
+
+
+def _known(raw: Mapping[str, Any], allowed, path: Path | None, key: str) -> None:
+    """Refuse a key the format does not have (a typo or an edit would be ignored)."""
+    for k in raw:
+        if k not in allowed:
+            where = f"{key}.{k}" if key else str(k)
+            raise _fail(path, where, f"unknown key; expected some of {', '.join(allowed)}")
+
+
+def _count(value: Any, path: Path | None, key: str) -> int:
+    if isinstance(value, bool) or not isinstance(value, int) or value < 0:
+        raise _fail(path, key, f"expected a count (an integer >= 0), got {json.dumps(value)[:40]}")
+    return value
+
+
+def _probability(value: Any, path: Path | None, key: str) -> float:
+    p = _number(value, path, key)
+    if not 0.0 <= p <= 1.0:
+        raise _fail(path, key, f"expected a probability in [0, 1], got {p:g}")
+    return p
+
+
+def _check_verdict(entry: Any, path: Path | None, key: str, nested: bool) -> dict[str, Any]:
+    """One validation entry: counts are counts, rates and bounds probabilities with
+    lo <= rate <= hi, ``passed`` a bool.  Returned unchanged (the document round-trips)."""
+    v = _mapping(entry, path, key)
+    _known(v, VALIDATION_KEYS if nested else VALIDATION_KEYS[:-1], path, key)
+    n = _count(v["n"], path, f"{key}.n") if "n" in v else None
+    if "planned" in v:
+        _count(v["planned"], path, f"{key}.planned")
+    rate = None
+    if v.get("success_rate") is not None:
+        rate = _probability(v["success_rate"], path, f"{key}.success_rate")
+    elif "success_rate" in v and n:
+        raise _fail(path, f"{key}.success_rate", f"expected a probability ({n} releases), got null")
+    if "wilson95" in v:
+        bounds = v["wilson95"]
+        if not isinstance(bounds, list) or len(bounds) != 2:
+            raise _fail(path, f"{key}.wilson95", "expected [lo, hi]")
+        lo, hi = (_probability(b, path, f"{key}.wilson95") for b in bounds)
+        if not lo <= hi:
+            raise _fail(path, f"{key}.wilson95", f"expected lo <= hi, got [{lo:g}, {hi:g}]")
+        # The Wilson interval holds its own rate; 1e-9 is float slack, not a margin.
+        if rate is not None and not lo - 1e-9 <= rate <= hi + 1e-9:
+            raise _fail(path, f"{key}.success_rate", f"{rate:g} lies outside its own interval "
+                                                     f"wilson95 [{lo:g}, {hi:g}]")
+    if "threshold" in v:
+        t = _number(v["threshold"], path, f"{key}.threshold")
+        if not 0 < t < 1:
+            raise _fail(path, f"{key}.threshold", f"expected a probability in (0, 1), got {t:g}")
+    if "passed" in v and not isinstance(v["passed"], bool):
+        raise _fail(path, f"{key}.passed", "expected true or false")
+    if nested and "by_size" in v:
+        for size, sub in _mapping(v["by_size"], path, f"{key}.by_size").items():
+            _check_verdict(sub, path, f"{key}.by_size.{size}", nested=False)
+    return dict(v)
+
+
+def _box_arrays(region: Region, limits: Mapping[str, Interval]) -> tuple[np.ndarray, np.ndarray]:
+    """A region's boxes as (k, 6) lo/hi arrays over all parameters (free ones: the limits)."""
+    k = len(region.boxes)
+    lo, hi = np.empty((k, len(PARAMETERS))), np.empty((k, len(PARAMETERS)))
+    for j, p in enumerate(PARAMETERS):
+        if p in region.dims:
+            lo[:, j] = [b[p][0] for b in region.boxes]
+            hi[:, j] = [b[p][1] for b in region.boxes]
+        else:
+            lo[:, j], hi[:, j] = limits[p]
+    return lo, hi
+
+
+class _TooFragmented(Exception):
+    pass
+
+
+def _uncovered(lo: np.ndarray, hi: np.ndarray, slo: np.ndarray, shi: np.ndarray,
+               budget: list[int]) -> bool:
+    """Whether box [lo, hi] holds a part (thicker than the tolerance in every parameter)
+    outside the union of the boxes [slo, shi]: subtract each in turn, keep what is left."""
+    tol = CONTAINMENT_TOLERANCE
+    left_lo, left_hi = lo[None, :].copy(), hi[None, :].copy()
+    for s_lo, s_hi in zip(slo, shi):
+        cut = np.all(np.minimum(left_hi, s_hi) - np.maximum(left_lo, s_lo) > tol, axis=1)
+        if not cut.any():
+            continue
+        keep_lo, keep_hi = [left_lo[~cut]], [left_hi[~cut]]
+        r_lo, r_hi = left_lo[cut].copy(), left_hi[cut].copy()
+        for j in range(lo.size):
+            below = s_lo[j] - r_lo[:, j] > tol          # a slab under the box on parameter j
+            piece_lo, piece_hi = r_lo[below].copy(), r_hi[below].copy()
+            piece_hi[:, j] = s_lo[j]
+            keep_lo.append(piece_lo), keep_hi.append(piece_hi)
+            r_lo[:, j] = np.maximum(r_lo[:, j], s_lo[j])
+            above = r_hi[:, j] - s_hi[j] > tol
+            piece_lo, piece_hi = r_lo[above].copy(), r_hi[above].copy()
+            piece_lo[:, j] = s_hi[j]
+            keep_lo.append(piece_lo), keep_hi.append(piece_hi)
+            r_hi[:, j] = np.minimum(r_hi[:, j], s_hi[j])
+        left_lo, left_hi = np.concatenate(keep_lo), np.concatenate(keep_hi)
+        budget[0] -= len(left_lo)
+        if budget[0] < 0:
+            raise _TooFragmented
+        if not len(left_lo):
+            return False
+    return bool(len(left_lo))
+
+
+def _first_outside(inner: Region, inner_limits: Mapping[str, Interval], outer: Region,
+                   outer_limits: Mapping[str, Interval], budget: list[int]) -> int | None:
+    """The index of the first box of ``inner`` not inside ``outer`` (within the tolerance)."""
+    if not inner.boxes:
+        return None
+    lo, hi = _box_arrays(inner, inner_limits)
+    if not outer.boxes:
+        return 0
+    slo, shi = _box_arrays(outer, outer_limits)
+    tol = CONTAINMENT_TOLERANCE
+    # Sorted by their lower edge on the parameter where they differ most, the boxes that can
+    # meet a box are a prefix: a search, not a scan of every pair's six intervals.
+    j = max(range(slo.shape[1]), key=lambda c: len(np.unique(slo[:, c])))
+    order = np.argsort(slo[:, j], kind="stable")
+    slo, shi = slo[order], shi[order]
+    starts = slo[:, j]
+    for i in range(len(lo)):
+        a_lo, a_hi = lo[i], hi[i]
+        m = int(np.searchsorted(starts, a_hi[j] - tol, side="left"))
+        c_lo, c_hi = slo[:m], shi[:m]
+        near = np.all(np.minimum(c_hi, a_hi) - np.maximum(c_lo, a_lo) > tol, axis=1)
+        c_lo, c_hi = c_lo[near], c_hi[near]
+        if np.all((c_lo <= a_lo + tol) & (a_hi <= c_hi + tol), axis=1).any():
+            continue          # inside one box: the common case, no subtraction needed
+        if _uncovered(a_lo, a_hi, c_lo, c_hi, budget):
+            return i
+    return None
+
+
+def _check_intersection(regions: Mapping[str, Region], limits: Mapping[str, Interval],
+                        by_size: Mapping[str, Mapping[str, Interval]], raw: Mapping[str, Any],
+                        continuous: bool, path: Path | None) -> None:
+    """``all`` is what planners get: it must not promise more than the regions it comes
+    from.  A category run's ``all`` is the intersection of the three sizes' regions, so each
+    of its boxes lies inside every size's region; a continuous run writes its one region,
+    ``range``, as every region, unchanged."""
+    if continuous:
+        for name in REGION_NAMES:
+            if raw[name] != raw[RANGE]:
+                raise _fail(path, f"regions.{name}", "differs from regions.range; a continuous "
+                                                     "run writes its one region as every region")
+        return
+    budget = [_CONTAINMENT_WORK]
+    for size in SIZES:
+        try:
+            i = _first_outside(regions["all"], limits, regions[size],
+                               by_size.get(size, limits), budget)
+        except _TooFragmented:
+            raise _fail(path, "regions.all", f"too fragmented to check against the {size} "
+                                             "region (more than "
+                                             f"{_CONTAINMENT_WORK:,} box pieces)") from None
+        if i is not None:
+            raise _fail(path, f"regions.all.boxes[{i}]",
+                        f"reaches outside the {size} region; 'all' is the intersection of "
+                        "the per-size regions and cannot hold more than any of them")
+
+
+def _check_frame(frame: Frame, scene: Mapping[str, Any], path: Path | None) -> None:
+    """The scene's releasing-state frame (what a re-simulation reads) is the document's."""
+    release = scene.get("release")
+    if release is None:
+        return
+    release = _mapping(release, path, "scene.release")
+    block = release.get("frame")
+    if block is None:
+        return
+    block = _mapping(block, path, "scene.release.frame")
+    try:
+        said = Frame.from_dict({k: block[k] for k in ("name", "origin", "height") if k in block})
+    except SbaesValueError as exc:
+        raise _fail(path, "scene.release.frame", str(exc)) from None
+    if said != frame:
+        raise _fail(path, "scene.release.frame",
+                    f"says the {said.name} frame at origin {list(said.origin)}, but 'frame' "
+                    f"says the {frame.name} frame at origin {list(frame.origin)}")
 
 
 @dataclass(frozen=True, slots=True)
@@ -152,6 +365,8 @@ class SafeRegionDocument:
         if doc.get("format") not in (FORMAT, FORMAT_1):
             raise _fail(path, "format", f"expected {FORMAT!r} (or {FORMAT_1!r}), "
                                         f"got {json.dumps(doc.get('format'))[:60]}")
+        _known(doc, KEYS if doc["format"] == FORMAT else tuple(k for k in KEYS if k != "frame"),
+               path, "")
         if doc["format"] == FORMAT_1:
             frame = WORLD
         elif "frame" not in doc:
@@ -161,6 +376,9 @@ class SafeRegionDocument:
                 frame = Frame.from_dict(doc["frame"])
             except SbaesValueError as exc:
                 raise _fail(path, "frame", str(exc)) from None
+            _known(doc["frame"], ("name", "origin", "height"), path, "frame")
+            if not all(math.isfinite(v) for v in frame.origin):
+                raise _fail(path, "frame.origin", "expected three finite numbers")
         for key in ("experiment", "parameters", "limits", "regions"):
             if key not in doc:
                 raise _fail(path, key, "missing required key")
@@ -179,71 +397,156 @@ class SafeRegionDocument:
         threshold = _number(doc.get("threshold", 0.9), path, "threshold")
         if not 0 < threshold < 1:
             raise _fail(path, "threshold", f"expected a probability in (0, 1), got {threshold:g}")
+        mode = doc.get("size_mode", "categories")
+        if mode not in SIZE_MODES:
+            raise _fail(path, "size_mode", f"expected one of {', '.join(SIZE_MODES)}, "
+                                           f"got {json.dumps(mode)[:40]}")
+        continuous = mode == "continuous"
+        sets = SAMPLE_SETS if continuous else SIZES
+        _known(_mapping(doc["limits"], path, "limits"), parameters, path, "limits")
         limits = _limits(doc["limits"], parameters, path, "limits")
+        raw_by_size = _mapping(doc.get("limits_by_size", {}), path, "limits_by_size")
+        _known(raw_by_size, sets, path, "limits_by_size")
+        for s, v in raw_by_size.items():
+            _known(_mapping(v, path, f"limits_by_size.{s}"), parameters, path, f"limits_by_size.{s}")
         by_size = {s: _limits(v, parameters, path, f"limits_by_size.{s}")
-                   for s, v in _mapping(doc.get("limits_by_size", {}), path, "limits_by_size").items()}
+                   for s, v in raw_by_size.items()}
         raw_regions = _mapping(doc["regions"], path, "regions")
+        region_names = (*REGION_NAMES, *([RANGE] if continuous else []))
+        _known(raw_regions, region_names, path, "regions")
         regions = {}
-        for name in (*REGION_NAMES, *([RANGE] if RANGE in raw_regions else [])):
+        for name in region_names:
             if name not in raw_regions:
                 raise _fail(path, f"regions.{name}", "missing region")
+            raw = raw_regions[name]
+            if isinstance(raw, Mapping):
+                _known(raw, ("dims", "boxes"), path, f"regions.{name}")
+                if isinstance(raw.get("boxes"), list) and len(raw["boxes"]) > MAX_BOXES:
+                    raise _fail(path, f"regions.{name}.boxes",
+                                f"{len(raw['boxes']):,} boxes; a region holds at most "
+                                f"{MAX_BOXES:,} (docs/formats.md)")
             try:
-                regions[name] = Region.from_dict(raw_regions[name], by_size.get(name, limits))
+                regions[name] = Region.from_dict(raw, by_size.get(name, limits))
             except (SbaesValueError, KeyError, TypeError, ValueError) as exc:
                 raise _fail(path, f"regions.{name}", f"bad region: {exc}") from None
             unknown = sorted(set(regions[name].dims) - set(parameters))
             if unknown:
                 raise _fail(path, f"regions.{name}.dims", f"unknown parameters {unknown}")
-        validation = {}
-        for name, v in _mapping(doc.get("validation", {}), path, "validation").items():
-            v = _mapping(v, path, f"validation.{name}")
-            if "passed" in v and not isinstance(v["passed"], bool):
-                raise _fail(path, f"validation.{name}.passed", "expected true or false")
-            validation[str(name)] = dict(v)
-        samples = {}
-        for s, n in _mapping(doc.get("samples", {}), path, "samples").items():
-            if isinstance(n, bool) or not isinstance(n, int) or n < 0:
-                raise _fail(path, f"samples.{s}", "expected a count")
-            samples[str(s)] = n
-        learning = {k: doc[k] for k in ("size_mode", "certified", "grid", "samples_per_bin",
-                                        "min_count", "strategy", "adaptive") if k in doc}
-        recall = {str(s): (math.nan if r is None else _number(r, path, f"recall.{s}"))
-                  for s, r in _mapping(doc.get("recall", {}), path, "recall").items()}
+        _check_intersection(regions, limits, by_size, raw_regions, continuous, path)
+        raw_validation = _mapping(doc.get("validation", {}), path, "validation")
+        _known(raw_validation, region_names, path, "validation")
+        validation = {str(name): _check_verdict(v, path, f"validation.{name}", nested=True)
+                      for name, v in raw_validation.items()}
+        raw_samples = _mapping(doc.get("samples", {}), path, "samples")
+        _known(raw_samples, sets, path, "samples")
+        samples = {str(s): _count(n, path, f"samples.{s}") for s, n in raw_samples.items()}
+        learning = {k: doc[k] for k in LEARNING_KEYS if k in doc}
+        raw_recall = _mapping(doc.get("recall", {}), path, "recall")
+        _known(raw_recall, sets, path, "recall")
+        recall = {str(s): (math.nan if r is None else _probability(r, path, f"recall.{s}"))
+                  for s, r in raw_recall.items()}
+        raw_weights_by_size = _mapping(doc.get("weights_by_size", {}), path, "weights_by_size")
+        _known(raw_weights_by_size, sets, path, "weights_by_size")
+        scene = dict(_mapping(doc.get("scene", {}), path, "scene"))
+        _check_frame(frame, scene, path)
         return cls(
             experiment=names["experiment"], operator=names["operator"], object=names["object"],
             target=names["target"], threshold=threshold, regions=regions, limits=limits,
             parameters=parameters, limits_by_size=by_size,
             weights=_weights(doc.get("weights", {}), path, "weights"),
-            weights_by_size={s: _weights(w, path, f"weights_by_size.{s}") for s, w in
-                             _mapping(doc.get("weights_by_size", {}), path,
-                                      "weights_by_size").items()},
+            weights_by_size={s: _weights(w, path, f"weights_by_size.{s}")
+                             for s, w in raw_weights_by_size.items()},
             learning=learning, recall=recall, samples=samples, validation=validation,
-            scene=dict(_mapping(doc.get("scene", {}), path, "scene")), frame=frame, path=path)
+            scene=scene, frame=frame, path=path)
+
+
+class _Duplicated(dict):
+    """A JSON object that named one key twice (``json`` keeps the last silently)."""
+
+    __slots__ = ("key",)
+
+
+def _object(pairs: list[tuple[str, Any]]) -> dict[str, Any]:
+    out = dict(pairs)
+    if len(out) == len(pairs):
+        return out
+    seen: set[str] = set()
+    twice = next(k for k, _ in pairs if k in seen or seen.add(k))
+    marked = _Duplicated(out)
+    marked.key = twice
+    return marked
+
+
+def _first_suspect(doc: Any) -> tuple[str, str] | None:
+    """The dotted key of the first duplicated key or non-finite number, and what it is."""
+    stack: list[tuple[str, Any]] = [("", doc)]
+    while stack:
+        where, value = stack.pop()
+        if isinstance(value, _Duplicated):
+            key = f"{where}.{value.key}" if where else value.key
+            return key, "appears twice in one object; a duplicated key is refused"
+        if isinstance(value, float) and not math.isfinite(value):
+            # Named by its key (limits.x), not by its place in the key's list.
+            return re.sub(r"(\[\d+\])+$", "", where) or "<document>", \
+                f"{value} is not a JSON number (NaN and Infinity are not JSON)"
+        if isinstance(value, dict):
+            stack += [(f"{where}.{k}" if where else str(k), v)
+                      for k, v in reversed(list(value.items()))]
+        elif isinstance(value, list):
+            stack += [(f"{where}[{i}]", v) for i, v in reversed(list(enumerate(value)))]
+    return None
+
+
+def _read_regular(path: Path) -> bytes:
+    """The file's bytes, if it is a regular file of at most MAX_BYTES: a FIFO, a device
+    (a link to /dev/zero) or a directory is refused before a byte is read, so nothing blocks
+    or reads without end."""
+    try:
+        fd = os.open(path, os.O_RDONLY | os.O_NONBLOCK)
+    except FileNotFoundError:
+        raise InputError("no learned safe region here; run 'sbaes learn' or 'sbaes run' first",
+                         path=path) from None
+    except OSError as exc:
+        raise InputError(f"cannot read ({exc.strerror})", path=path) from None
+    try:
+        info = os.fstat(fd)
+        if not stat.S_ISREG(info.st_mode):
+            raise InputError("not a regular file (a FIFO, device or directory); not a safe "
+                             "region document", path=path)
+        if info.st_size > MAX_BYTES:
+            raise InputError(f"larger than {MAX_BYTES // 2**20} MiB; not a safe region document",
+                             path=path)
+        with os.fdopen(fd, "rb", closefd=False) as fh:
+            data = fh.read(MAX_BYTES + 1)
+    except OSError as exc:
+        raise InputError(f"cannot read ({exc.strerror})", path=path) from None
+    finally:
+        os.close(fd)
+    if len(data) > MAX_BYTES:      # it grew while we read
+        raise InputError(f"larger than {MAX_BYTES // 2**20} MiB; not a safe region document",
+                         path=path)
+    return data
 
 
 def load_safe_region(path: str | Path) -> SafeRegionDocument:
     """Read and check ``safe_region.json``; :class:`InputError` naming file and key."""
     path = Path(path)
     try:
-        if path.stat().st_size > MAX_BYTES:
-            raise InputError(f"larger than {MAX_BYTES // 2**20} MiB; not a safe region document",
-                             path=path)
-        text = path.read_text(encoding="utf-8")
-    except FileNotFoundError:
-        raise InputError("no learned safe region here; run 'sbaes learn' or 'sbaes run' first",
-                         path=path) from None
+        text = _read_regular(path).decode("utf-8")
     except UnicodeDecodeError:
         raise InputError("not UTF-8 text; not a safe region document", path=path) from None
-    except OSError as exc:
-        raise InputError(f"cannot read ({exc.strerror})", path=path) from None
     try:
-        doc = json.loads(text)
+        doc = json.loads(text, object_pairs_hook=_object)
     except json.JSONDecodeError as exc:
         raise InputError(f"corrupt JSON: {exc.msg}", path=path, line=exc.lineno,
                          column=exc.colno) from None
     except RecursionError:
         raise InputError("nested too deeply; not a safe region document", path=path) from None
+    suspect = _first_suspect(doc)
+    if suspect is not None:
+        raise InputError(suspect[1], path=path, key=suspect[0])
     return SafeRegionDocument.from_json(doc, path)
 
 
-__all__ = ["FORMAT", "FORMAT_1", "SafeRegionDocument", "load_safe_region"]
+__all__ = ["FORMAT", "FORMAT_1", "MAX_BOXES", "MAX_BYTES", "SafeRegionDocument",
+           "load_safe_region"]

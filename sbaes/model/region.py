@@ -497,9 +497,13 @@ class Region:
             if len(self.boxes) > 1 and self.dims:
                 idx = [parameters.index(d) for d in self.dims]
                 sub = pts[:, idx]
-                inside = np.all((sub[:, None, :] >= lo_b[None]) & (sub[:, None, :] <= hi_b[None]),
-                                axis=2)
-                first = np.argmax(inside, axis=1)
+                # The first box holding each point, a few rows at a time (memory: rows x boxes).
+                first = np.empty(len(sub), dtype=np.intp)
+                rows = max(1, 4_000_000 // (len(self.boxes) * len(idx)))
+                for a in range(0, len(sub), rows):
+                    part = sub[a:a + rows, None, :]
+                    inside = np.all((part >= lo_b[None]) & (part <= hi_b[None]), axis=2)
+                    first[a:a + rows] = np.argmax(inside, axis=1)
                 pts = pts[first == which]
             take = min(want, pts.shape[0])
             out[got:got + take] = pts[:take]

@@ -17,8 +17,9 @@ category's own validation of the intersection; between categories, the
 smallest over the categories and held-out sizes validated.
 
 Poses are in the world frame.  A document whose releasing states are in the
-target's frame (``scene.release.frame``) is converted with ``sbaes.model.frame``
-at the object's size; in the world frame parameters and world poses coincide.
+target's frame (its checked ``frame``, which ``scene.release.frame`` must repeat) is
+converted with ``sbaes.model.frame`` at the object's size; in the world frame
+parameters and world poses coincide.
 """
 from __future__ import annotations
 
@@ -36,6 +37,7 @@ from sbaes.model.uncertainty import Uncertainty
 from sbaes.model.world import Geometry
 
 _SIZE_TOLERANCE = 1e-9   # m: a size given as the category's extent rounds to it
+MAX_DRAW = 1_000_000     # poses per draw(); releases() yields one at a time without end
 
 
 def _pose_array(pose: Any) -> np.ndarray:
@@ -123,6 +125,10 @@ class CertifiedRegion:
     def draw(self, size: float | str, n: int, seed: int | np.random.Generator = 0) -> np.ndarray:
         """``n`` certified releases (world poses, (n, 6)) for the object of ``size``,
         uniform in the region."""
+        if isinstance(n, (bool, np.bool_)) or not isinstance(n, (int, np.integer)) \
+                or not 0 <= n <= MAX_DRAW:
+            raise SbaesValueError(f"n is a number of poses, an integer in [0, {MAX_DRAW:,}]; "
+                                  f"got {n!r}")
         if not self.graspable(size):
             raise SbaesValueError(f"size {self.size_of(size):g} m is outside the graspable range "
                                   f"[{self.extents['small']:g}, {self.extents['large']:g}] m "
@@ -203,13 +209,10 @@ class CertifiedRegion:
                                   f"half_extents or radius and length") from None
 
     @staticmethod
-    def _frame_of(document: SafeRegionDocument):
-        # A document without a frame (older ones) speaks world poses.
-        block = ((document.scene or {}).get("release") or {}).get("frame")
-        if block is None:
-            return None
-        frame = Frame.from_dict({k: block[k] for k in ("name", "origin", "height") if k in block})
-        return None if frame.is_world else frame
+    def _frame_of(document: SafeRegionDocument) -> Frame | None:
+        # The document's checked frame (load_safe_region refuses a scene that says another);
+        # format /1 documents speak world poses.
+        return None if document.frame.is_world else document.frame
 
     @staticmethod
     def _validation_bounds(validation: Mapping[str, Any]) -> dict[str, Any]:

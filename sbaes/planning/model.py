@@ -69,26 +69,84 @@ def _volume(box: Mapping[str, Interval]) -> int:
     return math.prod(hi - lo for lo, hi in box.values())
 
 
+# Up to this many boxes a round merges a maximum-weight matching (networkx's blossom
+# algorithm, cubic); above it a greedy one (heaviest union first), so that export stays
+# linear in the box count. Learned regions hold tens of boxes.
+EXACT_MERGE = 200
+MERGE_ROUNDS = 64     # each round merges many pairs at once; the set never changes
+
+
+def _all_mergeable(current: Sequence[Mapping[str, Interval]],
+                   dims: Sequence[str]) -> list[tuple[int, int, int]]:
+    """Every pair (i < j) whose union is a box, with its volume, in (i, j) order."""
+    edges = []
+    for i in range(len(current)):
+        for j in range(i + 1, len(current)):
+            union = _merged(current[i], current[j], dims)
+            if union is not None:
+                edges.append((i, j, _volume(union)))
+    return edges
+
+
+def _neighbour_mergeable(current: Sequence[Mapping[str, Interval]],
+                         dims: Sequence[str]) -> list[tuple[int, int, int]]:
+    """Pairs whose union is a box, found in O(n log n): per dim, the boxes equal on every
+    other dim, taken in that dim's order; each touches or overlaps the next one if it
+    touches or overlaps any later one, so a region with a mergeable pair yields one."""
+    pairs = set()
+    for d in dims:
+        groups: dict[tuple[Interval, ...], list[int]] = {}
+        for i, box in enumerate(current):
+            groups.setdefault(tuple(box[e] for e in dims if e != d), []).append(i)
+        for members in groups.values():
+            members.sort(key=lambda i: (current[i][d], i))
+            for i, j in zip(members, members[1:]):
+                if current[j][d][0] <= current[i][d][1]:
+                    pairs.add((min(i, j), max(i, j)))
+    return [(i, j, _volume(_merged(current[i], current[j], dims))) for i, j in sorted(pairs)]
+
+
+def _greedy_matching(edges: Sequence[tuple[int, int, int]]) -> list[tuple[int, int]]:
+    used: set[int] = set()
+    out = []
+    for i, j, _ in sorted(edges, key=lambda e: (-e[2], e[0], e[1])):
+        if i not in used and j not in used:
+            used.update((i, j))
+            out.append((i, j))
+    return out
+
+
+def _maximum_matching(n: int, edges: Sequence[tuple[int, int, int]]) -> list[tuple[int, int]]:
+    graph = nx.Graph()
+    graph.add_nodes_from(range(n))
+    for i, j, weight in edges:
+        graph.add_edge(i, j, weight=weight)
+    return [tuple(sorted(e)) for e in nx.max_weight_matching(graph)]
+
+
 def merge_boxes(boxes: Sequence[Mapping[str, Interval]],
                 dims: Sequence[str]) -> tuple[dict[str, Interval], ...]:
     """Fewer boxes, the same set: planners pay per disjunct (numeric PDDL) and per pose.
 
     Each round builds the graph of boxes whose union is a box (edges weighted by the
-    merged volume), merges a maximum-weight matching of it at once, and repeats until
-    no two boxes can merge.  Deterministic: ties are broken by the boxes' order."""
+    merged volume), merges a matching of it at once, and repeats until no two boxes can
+    merge (or :data:`MERGE_ROUNDS` rounds).  The matching is a maximum-weight one up to
+    :data:`EXACT_MERGE` boxes, above that a greedy one on the pairs of neighbours.
+    Deterministic: ties are broken by the boxes' order."""
     current = [dict(b) for b in boxes]
-    while len(current) > 1:
-        graph = nx.Graph()
-        graph.add_nodes_from(range(len(current)))
-        for i in range(len(current)):
-            for j in range(i + 1, len(current)):
-                union = _merged(current[i], current[j], dims)
-                if union is not None:
-                    graph.add_edge(i, j, weight=_volume(union))
-        matching = nx.max_weight_matching(graph)
+    if not dims:   # boxes without intervals are all the same box
+        return tuple(current[:1])
+    for _ in range(MERGE_ROUNDS):
+        if len(current) <= 1:
+            break
+        if len(current) <= EXACT_MERGE:
+            edges = _all_mergeable(current, dims)
+            matching = _maximum_matching(len(current), edges) if edges else []
+        else:
+            matching = _greedy_matching(_neighbour_mergeable(current, dims))
         if not matching:
             break
-        pairs = sorted(tuple(sorted(e)) for e in matching)
+        pairs = sorted(matching)
         used = {i for pair in pairs for i in pair}
         merged = {i: _merged(current[i], current[j], dims) for i, j in pairs}
         current = [merged[i] if i in merged else box for i, box in enumerate(current)
