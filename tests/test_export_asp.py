@@ -30,11 +30,16 @@ def _random_document(rng: np.random.Generator) -> dict:
             box[d] = [float(a), float(b) + 1e-3]
         boxes.append(box)
     lo, hi = DIE_LIMITS[dims[0]]
-    small = ((dims[0],), [{dims[0]: [lo, (lo + hi) / 2 + 0.0001234]}])
-    doc = document("die_on_table", "release_on", "die", "table", DIE_LIMITS,
+    half = {d: list(DIE_LIMITS[d]) for d in dims}
+    half[dims[0]] = [lo, (lo + hi) / 2 + 0.0001234]
+    # The small region holds all (the intersection) and more: all's boxes and a half space.
+    small = (dims, [*boxes, half])
+    narrow = {**DIE_LIMITS, "z": [0.004, 0.2], "yaw": [-1.0, 1.0]}
+    doc = document("die_on_table", "release_on", "die", "table", narrow,
                    (dims, boxes), sizes={"small": small}, frame=DIE_TABLE_FRAME)
-    # The small size has its own (narrower) limits, which its membership must use.
-    doc["limits_by_size"] = {"small": {**DIE_LIMITS, "z": [0.004, 0.2], "yaw": [-1.0, 1.0]}}
+    # The small size has its own (wider) limits, which its membership must use; the common
+    # limits are the sizes' intersection.
+    doc["limits_by_size"] = {"small": DIE_LIMITS, "middle": narrow, "large": narrow}
     return doc
 
 

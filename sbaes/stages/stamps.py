@@ -22,8 +22,11 @@ FORMAT = "sbaes.stamps/1"
 
 
 def file_digest(path: Path) -> str | None:
-    """sha256 of a file's bytes, None when it does not exist."""
+    """sha256 of a file's bytes, None when it does not exist or is no regular file (reading
+    a FIFO would block, a link to a device read without end)."""
     try:
+        if not Path(path).is_file():
+            return None
         return hashlib.sha256(Path(path).read_bytes()).hexdigest()
     except (FileNotFoundError, IsADirectoryError, NotADirectoryError):
         return None

@@ -287,3 +287,25 @@ def test_many_touching_boxes_merge_to_one():
     assert merge_boxes(cells, XY) == ({"x": (0, 40), "y": (0, 40)},)
     apart = [{"x": (3 * i, 3 * i + 1), "y": (0, 1)} for i in range(300)]
     assert merge_boxes(apart, XY) == tuple(apart)
+
+
+def test_the_run_stamps_do_not_read_a_fifo(tmp_path):
+    # Before: `sbaes run` hashed safe_region.json (an output of learn, an input of export)
+    # with read_bytes(), which blocks on a FIFO.
+    from sbaes.stages.stamps import file_digest
+    os.mkfifo(tmp_path / "safe_region.json")
+    (tmp_path / "zero").symlink_to("/dev/zero")
+    code = ("import resource, sys\n"
+            "resource.setrlimit(resource.RLIMIT_AS, (2**30, 2**30))\n"
+            "from sbaes.stages.stamps import file_digest\n"
+            "print(file_digest(sys.argv[1]), file_digest(sys.argv[2]))\n")
+    env = {**os.environ, "PYTHONPATH": str(PROJECT_ROOT)}
+    try:
+        out = subprocess.run([sys.executable, "-c", code, str(tmp_path / "safe_region.json"),
+                              str(tmp_path / "zero")], capture_output=True, text=True,
+                             timeout=30, env=env)
+    except subprocess.TimeoutExpired:
+        pytest.fail("file_digest of a FIFO did not return within 30 s")
+    assert out.stdout.split() == ["None", "None"], out.stderr[-300:]
+    (tmp_path / "plain").write_text("{}")
+    assert file_digest(tmp_path / "plain") is not None
