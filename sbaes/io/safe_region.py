@@ -217,15 +217,17 @@ def _first_outside(inner: Region, inner_limits: Mapping[str, Interval], outer: R
     slo, shi = _box_arrays(outer, outer_limits)
     tol = CONTAINMENT_TOLERANCE
     # Sorted by their lower edge on the parameter where they differ most, the boxes that can
-    # meet a box are a prefix: a search, not a scan of every pair's six intervals.
+    # meet a box are a window: a search, not a scan of every pair's six intervals.
     j = max(range(slo.shape[1]), key=lambda c: len(np.unique(slo[:, c])))
     order = np.argsort(slo[:, j], kind="stable")
     slo, shi = slo[order], shi[order]
     starts = slo[:, j]
+    widest = float(np.max(shi[:, j] - slo[:, j]))   # a box starting further down ends below
     for i in range(len(lo)):
         a_lo, a_hi = lo[i], hi[i]
+        first = int(np.searchsorted(starts, a_lo[j] - widest - tol, side="left"))
         m = int(np.searchsorted(starts, a_hi[j] - tol, side="left"))
-        c_lo, c_hi = slo[:m], shi[:m]
+        c_lo, c_hi = slo[first:m], shi[first:m]
         near = np.all(np.minimum(c_hi, a_hi) - np.maximum(c_lo, a_lo) > tol, axis=1)
         c_lo, c_hi = c_lo[near], c_hi[near]
         if np.all((c_lo <= a_lo + tol) & (a_hi <= c_hi + tol), axis=1).any():

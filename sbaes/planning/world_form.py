@@ -50,9 +50,13 @@ def world_region(region: Region, frame: Frame, geometry: Geometry) -> Region:
     limits["z"] = (lim["z"][0] + oz + h_lo, lim["z"][1] + oz + h_hi)   # every pose of the limits
     dims = tuple(dict.fromkeys((*region.dims, "z")))
     boxes = []
+    h_ranges: dict[tuple, tuple[float, float]] = {}   # boxes free in roll and pitch share one
     for box in region.boxes:
         bounds = {d: box[d] if d in region.dims else lim[d] for d in PARAMETERS}
-        lo, hi = _h_range(geometry, bounds["roll"], bounds["pitch"])
+        key = (bounds["roll"], bounds["pitch"])
+        if key not in h_ranges:
+            h_ranges[key] = _h_range(geometry, *key)
+        lo, hi = h_ranges[key]
         c1, c2 = bounds["z"]
         z = (oz + c1 + hi, oz + c2 + lo)
         if z[0] >= z[1]:
