@@ -37,7 +37,7 @@ from sbaes.model.region import Region
 
 FORMAT = "sbaes.safe_region/2"
 FORMAT_1 = "sbaes.safe_region/1"   # still read: world-frame, without the frame block
-MAX_BYTES = 64 * 1024 * 1024  # a region document is kilobytes; refuse before parsing a huge one
+MAX_BYTES = 32 * 1024 * 1024  # a learned document is kilobytes (10,000 boxes a region: ~20 MB)
 # Per region. FIND-HIST makes at most one box per safe cell of its grid (about one cell per
 # 50 samples: 1,200 at 60,000 samples), the adaptive strategy a few dozen confirmed boxes;
 # learned documents hold tens. The cap keeps a tampered file from costing minutes.
@@ -245,6 +245,9 @@ def _check_intersection(regions: Mapping[str, Region], limits: Mapping[str, Inte
     of its boxes lies inside every size's region; a continuous run writes its one region,
     ``range``, as every region, unchanged."""
     if continuous:
+        if dict(by_size.get(RANGE, limits)) != dict(limits):
+            raise _fail(path, "limits", "differs from limits_by_size.range; a continuous run's "
+                                        "limits are the range's sampling box")
         for name in REGION_NAMES:
             if raw[name] != raw[RANGE]:
                 raise _fail(path, f"regions.{name}", "differs from regions.range; a continuous "

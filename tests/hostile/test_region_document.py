@@ -118,6 +118,9 @@ def test_a_continuous_run_keeps_one_region(tmp_path):
     doc = _continuous(_die())
     doc["regions"]["all"] = {"dims": ["x", "y"], "boxes": [{"x": [-0.4, 0.4], "y": [-0.4, 0.4]}]}
     _refused(tmp_path, doc, "regions.all")
+    doc = _continuous(_die())
+    doc["limits_by_size"] = {"range": {**DIE_LIMITS, "x": [-0.3, 0.3]}}   # limits wider than it
+    _refused(tmp_path, doc, "limits")
 
 
 # ---------------------------------------------------------------- strict JSON
