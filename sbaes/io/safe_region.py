@@ -31,7 +31,7 @@ import numpy as np
 from sbaes.errors import InputError, SbaesValueError
 from sbaes.io.fields import identifier_problem
 from sbaes.io.files import write_json
-from sbaes.model.constants import PARAMETERS, RANGE, REGION_NAMES, SIZES
+from sbaes.model.constants import PARAMETERS, RANGE, REGION_NAMES, SAMPLE_SETS, SIZES
 from sbaes.model.frame import WORLD, Frame
 from sbaes.model.region import Region
 
@@ -55,7 +55,6 @@ KEYS = ("format", "frame", "experiment", "operator", "object", "target", "thresh
         *LEARNING_KEYS, "parameters", "limits", "limits_by_size", "weights", "weights_by_size",
         "regions", "coverage", "largest_box", "recall", "samples", "validation", "scene")
 VALIDATION_KEYS = ("n", "planned", "success_rate", "wilson95", "threshold", "passed", "by_size")
-SAMPLE_SETS = (*SIZES, RANGE)
 
 Interval = tuple[float, float]
 
