@@ -3,7 +3,7 @@
     from sbaes.planning.certified import CertifiedRegion
     region = CertifiedRegion.load("runs/die_on_table/safe_region.json")
     region.contains(pose, 0.01)          # pose: world x y z roll pitch yaw of the centre; size: m
-    region.lower_bound(pose, 0.01)       # certified success probability there (0 outside)
+    region.lower_bound(pose, 0.01)       # the region's validated average, lower bound (0 outside)
     region.draw(0.01, 5, seed=1)         # five certified releases (world poses) for that size
 
 A size is the object's largest extent in metres (or a category name: small,
@@ -17,8 +17,9 @@ category's own validation of the intersection; between categories, the
 smallest over the categories and held-out sizes validated.
 
 Poses are in the world frame.  A document whose releasing states are in the
-target's frame (``scene.release.frame``) is converted with ``sbaes.model.frame``
-at the object's size; in the world frame parameters and world poses coincide.
+target's frame (its checked ``frame``, which ``scene.release.frame`` must repeat) is
+converted with ``sbaes.model.frame`` at the object's size; in the world frame
+parameters and world poses coincide.
 """
 from __future__ import annotations
 
@@ -36,6 +37,7 @@ from sbaes.model.uncertainty import Uncertainty
 from sbaes.model.world import Geometry
 
 _SIZE_TOLERANCE = 1e-9   # m: a size given as the category's extent rounds to it
+MAX_DRAW = 1_000_000     # poses per draw(); releases() yields one at a time without end
 
 
 def _pose_array(pose: Any) -> np.ndarray:
@@ -114,7 +116,10 @@ class CertifiedRegion:
             else inside
 
     def lower_bound(self, world_pose: Any, size: float | str) -> float | np.ndarray:
-        """The certified lower bound of the success probability at the pose (0 outside)."""
+        """The validated lower bound of the region's *average* success (0 outside the region):
+        the same for every pose inside it, no rate at this pose (a box passes on average
+        while a strip along its faces may fail more often; ``sbaes diagnose`` tells the
+        run's own labels near one pose)."""
         inside = np.atleast_1d(self.contains(world_pose, size))
         bound = np.where(inside, self._bound_for(size) if self.graspable(size) else 0.0, 0.0)
         return float(bound[0]) if inside.shape == (1,) and (
@@ -123,6 +128,10 @@ class CertifiedRegion:
     def draw(self, size: float | str, n: int, seed: int | np.random.Generator = 0) -> np.ndarray:
         """``n`` certified releases (world poses, (n, 6)) for the object of ``size``,
         uniform in the region."""
+        if isinstance(n, (bool, np.bool_)) or not isinstance(n, (int, np.integer)) \
+                or not 0 <= n <= MAX_DRAW:
+            raise SbaesValueError(f"n is a number of poses, an integer in [0, {MAX_DRAW:,}]; "
+                                  f"got {n!r}")
         if not self.graspable(size):
             raise SbaesValueError(f"size {self.size_of(size):g} m is outside the graspable range "
                                   f"[{self.extents['small']:g}, {self.extents['large']:g}] m "
@@ -203,13 +212,10 @@ class CertifiedRegion:
                                   f"half_extents or radius and length") from None
 
     @staticmethod
-    def _frame_of(document: SafeRegionDocument):
-        # A document without a frame (older ones) speaks world poses.
-        block = ((document.scene or {}).get("release") or {}).get("frame")
-        if block is None:
-            return None
-        frame = Frame.from_dict({k: block[k] for k in ("name", "origin", "height") if k in block})
-        return None if frame.is_world else frame
+    def _frame_of(document: SafeRegionDocument) -> Frame | None:
+        # The document's checked frame (load_safe_region refuses a scene that says another);
+        # format /1 documents speak world poses.
+        return None if document.frame.is_world else document.frame
 
     @staticmethod
     def _validation_bounds(validation: Mapping[str, Any]) -> dict[str, Any]:
