@@ -139,13 +139,16 @@ def learn_step(run: Run, options: LearnOptions = LearnOptions(),
                                 threshold=options.threshold, executor=pool,
                                 desc="validating the regions" if mode == "categories"
                                 else "validating the range")
-        # The boundary strips: measured (report.md), not a verdict.
+        # The boundary strips: measured (report.md), not a verdict.  A region that
+        # constrains no parameter has no face inside the limits, an empty one none at all.
+        bounded = [name for name in names
+                   if regions[name].dims and not regions[name].is_empty() and regions[name].volume() > 0]
         strip_sizes = {name: req.sizes if name != "all" else SIZES for name, req in zip(names, requests)}
-        strips = dict(zip(names, validate_many(
+        strips = dict(zip(bounded, validate_many(
             [Request(regions[name], strip_sizes[name], options.seed, strip=STRIP_WIDTH)
-             for name in names],
+             for name in bounded],
             config, n=max(100, options.validation_samples // 4), threshold=options.threshold,
-            executor=pool, desc="measuring the boundary strips")))
+            executor=pool, desc="measuring the boundary strips"))) if bounded else {}
     validation = {name: pooled(r, options.threshold) for name, r in zip(names, results)}
     recall = _recall(store, regions["all"], adaptive, sets)
     if mode == "continuous":
