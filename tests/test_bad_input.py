@@ -130,6 +130,7 @@ def test_logic_file_including_another_is_refused(tmp_path):
         check_program(path)
 
 
+@pytest.mark.slow
 def test_command_line_prints_no_traceback(project_copy):
     sim = project_copy / "simulations" / "die_on_table.yaml"
     _edit(sim, "object: die", "object: 12")

@@ -9,6 +9,7 @@ import sys
 from pathlib import Path
 
 import numpy as np
+import pytest
 
 from sbaes.logic.postconditions import required_end_atoms
 from sbaes.labeller import LabelConfig, label_states
@@ -25,6 +26,7 @@ def _bench():
     return module
 
 
+@pytest.mark.slow
 def test_fidelity_json_is_the_only_output_and_counts_every_release():
     out = subprocess.run(
         [sys.executable, str(ROOT / "bench" / "fidelity.py"), "--releases", "8", "--drops", "2",

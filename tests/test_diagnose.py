@@ -185,6 +185,7 @@ def test_parsers():
         parse_release("x=0,y=0")
 
 
+@pytest.mark.slow
 def test_learn_makes_a_region_first(tmp_path, capsys):
     run = tmp_path / "fresh"
     code, out, err = run_cli(capsys, "diagnose", SIMULATION, "--release", OFF_EDGE, "--json",

@@ -44,6 +44,7 @@ def test_the_report_has_boxes_limits_seed_and_units(first_run):
     assert "7.5 mm (held out)" in report and "small (5 mm)" in report
 
 
+@pytest.mark.slow
 def test_a_complete_run_does_nothing_the_second_time_and_force_redoes_it(first_run, capsys):
     run, *_ = first_run
     before = _outputs(run)

@@ -36,6 +36,7 @@ def test_ray_gives_the_same_store(tmp_path, reference, monkeypatch):
     assert all_rows(SampleStore(tmp_path)).equals(reference)
 
 
+@pytest.mark.slow
 def test_map_unordered_bounds_tasks_in_flight():
     pulled = []
 

@@ -292,6 +292,7 @@ def test_many_touching_boxes_merge_to_one():
     assert merge_boxes(apart, XY) == tuple(apart)
 
 
+@pytest.mark.slow
 def test_the_run_stamps_do_not_read_a_fifo(tmp_path):
     # Before: `sbaes run` hashed safe_region.json (an output of learn, an input of export)
     # with read_bytes(), which blocks on a FIFO.
