@@ -11,6 +11,7 @@ TinyRenderer picture of the scene with the intersection painted on the target.
 """
 from __future__ import annotations
 
+import io
 import math
 from pathlib import Path
 from typing import Mapping, Sequence
@@ -25,6 +26,7 @@ from matplotlib.patches import Patch, Rectangle  # noqa: E402
 from matplotlib.ticker import MaxNLocator  # noqa: E402
 
 from sbaes.errors import InputError  # noqa: E402
+from sbaes.io.files import atomic_write  # noqa: E402
 from sbaes.io.safe_region import SafeRegionDocument  # noqa: E402
 from sbaes.model.constants import PARAMETERS, REGION_NAMES, SIZES  # noqa: E402
 from sbaes.model.region import Region  # noqa: E402
@@ -305,7 +307,7 @@ def region_figure(run: Run, file: SafeRegionDocument, samples: Mapping[str, dict
     fig.suptitle(sup, fontsize=11)
     _legend(fig, run, with_sizes=True)
     fig.tight_layout(rect=(0, 0.03, 1, 0.97))
-    fig.savefig(path, dpi=110, bbox_inches="tight")
+    _save(fig, path, dpi=110)
     plt.close(fig)
     return path
 
@@ -327,7 +329,7 @@ def slices_figure(run: Run, file: SafeRegionDocument, samples: Mapping[str, dict
     fig.suptitle(f"Safe regions of {file.experiment} cut along {first}", fontsize=12)
     _legend(fig, run, with_sizes=False)
     fig.tight_layout(rect=(0, 0.03, 1, 0.97))
-    fig.savefig(path, dpi=90, bbox_inches="tight")
+    _save(fig, path, dpi=90)
     plt.close(fig)
     return path
 
@@ -366,9 +368,16 @@ def scene_figure(run: Run, file: SafeRegionDocument, path: Path) -> Path:
         sup = f"{file.experiment}: the safe region for all graspable sizes is empty (nothing painted)"
     fig.suptitle(sup, fontsize=11)
     fig.tight_layout(rect=(0, 0, 1, 0.95))
-    fig.savefig(path, dpi=100, bbox_inches="tight")
+    _save(fig, path, dpi=100)
     plt.close(fig)
     return path
+
+
+def _save(fig, path: Path, dpi: int) -> None:
+    """The figure as a PNG, written atomically (never through a link at ``path``)."""
+    buffer = io.BytesIO()
+    fig.savefig(buffer, format="png", dpi=dpi, bbox_inches="tight")
+    atomic_write(path, buffer.getvalue())
 
 
 def plot_run(run: Run, out_dir: Path | None = None, *, points: int = 20000,

@@ -102,10 +102,11 @@ def threshold_option(parser: argparse.ArgumentParser) -> None:
                              "so learn with the same")
 
 
-def open_run(args: argparse.Namespace, *, writable: bool = True):
-    """The run of the command line's SIMULATION and ``--run DIR``."""
+def open_run(args: argparse.Namespace, *, writable: bool = True, create: bool = True):
+    """The run of the command line's SIMULATION and ``--run DIR`` (``create=False``: a verb
+    that only consumes a learned run, and makes none)."""
     from sbaes.stages import Run
-    return Run.open(args.simulation, args.run, writable=writable)
+    return Run.open(args.simulation, args.run, writable=writable, create=create)
 
 
 def region_option(parser: argparse.ArgumentParser) -> None:

@@ -36,7 +36,7 @@ def _plot(args: argparse.Namespace) -> int:
     plot, no_plot = plotter()
     if plot is None:
         raise SbaesError(no_plot)
-    run = open_run(args)
+    run = open_run(args, create=False)
     paths = plot(run, Path(args.figures) if args.figures else None, points=args.points)
     if args.json:
         print(json.dumps([str(p) for p in paths]))

@@ -65,7 +65,7 @@ def _limits(args: argparse.Namespace) -> int:
     post = run.postcondition
     print("  success requires: " + ", ".join(post.required)
           + ("; and not " + ", ".join(post.forbidden) if post.forbidden else ""))
-    print(f"  written to {run.path('limits.json')}")
+    print(f"  in {run.path('limits.json')}")
     return 0
 
 

@@ -16,7 +16,7 @@ def _export_args(parser: argparse.ArgumentParser) -> None:
 def _export(args: argparse.Namespace) -> int:
     from sbaes.stages import export_step
 
-    result = export_step(open_run(args))
+    result = export_step(open_run(args, create=False))
     if not result.passed:
         print("sbaes: warning: the safe region failed validation; exported anyway, marked "
               "in every file's header", file=sys.stderr)

@@ -25,7 +25,7 @@ def _transfer_args(parser: argparse.ArgumentParser) -> None:
 def _transfer(args: argparse.Namespace) -> int:
     from sbaes.stages.transfer import transfer, transfer_text
 
-    result = transfer(open_run(args), args.object, n=args.samples, seed=args.seed,
+    result = transfer(open_run(args, create=False), args.object, n=args.samples, seed=args.seed,
                       workers=args.workers)
     print(json.dumps(result.to_json(), indent=2) if args.json else transfer_text(result))
     return 0 if result.holds else 1

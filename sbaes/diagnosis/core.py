@@ -33,6 +33,7 @@ from sbaes.diagnosis.world import world_changes
 from sbaes.learn.validation import wilson
 from sbaes.model.constants import PARAMETERS, RANGE, SIZES
 from sbaes.model.experiment import Release
+from sbaes.errors import InputError, SbaesValueError
 from sbaes.labeller import LabelConfig, label_states, perturbations_for
 from sbaes.model.streams import DIAGNOSIS_STREAM
 from sbaes.model.uncertainty import PERTURBATION, Uncertainty
@@ -116,8 +117,8 @@ def local_rate(run: Run, params: Release, size: str | float, region,
     store = run.store
     counts = store.counts() if store.exists else {}
     name = _sample_set(run, size, {s for s, n in counts.items() if n})
-    if name is None or region.is_empty():
-        return None
+    if name is None or region.is_empty() or not region.dims:
+        return None         # no labels, or a region that bounds no parameter: nothing near
     dims = list(region.dims)
     point = np.array([getattr(params, d) for d in dims])
     span = np.array([max(region.limits[d][1] - region.limits[d][0], 1e-12) for d in dims])
@@ -140,10 +141,16 @@ def local_rate(run: Run, params: Release, size: str | float, region,
                      len(replayed), differ)
 
 
-def _region_model(scene: dict) -> Uncertainty | None:
-    """The uncertainty model the region was learned under (None: nominal)."""
+def _region_model(scene: dict, path) -> Uncertainty | None:
+    """The uncertainty model the region was learned under (None: nominal); one held to
+    the physical ranges of every model (``InputError`` naming the document)."""
     block = scene.get("uncertainty") if scene else None
-    return Uncertainty.from_dict(block) if block else None
+    if not block:
+        return None
+    try:
+        return Uncertainty.from_dict(block)
+    except SbaesValueError as exc:
+        raise InputError(str(exc), path=path, key="scene.uncertainty") from None
 
 
 def _frame(run: Run, size: str | float):
@@ -194,7 +201,7 @@ def diagnose(run: Run, release: Release, size: str | float, *,
     outcome = simulate_outcome(run, release, size)
     file = ExportedRegions.load(run)
     # The copies face what the region was learned under: its uncertainty model, if any.
-    config = label_config(run, None if file is None else _region_model(file.scene))
+    config = label_config(run, None if file is None else _region_model(file.scene, file.path))
     rng = np.random.default_rng(seed)
     given = estimate(config, size, release, trials, rng)
     if file is None:

@@ -246,6 +246,8 @@ class SampleStore:
             header = {key: data[key] for key in
                       ("format", "config_hash", "config", "seed", "chunk_size", "samples_per_size")}
             _check_header(header)
+            if config_hash(header["config"]) != header["config_hash"]:
+                raise ValueError("its 'config' does not match its 'config_hash' (edited by hand?)")
             chunks = [ChunkRecord.from_json(entry) for entry in data["chunks"]]
             if len({(r.size, r.index) for r in chunks}) != len(chunks):
                 raise ValueError("a chunk is listed twice")

@@ -13,7 +13,7 @@ from dataclasses import dataclass
 from pathlib import Path
 
 from sbaes.io.files import json_text, plain
-from sbaes.io.safe_region import SafeRegionDocument, load_safe_region
+from sbaes.io.safe_region import SafeRegionDocument
 from sbaes.stages.export import export_step
 from sbaes.stages.learn import LearnOptions, LearnResult, learn_step
 from sbaes.stages.run import REGION, Run
@@ -68,7 +68,7 @@ def learn_export_plot(run: Run, options: LearnOptions, *, points: int, force: bo
                               "validation_samples": options.validation_samples})
     paths, made = _step(stamps, "learn", learn_inputs, force, learn)
     yield StepOutcome("learn", made, paths, learned[0] if made else None,
-                      None if made else load_safe_region(run.path(REGION)))
+                      None if made else run.region())
 
     setup = run.setup
     export_inputs = inputs_of(run.dir, (REGION,),

@@ -144,9 +144,10 @@ def learn_step(run: Run, options: LearnOptions = LearnOptions(),
         bounded = [name for name in names
                    if regions[name].dims and not regions[name].is_empty() and regions[name].volume() > 0]
         strip_sizes = {name: req.sizes if name != "all" else SIZES for name, req in zip(names, requests)}
+        # Seeds as the validation's: the intersection's strip draws apart from the sizes'.
         strips = dict(zip(bounded, validate_many(
-            [Request(regions[name], strip_sizes[name], options.seed, strip=STRIP_WIDTH)
-             for name in bounded],
+            [Request(regions[name], strip_sizes[name],
+                     options.seed + (name == "all"), strip=STRIP_WIDTH) for name in bounded],
             config, n=max(100, options.validation_samples // 4), threshold=options.threshold,
             executor=pool, desc="measuring the boundary strips"))) if bounded else {}
     validation = {name: pooled(r, options.threshold) for name, r in zip(names, results)}

@@ -47,19 +47,21 @@ class Run:
     today's world against the region learned in yesterday's is what a diagnosis is for."""
 
     def __init__(self, setup: Setup, directory: str | Path | None = None, *,
-                 writable: bool = True) -> None:
+                 writable: bool = True, create: bool = True) -> None:
         self.setup = setup
         self.dir = Path(directory) if directory else default_directory(setup)
         self.writable = writable
         if writable:
             refuse_links_leaving(self.dir)
-        claim_run(setup, self.dir, create=writable, same_configuration=writable)
+        # ``create=False``: a step that only consumes what an earlier one made (export,
+        # plot, transfer) records no identity, so a mistyped --run leaves nothing behind.
+        claim_run(setup, self.dir, create=writable and create, same_configuration=writable)
 
     @classmethod
     def open(cls, simulation: str | Path, directory: str | Path | None = None, *,
-             writable: bool = True) -> Run:
+             writable: bool = True, create: bool = True) -> Run:
         """The run of a simulation file (or an experiment's name) in ``directory``."""
-        return cls(load_setup(simulation), directory, writable=writable)
+        return cls(load_setup(simulation), directory, writable=writable, create=create)
 
     def __repr__(self) -> str:
         return f"Run({self.name!r}, {str(self.dir)!r})"
@@ -192,25 +194,24 @@ class Run:
         return document
 
 
-SUBFOLDERS = ("samples", "pddl", "figures")    # what the steps write into, besides files
-
-
 def refuse_links_leaving(directory: Path) -> None:
-    """Refuse (``StoreError``) a run directory holding a link, dangling or not, whose
-    target lies outside it: a step writing through it would write elsewhere."""
+    """Refuse (``StoreError``) a run directory holding a link anywhere in it, dangling or
+    not, whose target (followed to its end) lies outside it: a step writing through it
+    would write elsewhere."""
     if not directory.is_dir():
         return
-    root = directory.resolve()
-    entries = list(directory.iterdir())
-    for sub in SUBFOLDERS:
-        folder = directory / sub
-        if folder.is_dir() and not folder.is_symlink():
-            entries += folder.iterdir()
-    for entry in entries:
-        if entry.is_symlink() and not entry.resolve().is_relative_to(root):
-            raise StoreError(f"{entry} is a link to {os.readlink(entry)}, outside the run "
-                             f"directory {directory}; writing through it would write elsewhere: "
-                             "remove the link, or use another --run")
+    root = os.path.realpath(directory)
+    for folder, dirs, files in os.walk(directory, followlinks=False):
+        for name in (*dirs, *files):
+            entry = os.path.join(folder, name)
+            if not os.path.islink(entry):
+                continue
+            # realpath, not resolve(): a loop of links must be refused, not raise
+            target = os.path.realpath(entry)
+            if os.path.commonpath([root, target]) != root:
+                raise StoreError(f"{entry} is a link to {os.readlink(entry)}, outside the run "
+                                 f"directory {directory}; writing through it would write "
+                                 "elsewhere: remove the link, or use another --run")
 
 
 def _read_limits(path: Path) -> Limits | None:

@@ -171,3 +171,72 @@ def test_limits_says_where_the_robots_reach_caps_a_range(capsys, project_copy):
     edit(project_copy / "domain" / "robot.yaml", "z: [0.6, 1.3]", "z: [0.6, 0.9]")
     code, out, _ = _sbaes(capsys, "limits", sim, "--run", project_copy / "capped")
     assert code == 0 and "the robot's reach caps: large z (high)" in out
+
+
+def test_a_link_out_behind_a_link_inside_the_run_is_refused_too(capsys, tmp_path):
+    from support.export import die_document, write_run
+    run = write_run(tmp_path / "run", die_document())
+    (run / "sub").mkdir()
+    outside = tmp_path / "outside.png"
+    outside.write_bytes(b"keep")
+    (run / "sub" / "scene.png").symlink_to(outside)
+    (run / "figures").symlink_to(run / "sub")
+    code, _, err = _sbaes(capsys, "plot", "die_on_table", "--run", run)
+    assert code == 2 and "outside the run directory" in err
+    assert outside.read_bytes() == b"keep"
+
+
+def test_a_loop_of_links_in_the_run_is_one_line_not_a_traceback(capsys, tmp_path):
+    from support.export import die_document, write_run
+    run = write_run(tmp_path / "run", die_document())
+    (run / "loop1").symlink_to(run / "loop2")
+    (run / "loop2").symlink_to(run / "loop1")
+    code, _, err = _sbaes(capsys, "export", "die_on_table", "--run", run)
+    assert code in (0, 2) and "Traceback" not in err and err.count("\n") <= 1
+
+
+def test_export_to_a_mistyped_run_leaves_nothing_behind(capsys, tmp_path):
+    code, _, err = _sbaes(capsys, "export", "die_on_table", "--run", tmp_path / "typo")
+    assert code == 2 and "safe_region.json" in err
+    assert not (tmp_path / "typo").exists()
+
+
+def test_diagnose_against_a_region_that_bounds_no_parameter(capsys, tmp_path, small_store):
+    import json
+    import shutil
+    from support.documents import document
+    run = tmp_path / "run"
+    shutil.copytree(small_store, run)
+    limits = {"x": [-0.4, 0.4], "y": [-0.4, 0.4], "z": [0.0, 0.3], "roll": [-3.1416, 3.1416],
+              "pitch": [-3.1416, 3.1416], "yaw": [-3.1416, 3.1416]}
+    from support.documents import DIE_TABLE_FRAME
+    doc = document("die_on_table", "release_on", "die", "table", limits, ((), [{}]),
+                   frame=DIE_TABLE_FRAME)
+    (run / "safe_region.json").write_text(json.dumps(doc))
+    code, out, err = _sbaes(capsys, "diagnose", "die_on_table", "--release", "x=0,y=0,z=0.755",
+                            "--trials", "10", "--run", run)
+    assert code in (0, 1) and "Traceback" not in err and "verdict" in out
+
+
+def test_an_edited_adaptive_setting_in_the_manifest_is_refused(capsys, tmp_path, small_store):
+    import json
+    import shutil
+    run = tmp_path / "run"
+    shutil.copytree(small_store, run)
+    manifest = run / "samples" / "manifest.json"
+    data = json.loads(manifest.read_text())
+    data["config"]["bogus"] = 1                      # its config_hash no longer matches
+    manifest.write_text(json.dumps(data))
+    code, _, err = _sbaes(capsys, "learn", "die_on_table", "--workers", "1", "--run", run)
+    assert code == 2 and "config_hash" in err and "manifest.json" in err
+
+
+def test_a_region_learned_under_an_impossible_uncertainty_names_the_document(capsys, tmp_path):
+    from support.export import die_document, write_run
+    doc = die_document()
+    doc["scene"] = {"uncertainty": {"ranges": {"position": [-5.0, 5.0]}}}
+    run = write_run(tmp_path / "run", doc)
+    code, _, err = _sbaes(capsys, "diagnose", "die_on_table", "--release", "x=0,y=0,z=0.755",
+                          "--trials", "5", "--run", run)
+    assert code == 2 and err.count("\n") == 1
+    assert "safe_region.json" in err and "scene.uncertainty" in err and "±0.5 m" in err
