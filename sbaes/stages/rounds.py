@@ -160,9 +160,8 @@ def replay(run_dir: str | Path) -> dict[str, AdaptiveLearner]:
     data = {}
     for size in (s for s in SAMPLE_SETS if s in config["limits"]):
         limits = normalize_limits({p: tuple(v) for p, v in config["limits"][size].items()})
-        table = store.read(size, list(PARAMETERS) + ["label"])
-        X = np.column_stack([table.column(p).to_numpy() for p in PARAMETERS])
-        data[size] = (X, table.column("label").to_numpy(), {n: (lo, hi) for n, lo, hi in limits})
+        X, y = store.xy(size)
+        data[size] = (X, y, {n: (lo, hi) for n, lo, hi in limits})
     try:
         return fit_together({size: clone(learner) for size in data}, data)
     except SbaesValueError as exc:
