@@ -72,9 +72,15 @@ def simulation(parser: argparse.ArgumentParser) -> None:
                         help="a file in simulations/ or its bare name, e.g. die_on_table")
 
 
+def _directory(text: str) -> str:
+    if not text.strip():
+        raise argparse.ArgumentTypeError("expected a directory, got an empty path")
+    return text
+
+
 def run_option(parser: argparse.ArgumentParser) -> None:
     """``--run DIR``, the one name of the run directory in every verb (``--out`` is an alias)."""
-    parser.add_argument("--run", "--out", dest="run", metavar="DIR",
+    parser.add_argument("--run", "--out", dest="run", metavar="DIR", type=_directory,
                         help="run directory (default runs/<experiment>/)")
 
 

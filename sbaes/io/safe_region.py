@@ -107,9 +107,13 @@ def _known(raw: Mapping[str, Any], allowed, path: Path | None, key: str) -> None
             raise _fail(path, where, f"unknown key; expected some of {', '.join(allowed)}")
 
 
+MAX_COUNT = 10**12     # releases: far beyond any run (10^8 per size on the command line)
+
+
 def _count(value: Any, path: Path | None, key: str) -> int:
-    if isinstance(value, bool) or not isinstance(value, int) or value < 0:
-        raise _fail(path, key, f"expected a count (an integer >= 0), got {json.dumps(value)[:40]}")
+    if isinstance(value, bool) or not isinstance(value, int) or not 0 <= value <= MAX_COUNT:
+        raise _fail(path, key, f"expected a count (an integer in [0, {MAX_COUNT:.0e}]), "
+                               f"got {json.dumps(value)[:40]}")
     return value
 
 
@@ -150,9 +154,24 @@ def _check_verdict(entry: Any, path: Path | None, key: str, nested: bool) -> dic
             raise _fail(path, f"{key}.threshold", f"expected a probability in (0, 1), got {t:g}")
     if "passed" in v and not isinstance(v["passed"], bool):
         raise _fail(path, f"{key}.passed", "expected true or false")
+    # A size's verdict passes only when its Wilson lower bound reaches the threshold (the
+    # staged looks' bounds are wider than the 95 % one written): a pass below it is no pass.
+    if not nested and v.get("passed") and "wilson95" in v and "threshold" in v \
+            and v["wilson95"][0] < v["threshold"] - 1e-9:
+        raise _fail(path, f"{key}.passed", f"true, but its Wilson lower bound "
+                                           f"{v['wilson95'][0]:g} is below its threshold "
+                                           f"{v['threshold']:g}")
     if nested and "by_size" in v:
-        for size, sub in _mapping(v["by_size"], path, f"{key}.by_size").items():
-            _check_verdict(sub, path, f"{key}.by_size.{size}", nested=False)
+        subs = {size: _check_verdict(sub, path, f"{key}.by_size.{size}", nested=False)
+                for size, sub in _mapping(v["by_size"], path, f"{key}.by_size").items()}
+        # The region's verdict is its sizes': it passes only if every size passed.
+        if subs and "passed" in v and v["passed"] != (bool(n) and all(s.get("passed") for s in subs.values())):
+            raise _fail(path, f"{key}.passed", f"is {json.dumps(v['passed'])}, but its sizes' "
+                                               "verdicts say otherwise (it passes only if every "
+                                               "size passed)")
+        if subs and n is not None and all("n" in s for s in subs.values()) \
+                and n != sum(s["n"] for s in subs.values()):
+            raise _fail(path, f"{key}.n", f"{n} is not the sum of its sizes' releases")
     return dict(v)
 
 

@@ -30,6 +30,8 @@ _EPS = 1e-9        # a shift this small is no change; a span this small is no ra
 
 def _interval(value: Any, where: str) -> tuple[float, float]:
     try:
+        if isinstance(value, (str, bytes)) or any(isinstance(v, (str, bytes, bool)) for v in value):
+            raise TypeError("a bound is not a number")
         lo, hi = (float(v) for v in value)
     except (TypeError, ValueError):
         raise SbaesValueError(f"{where} must be a pair [lo, hi] of numbers; got {value!r}.") from None

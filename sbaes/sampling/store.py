@@ -56,11 +56,24 @@ log = logging.getLogger(__name__)
 
 # -- manifest entries ---------------------------------------------------------------------
 
+MANIFEST_KEYS = ("format", "config_hash", "config", "seed", "chunk_size", "samples_per_size",
+                 "chunks")
+MAX_COUNT = 10**12      # releases, ids: far beyond any run (10^8 per size on the command line)
+
+
+def _unique_keys(pairs):
+    keys = [k for k, _ in pairs]
+    twice = sorted({k for k in keys if keys.count(k) > 1})
+    if twice:
+        raise ValueError(f"key {twice[0]!r} appears twice")
+    return dict(pairs)
+
+
 def _count(entry: Mapping[str, Any], key: str) -> int:
     """A whole number >= 0 of a manifest entry (a bool, a float or a string is refused)."""
     value = entry[key]
-    if not isinstance(value, int) or isinstance(value, bool) or value < 0:
-        raise ValueError(f"{key!r} must be a whole number >= 0, got {value!r}")
+    if not isinstance(value, int) or isinstance(value, bool) or not 0 <= value <= MAX_COUNT:
+        raise ValueError(f"{key!r} must be a whole number in [0, {MAX_COUNT:.0e}], got {value!r}")
     return value
 
 
@@ -200,7 +213,9 @@ def _check_header(header: Mapping[str, Any]) -> None:
     """The manifest's header fields have the types the store relies on (``ValueError``)."""
     if not isinstance(header["config"], dict) or not isinstance(header["config_hash"], str):
         raise ValueError("'config' must be a mapping and 'config_hash' a string")
-    _count(header, "seed")
+    seed = header["seed"]
+    if not isinstance(seed, int) or isinstance(seed, bool) or not 0 <= seed < 2**63:
+        raise ValueError(f"'seed' must be a whole number in [0, 2^63), got {seed!r}")
     if _count(header, "chunk_size") < 1:
         raise ValueError("'chunk_size' must be >= 1")
     targets = header["samples_per_size"]
@@ -239,7 +254,12 @@ class SampleStore:
             raise StoreError(f"could not read {self.manifest_path}: {exc.strerror or exc}",
                              path=self.manifest_path) from exc
         try:
-            data = json.loads(text)
+            data = json.loads(text, object_pairs_hook=_unique_keys)
+            if not isinstance(data, dict):
+                raise ValueError("not a JSON object")
+            unknown = sorted(set(data) - set(MANIFEST_KEYS))
+            if unknown:
+                raise ValueError(f"unknown key {unknown[0]!r}")
             if data.get("format") != FORMAT:
                 raise StoreError(f"{self.manifest_path} has format {data.get('format')!r}, "
                                  f"expected {FORMAT!r}", path=self.manifest_path)

@@ -30,6 +30,7 @@ from sbaes.sim.scene_spec import scene_block
 from sbaes.stages.report import report
 from sbaes.stages.rounds import adaptive_learners, strategy_of
 from sbaes.stages.run import Run
+from sbaes.stages.stamps import Stamps
 from sbaes.stages.validate import STRIP_WIDTH, Request, held_out_extents, size_key, validate_many
 
 
@@ -183,6 +184,7 @@ def learn_step(run: Run, options: LearnOptions = LearnOptions(),
                 if mode == "categories" or not line.startswith("all (the intersection)"))
     hint = advice(facts) if why else ""
     path = document.write(run_dir / "safe_region.json")
+    Stamps(run_dir).record("region", {}, [path])     # so a hand-edited region is refused
     pieces = {name: len(r.components()) for name, r in regions.items()}
     text = report(document.to_json(), history, recall, pieces, seed=store.seed,
                   validation_seed=options.seed, why=why, advice=hint,

@@ -178,6 +178,11 @@ class Run:
         """The run's safe_region.json; refuses one of another experiment, operator, object,
         target or frame."""
         path = self.path(REGION)
+        recorded = Stamps(self.dir).output_digest("region", REGION)
+        digest = file_digest(path)       # None: missing or no regular file (refused below)
+        if recorded is not None and digest is not None and recorded != digest:
+            raise InputError("was changed since 'sbaes learn' wrote it (its digest in "
+                             "stamps.json differs); learn it again", path=path)
         document = load_safe_region(path)
         exp = self.experiment
         for key, mine in (("experiment", self.name), ("operator", exp.operator),

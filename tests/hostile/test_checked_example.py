@@ -240,3 +240,58 @@ def test_a_region_learned_under_an_impossible_uncertainty_names_the_document(cap
                           "--trials", "5", "--run", run)
     assert code == 2 and err.count("\n") == 1
     assert "safe_region.json" in err and "scene.uncertainty" in err and "±0.5 m" in err
+
+
+def test_a_region_edited_after_learn_is_refused(capsys, tmp_path, small_store):
+    import shutil
+    run = tmp_path / "run"
+    shutil.copytree(small_store, run)
+    assert main(["learn", "die_on_table", "--workers", "1", "--validation-samples", "40",
+                 "--run", str(run)]) in (0, 1)
+    capsys.readouterr()
+    path = run / "safe_region.json"
+    path.write_text(path.read_text().replace('"threshold": 0.9', '"threshold": 0.5', 1))
+    for verb in (["export"], ["predict", "--release", "x=0,y=0,z=0.755"]):
+        code, _, err = _sbaes(capsys, verb[0], "die_on_table", *verb[1:], "--run", run)
+        assert code == 2 and "changed since 'sbaes learn' wrote it" in err
+
+
+@pytest.mark.parametrize("tamper, key", [
+    (lambda d: d["validation"]["all"].update(passed=True), "validation.all.passed"),
+    (lambda d: d["validation"]["all"].update(n=10**30), "validation.all.n"),
+    (lambda d: d["regions"]["all"]["boxes"][0].update(x=["-0.1", 0.1]), "regions.all"),
+])
+def test_a_region_whose_numbers_contradict_themselves_is_refused(capsys, tmp_path, tamper, key):
+    from support.export import die_document, write_run
+    doc = die_document(passed=False)
+    doc["validation"]["all"]["by_size"] = {
+        "small": {"n": 50, "success_rate": 0.5, "wilson95": [0.37, 0.63], "threshold": 0.9,
+                  "passed": False}}
+    doc["validation"]["all"]["n"] = 50
+    tamper(doc)
+    run = write_run(tmp_path / "run", doc)
+    code, _, err = _sbaes(capsys, "export", "die_on_table", "--run", run)
+    assert code == 2 and key in err and err.count("\n") == 1
+
+
+def test_an_empty_run_path_is_refused(capsys):
+    with pytest.raises(SystemExit) as info:
+        main(["describe", "die_on_table", "--run", ""])
+    assert info.value.code == 2 and "empty path" in capsys.readouterr().err
+
+
+@pytest.mark.parametrize("edit_text", [
+    lambda t: t.replace('"seed": ', '"seed": 1, "seed": ', 1),
+    lambda t: t.replace('"seed": ', '"extra": 1, "seed": ', 1),
+    lambda t: __import__("re").sub(r'"large": \d+', '"large": 100000000000000000000', t, count=1),
+])
+def test_a_manifest_with_a_duplicate_unknown_or_huge_entry_is_refused(capsys, tmp_path,
+                                                                      small_store, edit_text):
+    import shutil
+    run = tmp_path / "run"
+    shutil.copytree(small_store, run)
+    manifest = run / "samples" / "manifest.json"
+    manifest.write_text(edit_text(manifest.read_text()))
+    for argv in (["label", "die_on_table", "--samples", "5"], ["learn", "die_on_table"]):
+        code, _, err = _sbaes(capsys, *argv, "--workers", "1", "--run", run)
+        assert code == 2 and "manifest.json" in err
