@@ -7,7 +7,6 @@ import pytest
 from sbaes.errors import InputError
 from sbaes.io.experiments import load_setup
 from sbaes.logic.limits import derive_limits
-from sbaes.errors import InputError
 from sbaes.logic.vocabulary import check_operator
 from sbaes.model.constants import PARAMETERS, SIZES
 from sbaes.stages import Run
