@@ -306,6 +306,33 @@ def _check_frame(frame: Frame, scene: Mapping[str, Any], path: Path | None) -> N
                     f"says the {frame.name} frame at origin {list(frame.origin)}")
 
 
+def _check_origin(frame: Frame, target: str, scene: Mapping[str, Any], path: Path | None) -> None:
+    """A target frame's origin is the centre of its surface's top face, as the scene's own
+    body of that surface places it: a frame moved apart from its table is refused."""
+    if frame.is_world or not isinstance(scene.get("bodies"), list):
+        return
+    body = next((b for b in scene["bodies"] if isinstance(b, Mapping) and b.get("name") == target
+                 and b.get("kind") == "surface"), None)
+    if body is None:
+        return
+    try:
+        centre = np.asarray(body["position"], dtype=float).reshape(3)
+        half = np.asarray(body["half_extents"], dtype=float).reshape(3)
+        roll, pitch, yaw = (float(v) for v in body["orientation_rpy"])
+    except (KeyError, TypeError, ValueError):
+        raise _fail(path, f"scene.bodies.{target}", "expected position, half_extents and "
+                                                    "orientation_rpy of three numbers") from None
+    cr, sr, cp, sp, cy, sy = (np.cos(roll), np.sin(roll), np.cos(pitch), np.sin(pitch),
+                              np.cos(yaw), np.sin(yaw))
+    # the local z axis of pybullet's extrinsic x-y-z rotation: the top face's normal
+    up = np.array([cy * sp * cr + sy * sr, sy * sp * cr - cy * sr, cp * cr])
+    top = centre + up * half[2]
+    if not np.allclose(top, frame.origin, atol=1e-6):
+        raise _fail(path, "frame.origin", f"{list(frame.origin)} is not the top centre "
+                                          f"{[round(float(v), 6) for v in top]} of the "
+                                          f"{target} the scene block places")
+
+
 @dataclass(frozen=True, slots=True)
 class SafeRegionDocument:
     """A learned safe region with everything needed to use it and to re-simulate it.
@@ -472,6 +499,7 @@ class SafeRegionDocument:
         _known(raw_weights_by_size, sets, path, "weights_by_size")
         scene = dict(_mapping(doc.get("scene", {}), path, "scene"))
         _check_frame(frame, scene, path)
+        _check_origin(frame, names["target"], scene, path)
         return cls(
             experiment=names["experiment"], operator=names["operator"], object=names["object"],
             target=names["target"], threshold=threshold, regions=regions, limits=limits,

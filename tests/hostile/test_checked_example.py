@@ -295,3 +295,26 @@ def test_a_manifest_with_a_duplicate_unknown_or_huge_entry_is_refused(capsys, tm
     for argv in (["label", "die_on_table", "--samples", "5"], ["learn", "die_on_table"]):
         code, _, err = _sbaes(capsys, *argv, "--workers", "1", "--run", run)
         assert code == 2 and "manifest.json" in err
+
+
+def test_a_frame_moved_apart_from_its_table_is_refused_by_the_api(tmp_path, setups):
+    import json
+    from sbaes.errors import InputError
+    from sbaes.planning.certified import CertifiedRegion
+    from sbaes.sim.engine import EngineSettings
+    from sbaes.sim.scene_spec import scene_block
+    from support.export import die_document
+    from support.frames import experiment_frame
+    setup = setups["die_on_table"]
+    frame = experiment_frame(setup)
+    doc = die_document()
+    doc["scene"] = json.loads(json.dumps(scene_block(
+        setup, frame, {"required": ["on(die,table)"], "forbidden": []}, EngineSettings(), {})))
+    path = tmp_path / "safe_region.json"
+    path.write_text(json.dumps(doc))
+    CertifiedRegion.load(path)                              # the honest one loads
+    doc["frame"]["origin"] = [0.0, 0.0, 0.2]                # moved in both places,
+    doc["scene"]["release"]["frame"]["origin"] = [0.0, 0.0, 0.2]   # not with the table
+    path.write_text(json.dumps(doc))
+    with pytest.raises(InputError, match="frame.origin"):
+        CertifiedRegion.load(path)
