@@ -16,6 +16,7 @@ boxes per region.
 """
 from __future__ import annotations
 
+import hashlib
 import json
 import math
 import os
@@ -31,6 +32,7 @@ import numpy as np
 from sbaes.errors import InputError, SbaesValueError
 from sbaes.io.fields import identifier_problem
 from sbaes.io.files import write_json
+from sbaes.io.stamps import Stamps
 from sbaes.model.constants import PARAMETERS, RANGE, REGION_NAMES, SAMPLE_SETS, SIZES
 from sbaes.model.frame import WORLD, Frame
 from sbaes.model.region import Region
@@ -580,10 +582,18 @@ def _read_regular(path: Path) -> bytes:
 
 
 def load_safe_region(path: str | Path) -> SafeRegionDocument:
-    """Read and check ``safe_region.json``; :class:`InputError` naming file and key."""
+    """Read and check ``safe_region.json``; :class:`InputError` naming file and key.
+
+    A document that ``sbaes learn`` wrote has its digest in ``stamps.json`` beside it:
+    one edited since (by hand, widened, a verdict forged) is refused, whoever reads it."""
     path = Path(path)
+    data = _read_regular(path)
+    recorded = Stamps(path.parent).output_digest("region", path.name)
+    if recorded is not None and hashlib.sha256(data).hexdigest() != recorded:
+        raise InputError("was changed since 'sbaes learn' wrote it (its digest in stamps.json "
+                         "differs); learn it again", path=path)
     try:
-        text = _read_regular(path).decode("utf-8")
+        text = data.decode("utf-8")
     except UnicodeDecodeError:
         raise InputError("not UTF-8 text; not a safe region document", path=path) from None
     try:

@@ -1,7 +1,7 @@
 """``sbaes run`` after labelling: learn, export and plot, each only if its inputs changed.
 
 A step's inputs are the run files it reads and the options that change its result
-(``sbaes.stages.stamps``); a step whose inputs are unchanged and whose outputs are
+(``sbaes.io.stamps``); a step whose inputs are unchanged and whose outputs are
 intact keeps them, so a rerun of a complete run does nothing.  ``force`` makes
 every step run again (the labelled samples are always kept).
 """
@@ -17,7 +17,7 @@ from sbaes.io.safe_region import SafeRegionDocument
 from sbaes.stages.export import export_step
 from sbaes.stages.learn import LearnOptions, LearnResult, learn_step
 from sbaes.stages.run import REGION, Run
-from sbaes.stages.stamps import Stamps, inputs_of
+from sbaes.io.stamps import Stamps, inputs_of
 
 Plotter = Callable[..., list[Path]]
 

@@ -30,7 +30,7 @@ from sbaes.sim.scene_spec import scene_block
 from sbaes.stages.report import report
 from sbaes.stages.rounds import adaptive_learners, strategy_of
 from sbaes.stages.run import Run
-from sbaes.stages.stamps import Stamps
+from sbaes.io.stamps import Stamps
 from sbaes.stages.validate import STRIP_WIDTH, Request, held_out_extents, size_key, validate_many
 
 

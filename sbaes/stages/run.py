@@ -26,7 +26,7 @@ from sbaes.sampling.store import SampleStore
 from sbaes.stages.describe import (Description, describe, read_description, refuse_failed_example,
                                    write_description)
 from sbaes.stages.identity import RUN_FILE, claim_run
-from sbaes.stages.stamps import Stamps, file_digest, inputs_of
+from sbaes.io.stamps import Stamps, file_digest, inputs_of
 
 DESCRIPTION = "description.lp"
 LIMITS = "limits.json"
@@ -178,11 +178,6 @@ class Run:
         """The run's safe_region.json; refuses one of another experiment, operator, object,
         target or frame."""
         path = self.path(REGION)
-        recorded = Stamps(self.dir).output_digest("region", REGION)
-        digest = file_digest(path)       # None: missing or no regular file (refused below)
-        if recorded is not None and digest is not None and recorded != digest:
-            raise InputError("was changed since 'sbaes learn' wrote it (its digest in "
-                             "stamps.json differs); learn it again", path=path)
         document = load_safe_region(path)
         exp = self.experiment
         for key, mine in (("experiment", self.name), ("operator", exp.operator),

@@ -318,3 +318,18 @@ def test_a_frame_moved_apart_from_its_table_is_refused_by_the_api(tmp_path, setu
     path.write_text(json.dumps(doc))
     with pytest.raises(InputError, match="frame.origin"):
         CertifiedRegion.load(path)
+
+
+def test_the_python_api_refuses_a_region_edited_after_learn_too(tmp_path, small_store):
+    import shutil
+    from sbaes.errors import InputError
+    from sbaes.planning.certified import CertifiedRegion
+    run = tmp_path / "run"
+    shutil.copytree(small_store, run)
+    assert main(["learn", "die_on_table", "--workers", "1", "--validation-samples", "40",
+                 "--run", str(run)]) in (0, 1)
+    CertifiedRegion.load(run / "safe_region.json")
+    path = run / "safe_region.json"
+    path.write_text(path.read_text() + "\n")              # even a byte is an edit
+    with pytest.raises(InputError, match="changed since 'sbaes learn' wrote it"):
+        CertifiedRegion.load(path)

@@ -296,12 +296,12 @@ def test_many_touching_boxes_merge_to_one():
 def test_the_run_stamps_do_not_read_a_fifo(tmp_path):
     # Before: `sbaes run` hashed safe_region.json (an output of learn, an input of export)
     # with read_bytes(), which blocks on a FIFO.
-    from sbaes.stages.stamps import file_digest
+    from sbaes.io.stamps import file_digest
     os.mkfifo(tmp_path / "safe_region.json")
     (tmp_path / "zero").symlink_to("/dev/zero")
     code = ("import resource, sys\n"
             "resource.setrlimit(resource.RLIMIT_AS, (2**30, 2**30))\n"
-            "from sbaes.stages.stamps import file_digest\n"
+            "from sbaes.io.stamps import file_digest\n"
             "print(file_digest(sys.argv[1]), file_digest(sys.argv[2]))\n")
     env = {**os.environ, "PYTHONPATH": str(PROJECT_ROOT)}
     try:
