@@ -102,11 +102,15 @@ def test_a_hand_edited_section_is_found_and_rewritten(small_run, tmp_path):
 @pytest.mark.slow
 def test_a_run_of_other_labels_is_refused(small_run, tmp_path, capsys):
     import shutil
+
+    from sbaes.io.canonical import config_hash
     stale = tmp_path / "stale"
     shutil.copytree(small_run, stale)
     manifest = stale / "samples" / "manifest.json"
     doc = json.loads(manifest.read_text())
-    doc["config_hash"] = "0" * 64
+    # labelled under another configuration, consistently (the manifest's hash is its config's)
+    doc["config"]["max_time"] = 9.0
+    doc["config_hash"] = config_hash(doc["config"])
     manifest.write_text(json.dumps(doc))
     code = tables.main(["--record", f"die_on_table={stale}", "--command", "x",
                         "--results", str(tmp_path), "--doc", str(tmp_path / "none.md")])
