@@ -8,6 +8,16 @@ engine's fidelity against a reference at a 4x finer step with 200 solver
 iterations, beside the agreement of two references (4x and 8x) with each other.
 
     python bench/throughput.py [--releases N] [--fidelity N] [--workers W] [--json]
+        [--experiments NAME...] [--exp-releases N] [--exp-fidelity N] [--lever KEY=VALUE...]
+
+``--experiments`` (default: die_on_table alone) adds, for each experiment named, its
+engine rate over the three sizes (``--exp-releases`` per size), the agreement of its
+labels with the reference (a 4x finer step, 200 solver iterations; ``--exp-fidelity``
+releases per size) and the references' floor (4x against 8x), and its rate as a share
+of the die's: the JSON's ``experiments`` mapping.  The die's own figures (the naive
+loop, the check's share, memory, each size) stay as they were.  ``--lever KEY=VALUE``
+sets an ``EngineSettings`` field (a lever, or ``time_step``) for the experiments other
+than the die; the references keep the world's step and no lever.
 
 With --json the JSON document is the only thing on stdout; the summary line goes
 to stderr.
@@ -73,6 +83,75 @@ def engine_rates(setup, releases, workers, out: Path) -> dict[str, float]:
     return rates
 
 
+def _label_part(args):
+    config, size, states = args
+    return label_states(config, size, states).labels
+
+
+def _labels(config, size, states, workers):
+    """Labels of ``states``, split over ``workers`` processes (the order kept)."""
+    if workers <= 1 or len(states) < 2 * workers:
+        return label_states(config, size, states).labels
+    parts = np.array_split(states, workers)
+    with ProcessPoolExecutor(workers, mp_context=get_context("forkserver")) as pool:
+        return np.concatenate(list(pool.map(_label_part, [(config, size, p) for p in parts])))
+
+
+def experiment_rate(setup, releases, workers, out: Path, engine: EngineSettings) -> dict[str, float]:
+    """Releases/s of a real labelling run over the three sizes (chunks small enough
+    that every worker has several)."""
+    chunk = max(50, releases // (2 * workers))
+    rates = {}
+    for size in SIZES:
+        start = time.perf_counter()
+        label_step(Run(setup, out / size), budget=releases, seed=11, workers=workers,
+                   progress=False, sizes=(size,), chunk_size=min(chunk, 2000), engine=engine)
+        rates[size] = releases / (time.perf_counter() - start)
+    return rates
+
+
+def experiment_fidelity(setup, config, size, n, workers, engine: EngineSettings,
+                        seed=21) -> dict[str, float]:
+    """``fidelity`` for any experiment, the engine run with ``engine``'s settings."""
+    limits = json.loads((Path(config.run_dir) / "limits.json").read_text())[size]
+    states = sample_uniform({k: tuple(v) for k, v in limits.items()}, n, chunk_rng(seed, 0, 0))
+    obj = setup.experiment.object
+    dt = setup.world.physics.time_step(setup.world.sizes(obj)[size])
+    labels = _labels(LabelConfig(config.simulation, config.end_atoms, engine), size, states, workers)
+    refs = [_labels(LabelConfig(config.simulation, config.end_atoms,
+                                EngineSettings(time_step=dt / f, solver_iterations=200)),
+                    size, states, workers) for f in (4, 8)]
+    return {"success_rate": float(np.mean(labels == 1)),
+            "reference_success_rate": float(np.mean(refs[0] == 1)),
+            "agreement": float(np.mean(labels == refs[0])),
+            "reference_floor": float(np.mean(refs[0] == refs[1]))}
+
+
+def other_experiment(name, args, engine: EngineSettings, tmp: Path) -> dict:
+    setup = load_setup(name)
+    run = Run(setup, tmp / name / "ref")
+    description, _ = run.description, run.limits
+    config = _Config(str(Path(setup.experiment.source).resolve()), description.end, tmp / name / "ref")
+    rates = experiment_rate(setup, args.exp_releases, args.workers, tmp / name, engine)
+    sizes = {s: {"engine_rate": rates[s],
+                 **experiment_fidelity(setup, config, s, args.exp_fidelity, args.workers, engine)}
+             for s in SIZES}
+    return {"engine_rate": 3 / sum(1 / rates[s] for s in SIZES),
+            "agreement": float(np.mean([sizes[s]["agreement"] for s in SIZES])),
+            "reference_floor": float(np.mean([sizes[s]["reference_floor"] for s in SIZES])),
+            "releases_per_size": args.exp_releases, "fidelity_per_size": args.exp_fidelity,
+            "sizes": sizes}
+
+
+def _lever(text: str) -> tuple[str, object]:
+    key, _, value = text.partition("=")
+    if key not in EngineSettings.__dataclass_fields__:
+        raise argparse.ArgumentTypeError(f"no EngineSettings field {key!r}")
+    if value in ("true", "false"):
+        return key, value == "true"
+    return key, None if value == "none" else float(value)
+
+
 def fidelity(setup, config, size, n, seed=21) -> dict[str, float]:
     limits = json.loads((Path(config.run_dir) / "limits.json").read_text())[size]
     states = sample_uniform({k: tuple(v) for k, v in limits.items()}, n, chunk_rng(seed, 0, 0))
@@ -102,7 +181,16 @@ def main() -> int:
     parser.add_argument("--fidelity", type=int, default=2000, help="fidelity releases per size")
     parser.add_argument("--workers", type=int, default=os.cpu_count() or 1)
     parser.add_argument("--json", action="store_true")
+    parser.add_argument("--experiments", nargs="+", default=[EXPERIMENT], metavar="NAME",
+                        help="experiments of simulations/ to measure (the die's figures always)")
+    parser.add_argument("--exp-releases", type=int, default=2000,
+                        help="engine releases per size of each other experiment")
+    parser.add_argument("--exp-fidelity", type=int, default=300,
+                        help="fidelity releases per size of each other experiment")
+    parser.add_argument("--lever", type=_lever, action="append", default=[], metavar="KEY=VALUE",
+                        help="an EngineSettings field for the other experiments' engine")
     args = parser.parse_args()
+    levers = EngineSettings(**dict(args.lever))
 
     setup = load_setup(EXPERIMENT)
     with tempfile.TemporaryDirectory() as tmp:
@@ -127,6 +215,8 @@ def main() -> int:
             naive[size] = naive_rate(size, states, args.workers)
             sizes[size] = {"engine_rate": engine[size], "naive_rate": naive[size],
                            **fidelity(setup, config, size, args.fidelity)}
+        others = {name: other_experiment(name, args, levers, tmp)
+                  for name in args.experiments if name != EXPERIMENT}
     # Over the three sizes: total releases / total time.
     engine_rate = 3 / sum(1 / engine[s] for s in SIZES)
     naive_all = 3 / sum(1 / naive[s] for s in SIZES)
@@ -134,6 +224,15 @@ def main() -> int:
               "check_share": float(np.mean(shares)), "peak_rss_mb": max(rss_parent, rss_children),
               "peak_rss_parent_mb": rss_parent, "rss_before_mb": rss_before,
               "workers": args.workers, "releases_per_size": args.releases, "sizes": sizes}
+    die = {"engine_rate": engine_rate,
+           "agreement": float(np.mean([sizes[s]["agreement"] for s in SIZES])),
+           "reference_floor": float(np.mean([sizes[s]["reference_floor"] for s in SIZES])),
+           "ratio_to_die": 1.0}
+    result["experiments"] = {EXPERIMENT: die}
+    for name, r in others.items():
+        result["experiments"][name] = {**r, "ratio_to_die": r["engine_rate"] / engine_rate}
+    if args.lever:
+        result["levers"] = dict(args.lever)
     if args.json:
         print(json.dumps(result, indent=2))
     else:
@@ -143,6 +242,11 @@ def main() -> int:
             print(f"{size:<8}{r['engine_rate']:>10.0f}{r['naive_rate']:>10.0f}"
                   f"{r['success_rate']:>9.3f}{r['reference_success_rate']:>7.3f}"
                   f"{r['agreement']:>7.3f}{r['reference_floor']:>7.3f}")
+        if others:
+            print(f"{'experiment':<22}{'engine/s':>10}{'x die':>7}{'agree':>7}{'floor':>7}")
+            for name, r in result["experiments"].items():
+                print(f"{name:<22}{r['engine_rate']:>10.0f}{r['ratio_to_die']:>7.3f}"
+                      f"{r['agreement']:>7.3f}{r['reference_floor']:>7.3f}")
     # With --json, stdout holds the JSON document alone.
     print(f"engine {engine_rate:,.0f} releases/s vs naive {naive_all:,.0f}/s on {args.workers} "
           f"workers (x{engine_rate / naive_all:.1f}); check {np.mean(shares):.1%} of labelling; "

@@ -186,3 +186,26 @@ def test_a_runaway_upward_jerk_times_out_within_max_time(setups):
         result = engine.run(np.array([[0.0, 0.0, 0.76, 0.0, 0.0, 0.0]]), row)
     assert time.perf_counter() - start < 30
     assert result.status[0] in ("timeout", "diverged")      # a failure either way
+
+
+LEVERS_ON = dict(contact_processing_threshold=0.001, split_impulse=False,
+                 restitution_velocity_threshold=0.5, object_margin=0.001, stall_window=0.3,
+                 stall_tolerance=0.002, tip_angle=1.0)
+
+
+def test_the_throughput_levers_are_off_by_default_and_out_of_the_hash():
+    default = EngineSettings()
+    assert all(getattr(default, k) is None for k in LEVERS_ON if k != "stall_tolerance")
+    assert set(default.identity()) == {"cells", "time_step", "solver_iterations",
+                                       "check_interval", "free_fall", "skip_misses"}
+    assert EngineSettings(tip_angle=1.0).identity()["tip_angle"] == 1.0
+
+
+def test_with_every_lever_on_the_die_lands_at_the_centre_and_falls_past_the_edge(die):
+    setup, description, _ = die
+    config = LabelConfig(simulation=setup.experiment.source, end_atoms=description.end,
+                         engine=EngineSettings(**LEVERS_ON))
+    clear = np.array([[0.0, 0.0, 0.005, 0.0, 0.0, 0.0],      # 5 mm over the centre
+                      [0.36, 0.0, 0.05, 0.0, 0.0, 0.0]])     # past the edge
+    out = label_states(config, "middle", clear)
+    assert list(out.labels) == [1, -1]

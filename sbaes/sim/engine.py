@@ -67,11 +67,33 @@ class EngineSettings:
     check_interval: float = 0.01            # s between rest and failure checks (5 per rest window)
     free_fall: bool = True
     skip_misses: bool = True                # releases that fall past every body: no simulation
+    # Levers for the slow (cylinder) scenes, each off by default: with all of them at
+    # their defaults the engine runs and labels exactly as without them, and they stay
+    # out of a run's configuration hash (``identity``).  Measured in
+    # docs/studies/labelling-throughput.md; none is reachable from the command line.
+    contact_processing_threshold: float | None = None   # m, the released object's (Bullet: 0.02)
+    split_impulse: bool | None = None                   # Bullet's useSplitImpulse
+    restitution_velocity_threshold: float | None = None  # m/s, Bullet's (0.2)
+    object_margin: float | None = None      # m, the released object's collision margin
+    stall_window: float | None = None       # s: at rest once every check of this long a span
+    stall_tolerance: float = 0.001          # ... stays within this (m, point displacement)
+    tip_angle: float | None = None          # rad: a cylinder leaning more than this has failed
 
     def __post_init__(self) -> None:
         if not 1 <= self.cells <= MAX_CELLS:
             raise SbaesValueError(f"The 'cells' parameter of EngineSettings must be an int in "
                                   f"[1, {MAX_CELLS}]. Got {self.cells!r} instead.")
+
+    def identity(self) -> dict:
+        """The settings as a run's configuration records them: every lever left at its
+        default is left out, so stores labelled before the levers existed keep their hash."""
+        default = EngineSettings()
+        return {name: getattr(self, name) for name in self.__dataclass_fields__
+                if name not in LEVERS or getattr(self, name) != getattr(default, name)}
+
+
+LEVERS = ("contact_processing_threshold", "split_impulse", "restitution_velocity_threshold",
+          "object_margin", "stall_window", "stall_tolerance", "tip_angle")
 
 
 def _park(cell: int) -> tuple[float, float, float]:
@@ -120,6 +142,8 @@ class _Slot:
     start_step: int = 0         # ... the world step at which it began (free fall included)
     speeds: deque = field(default_factory=deque)   # ... its speed at each check
     quiet: int = 0              # ... consecutive checks at or below the rest speed
+    poses: deque = field(default_factory=deque)    # ... its pose at each check (stall_window only)
+    stalled: float | None = None  # ... its largest displacement over the stall window, if it stalled
 
 
 @dataclass(slots=True)
@@ -160,6 +184,7 @@ class BatchEngine:
         self.mass = self.spec.mass(self.geometry)
         self.target = target
         self._build(scene, clutter)
+        self._apply_levers()
 
     # -- the world ----------------------------------------------------------------
     def _build(self, scene: tuple[str, ...], clutter: tuple) -> None:
@@ -186,6 +211,32 @@ class BatchEngine:
         self._rest_speed = world.physics.rest_speed
         self._tolerance = world.physics.contact_tolerance
 
+    def _apply_levers(self) -> None:
+        """Tell Bullet the settings' levers (nothing at all when every one is off)."""
+        st, client = self.settings, self.physics.client
+        params = {}
+        if st.split_impulse is not None:
+            params["useSplitImpulse"] = int(st.split_impulse)
+        if st.restitution_velocity_threshold is not None:
+            params["restitutionVelocityThreshold"] = st.restitution_velocity_threshold
+        if params:
+            bullet.setPhysicsEngineParameter(physicsClientId=client, **params)
+        for slot in self.slots:
+            self._object_levers(slot.cell.object)
+        self._stall_checks = None if st.stall_window is None else \
+            max(2, round(st.stall_window / (self.check_steps * self.time_step)))
+        self._cos_tip = None if st.tip_angle is None or self.geometry.shape != "cylinder" \
+            else math.cos(st.tip_angle)
+
+    def _object_levers(self, body: int) -> None:
+        st, kwargs = self.settings, {}
+        if st.contact_processing_threshold is not None:
+            kwargs["contactProcessingThreshold"] = st.contact_processing_threshold
+        if st.object_margin is not None:
+            kwargs["collisionMargin"] = st.object_margin
+        if kwargs:
+            bullet.changeDynamics(body, -1, physicsClientId=self.physics.client, **kwargs)
+
     def _target_low(self) -> float:
         """Height below which the centre of an object of half diagonal 0 has plainly fallen
         past the target (an object's own: this minus its half diagonal)."""
@@ -202,6 +253,8 @@ class BatchEngine:
         self.physics.set_time_step(time_step)
         self.check_steps = check_steps_for(self.settings, time_step)
         self.window_checks = rest_checks_for(phys, self.check_steps, time_step)
+        if getattr(self, "_stall_checks", None) is not None:
+            self._stall_checks = max(2, round(self.settings.stall_window / (self.check_steps * time_step)))
 
     def _replace_object(self, cell: int, geometry: Geometry, mass: float) -> None:
         """Give ``cell`` an object body of another size (parked, like the one it replaces)."""
@@ -210,6 +263,7 @@ class BatchEngine:
         bodies.object = add_object(self.physics, self.world, self.spec, geometry,
                                    _park(cell), bodies.group, mass)
         bodies.geometry = geometry
+        self._object_levers(bodies.object)
 
     def scene_state(self) -> SimState:
         """A state carrying the scene's kinds and cavities (for the static facts)."""
@@ -392,6 +446,9 @@ class BatchEngine:
             slot.start_step = ph.steps - int(batch.fall_steps[i])
             slot.speeds = deque(maxlen=self.window_checks)
             slot.quiet = 0
+            slot.stalled = None
+            if self._stall_checks is not None:
+                slot.poses = deque(maxlen=self._stall_checks)
             return True
         return False
 
@@ -431,16 +488,37 @@ class BatchEngine:
         speed = math.hypot(*lin) + math.hypot(*ang) * slot.radius
         if not speed <= DIVERGED_SPEED:     # also catches NaN
             return "diverged"
-        pos = bullet.getBasePositionAndOrientation(body, physicsClientId=client)[0]
+        pos, orn = bullet.getBasePositionAndOrientation(body, physicsClientId=client)
         slot.speeds.append(speed)
         slot.quiet = slot.quiet + 1 if speed <= self._rest_speed else 0
         if slot.quiet >= self.window_checks:
             return "ok"
         if pos[2] < slot.floor or (self._container and self._beside_container(pos, slot.radius)):
             return "ok"            # plainly failed; the check sees it still moving
+        if self._cos_tip is not None and 1.0 - 2.0 * (orn[0] ** 2 + orn[1] ** 2) < self._cos_tip:
+            return "ok"            # leaning past tip_angle: plainly failed, still moving
+        if self._stall_checks is not None and self._stalled(slot, pos, orn):
+            return "ok"
         if (self.physics.steps - slot.start_step) * self.time_step >= self.max_time:
             return "timeout"
         return None
+
+    def _stalled(self, slot: _Slot, pos, orn) -> bool:
+        """Whether every pose of the last stall window stays within stall_tolerance of
+        its first one (a rocking body that has stopped making progress)."""
+        slot.poses.append((pos, orn))
+        if len(slot.poses) < slot.poses.maxlen:
+            return False
+        p0, q0 = slot.poses[0]
+        worst = 0.0
+        for p, q in slot.poses:
+            dot = min(1.0, abs(q0[0] * q[0] + q0[1] * q[1] + q0[2] * q[2] + q0[3] * q[3]))
+            moved = math.dist(p0, p) + 2.0 * math.acos(dot) * slot.radius
+            if moved > self.settings.stall_tolerance:
+                return False
+            worst = max(worst, moved)
+        slot.stalled = worst
+        return True
 
     def _beside_container(self, pos, r: float) -> bool:
         if self.target not in self.cavities:
@@ -450,6 +528,9 @@ class BatchEngine:
 
     def _end_state(self, slot: _Slot) -> SimState:
         speeds = list(slot.speeds)
+        if slot.stalled is not None:
+            # A stalled release reports its net speed over the stall window in every part.
+            speeds = [slot.stalled / self.settings.stall_window] * WINDOW_PARTS
         part = max(1, len(speeds) // WINDOW_PARTS)
         window = tuple(max(speeds[k:k + part]) for k in range(0, len(speeds), part))[:WINDOW_PARTS] \
             if speeds else ()

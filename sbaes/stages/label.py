@@ -83,7 +83,7 @@ def label_config_hash(run: Run, engine: EngineSettings, mode: str = "categories"
         "frame": run.frame.to_dict(),
         "max_time": exp.max_time,
         "postcondition": {"required": post.required, "forbidden": post.forbidden},
-        "engine": engine,
+        "engine": engine.identity(),
     })
 
 
