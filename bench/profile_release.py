@@ -80,6 +80,8 @@ class ProfiledEngine(BatchEngine):
             rec["end"] = self.physics.steps
             if outcome != "ok":
                 rec["how"] = outcome
+            elif slot.decided:
+                rec["how"] = "decided"
             elif slot.stalled is not None:
                 rec["how"] = "stalled"
             elif slot.quiet >= self.window_checks:
@@ -116,7 +118,15 @@ def bullet_phases(engine_args, states) -> dict[str, float]:
             log = bullet.startStateLogging(bullet.STATE_LOGGING_PROFILE_TIMINGS, path,
                                            physicsClientId=engine.physics.client)
             engine.run(states)
-            bullet.stopStateLogging(log, physicsClientId=engine.physics.client)
+            # Bullet says "Writing N timings" on the C stdout: keep stdout for --json.
+            sys.stdout.flush()
+            saved = os.dup(1)
+            os.dup2(2, 1)
+            try:
+                bullet.stopStateLogging(log, physicsClientId=engine.physics.client)
+            finally:
+                os.dup2(saved, 1)
+                os.close(saved)
         events = []
         for f in Path(tmp).glob("timings.json*"):
             events += json.loads(f.read_text())["traceEvents"]
@@ -160,7 +170,15 @@ def agreement(setup, end, size, states, settings, workers, refs: Path | None) ->
         if cached is not None:
             cached.parent.mkdir(parents=True, exist_ok=True)
             np.save(cached, ref[-1])
+    cached = None if refs is None else refs / f"{setup.experiment.name}_{size}_{len(states)}_engine.npy"
+    if cached is not None and cached.exists():
+        default = np.load(cached)
+    else:
+        default = labels_of(LabelConfig(source, end), size, states, workers)
+        if cached is not None:
+            np.save(cached, default)
     return {"labelled_rate": len(states) / seconds, "success_rate": float(np.mean(labels == 1)),
+            "same_as_default_engine": float(np.mean(labels == default)),
             "reference_success_rate": float(np.mean(ref[0] == 1)),
             "agreement": float(np.mean(labels == ref[0])),
             "agreement_x8": float(np.mean(labels == ref[1])),

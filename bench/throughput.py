@@ -8,16 +8,17 @@ engine's fidelity against a reference at a 4x finer step with 200 solver
 iterations, beside the agreement of two references (4x and 8x) with each other.
 
     python bench/throughput.py [--releases N] [--fidelity N] [--workers W] [--json]
-        [--experiments NAME...] [--exp-releases N] [--exp-fidelity N] [--lever KEY=VALUE...]
+        [--experiments NAME...] [--exp-releases N] [--exp-fidelity N]
+        [--lever [EXPERIMENT:]KEY=VALUE ...]
 
 ``--experiments`` (default: die_on_table alone) adds, for each experiment named, its
 engine rate over the three sizes (``--exp-releases`` per size), the agreement of its
 labels with the reference (a 4x finer step, 200 solver iterations; ``--exp-fidelity``
 releases per size) and the references' floor (4x against 8x), and its rate as a share
 of the die's: the JSON's ``experiments`` mapping.  The die's own figures (the naive
-loop, the check's share, memory, each size) stay as they were.  ``--lever KEY=VALUE``
-sets an ``EngineSettings`` field (a lever, or ``time_step``) for the experiments other
-than the die; the references keep the world's step and no lever.
+loop, the check's share, memory, each size) stay as they were.  ``--lever [EXPERIMENT:]KEY=VALUE``
+sets an ``EngineSettings`` field (a lever, or ``time_step``) for the experiment named, or
+for every experiment other than the die; the references keep the world's step and no lever.
 
 With --json the JSON document is the only thing on stdout; the summary line goes
 to stderr.
@@ -143,13 +144,19 @@ def other_experiment(name, args, engine: EngineSettings, tmp: Path) -> dict:
             "sizes": sizes}
 
 
-def _lever(text: str) -> tuple[str, object]:
-    key, _, value = text.partition("=")
+def _lever(text: str) -> tuple[str | None, str, object]:
+    """``[EXPERIMENT:]KEY=VALUE``: an EngineSettings field, for one experiment or all."""
+    name, _, setting = text.rpartition(":")
+    key, _, value = setting.partition("=")
     if key not in EngineSettings.__dataclass_fields__:
         raise argparse.ArgumentTypeError(f"no EngineSettings field {key!r}")
     if value in ("true", "false"):
-        return key, value == "true"
-    return key, None if value == "none" else float(value)
+        return name or None, key, value == "true"
+    return name or None, key, None if value == "none" else float(value)
+
+
+def levers_for(name: str, levers) -> EngineSettings:
+    return EngineSettings(**{key: value for exp, key, value in levers if exp in (None, name)})
 
 
 def fidelity(setup, config, size, n, seed=21) -> dict[str, float]:
@@ -187,10 +194,12 @@ def main() -> int:
                         help="engine releases per size of each other experiment")
     parser.add_argument("--exp-fidelity", type=int, default=300,
                         help="fidelity releases per size of each other experiment")
-    parser.add_argument("--lever", type=_lever, action="append", default=[], metavar="KEY=VALUE",
-                        help="an EngineSettings field for the other experiments' engine")
+    parser.add_argument("--lever", type=_lever, action="append", default=[],
+                        metavar="[EXPERIMENT:]KEY=VALUE",
+                        help="an EngineSettings field for the other experiments' engine "
+                             "(or for the one named)")
     args = parser.parse_args()
-    levers = EngineSettings(**dict(args.lever))
+    levers = {name: levers_for(name, args.lever) for name in args.experiments}
 
     setup = load_setup(EXPERIMENT)
     with tempfile.TemporaryDirectory() as tmp:
@@ -215,7 +224,7 @@ def main() -> int:
             naive[size] = naive_rate(size, states, args.workers)
             sizes[size] = {"engine_rate": engine[size], "naive_rate": naive[size],
                            **fidelity(setup, config, size, args.fidelity)}
-        others = {name: other_experiment(name, args, levers, tmp)
+        others = {name: other_experiment(name, args, levers[name], tmp)
                   for name in args.experiments if name != EXPERIMENT}
     # Over the three sizes: total releases / total time.
     engine_rate = 3 / sum(1 / engine[s] for s in SIZES)
@@ -231,8 +240,10 @@ def main() -> int:
     result["experiments"] = {EXPERIMENT: die}
     for name, r in others.items():
         result["experiments"][name] = {**r, "ratio_to_die": r["engine_rate"] / engine_rate}
-    if args.lever:
-        result["levers"] = dict(args.lever)
+    for name, r in others.items():
+        result["experiments"][name]["levers"] = {
+            k: v for k, v in levers[name].identity().items()
+            if v != getattr(EngineSettings(), k)}
     if args.json:
         print(json.dumps(result, indent=2))
     else:

@@ -190,12 +190,12 @@ def test_a_runaway_upward_jerk_times_out_within_max_time(setups):
 
 LEVERS_ON = dict(contact_processing_threshold=0.001, split_impulse=False,
                  restitution_velocity_threshold=0.5, object_margin=0.001, stall_window=0.3,
-                 stall_tolerance=0.002, tip_angle=1.0)
+                 stall_tolerance=0.002, tip_angle=1.0, clutter_sleep=True, energy_decision=0.5)
 
 
 def test_the_throughput_levers_are_off_by_default_and_out_of_the_hash():
     default = EngineSettings()
-    assert all(getattr(default, k) is None for k in LEVERS_ON if k != "stall_tolerance")
+    assert all(getattr(default, k) in (None, False) for k in LEVERS_ON if k != "stall_tolerance")
     assert set(default.identity()) == {"cells", "time_step", "solver_iterations",
                                        "check_interval", "free_fall", "skip_misses"}
     assert EngineSettings(tip_angle=1.0).identity()["tip_angle"] == 1.0
@@ -209,3 +209,15 @@ def test_with_every_lever_on_the_die_lands_at_the_centre_and_falls_past_the_edge
                       [0.36, 0.0, 0.05, 0.0, 0.0, 0.0]])     # past the edge
     out = label_states(config, "middle", clear)
     assert list(out.labels) == [1, -1]
+
+
+def test_with_sleeping_clutter_the_die_over_the_can_still_fails_and_beside_it_lands(cluttered):
+    run, description = cluttered
+    setup = run.setup
+    config = LabelConfig(simulation=setup.experiment.source, end_atoms=description.end,
+                         engine=EngineSettings(clutter_sleep=True))
+    can_x, can_y = setup.experiment.clutter[0].position
+    states = np.array([[can_x, can_y, 1.0, 0.3, 0.2, 0.1],
+                       [can_x + 0.02, can_y, 1.0, 0.0, 0.0, 0.0],
+                       [-0.15, -0.1, 0.77, 0.0, 0.0, 0.0]])
+    assert list(label_states(config, "middle", states, np.arange(3)).labels) == [-1, -1, 1]

@@ -71,13 +71,16 @@ class EngineSettings:
     # their defaults the engine runs and labels exactly as without them, and they stay
     # out of a run's configuration hash (``identity``).  Measured in
     # docs/studies/labelling-throughput.md; none is reachable from the command line.
-    contact_processing_threshold: float | None = None   # m, the released object's (Bullet: 0.02)
+    contact_processing_threshold: float | None = None   # m, the released object's
     split_impulse: bool | None = None                   # Bullet's useSplitImpulse
     restitution_velocity_threshold: float | None = None  # m/s, Bullet's (0.2)
     object_margin: float | None = None      # m, the released object's collision margin
     stall_window: float | None = None       # s: at rest once every check of this long a span
     stall_tolerance: float = 0.001          # ... stays within this (m, point displacement)
     tip_angle: float | None = None          # rad: a cylinder leaning more than this has failed
+    clutter_sleep: bool = False             # clutter restored asleep; Bullet wakes it on contact
+    energy_decision: float | None = None    # a standing cylinder on a level target whose energy
+                                            # stays below this share of its tipping barrier: at rest
 
     def __post_init__(self) -> None:
         if not 1 <= self.cells <= MAX_CELLS:
@@ -93,7 +96,8 @@ class EngineSettings:
 
 
 LEVERS = ("contact_processing_threshold", "split_impulse", "restitution_velocity_threshold",
-          "object_margin", "stall_window", "stall_tolerance", "tip_angle")
+          "object_margin", "stall_window", "stall_tolerance", "tip_angle", "clutter_sleep",
+          "energy_decision")
 
 
 def _park(cell: int) -> tuple[float, float, float]:
@@ -144,6 +148,7 @@ class _Slot:
     quiet: int = 0              # ... consecutive checks at or below the rest speed
     poses: deque = field(default_factory=deque)    # ... its pose at each check (stall_window only)
     stalled: float | None = None  # ... its largest displacement over the stall window, if it stalled
+    decided: bool = False       # ... ended by energy_decision
 
 
 @dataclass(slots=True)
@@ -227,6 +232,13 @@ class BatchEngine:
             max(2, round(st.stall_window / (self.check_steps * self.time_step)))
         self._cos_tip = None if st.tip_angle is None or self.geometry.shape != "cylinder" \
             else math.cos(st.tip_angle)
+        self._decide = None
+        body = self.world.body(self.target) if self.target in self.kinds else None
+        if st.energy_decision is not None and self.geometry.shape == "cylinder" \
+                and self.target not in self.cavities and body is not None and not body.tilted:
+            lo, hi = next((lo, hi) for name, lo, hi in self.static_boxes if name == self.target)
+            self._decide = (lo, hi)
+            self._cos_upright = math.cos(self.world.physics.upright_tolerance)
 
     def _object_levers(self, body: int) -> None:
         st, kwargs = self.settings, {}
@@ -433,6 +445,9 @@ class BatchEngine:
             orn = quaternion(state[3:6])
             for clutter in slot.cell.clutter:    # knocked over by the last release
                 ph.reset_pose(clutter.body, clutter.position, clutter.orientation)
+                if self.settings.clutter_sleep:
+                    bullet.changeDynamics(clutter.body, -1, physicsClientId=ph.client,
+                                          activationState=bullet.ACTIVATION_STATE_SLEEP)
             ph.reset_pose(body, (state[0], state[1], state[2]), orn)
             if any(ph.overlaps(body, b) for b in slot.cell.obstacles):
                 out.status[i] = "overlap"
@@ -447,6 +462,7 @@ class BatchEngine:
             slot.speeds = deque(maxlen=self.window_checks)
             slot.quiet = 0
             slot.stalled = None
+            slot.decided = False
             if self._stall_checks is not None:
                 slot.poses = deque(maxlen=self._stall_checks)
             return True
@@ -499,6 +515,9 @@ class BatchEngine:
             return "ok"            # leaning past tip_angle: plainly failed, still moving
         if self._stall_checks is not None and self._stalled(slot, pos, orn):
             return "ok"
+        if self._decide is not None and self._trapped_upright(slot, pos, orn, lin, ang):
+            slot.decided = True
+            return "ok"
         if (self.physics.steps - slot.start_step) * self.time_step >= self.max_time:
             return "timeout"
         return None
@@ -520,6 +539,36 @@ class BatchEngine:
         slot.stalled = worst
         return True
 
+    def _trapped_upright(self, slot: _Slot, pos, orn, lin, ang) -> bool:
+        """Whether a cylinder standing on the (level) target, touching nothing else and
+        leaning less than its tipping angle (about the nearer of its rim and the target's
+        edge) and than the upright tolerance, has too little energy left to tip over: it
+        can only come to rest standing where it is."""
+        (lo, hi), geometry = self._decide, slot.cell.geometry
+        r, half = geometry.radius, geometry.half_extents[2]
+        # Near an edge it tips about the edge: the pivot is the nearer of its rim and the
+        # edge, 2 cm allowed for sliding and for the centre's sway while it rocks.
+        edge = min(pos[0] - lo[0], hi[0] - pos[0], pos[1] - lo[1], hi[1] - pos[1]) - 0.02
+        if edge <= 0.0:
+            return False
+        pivot = min(r, edge)
+        qx, qy, qz, qw = orn
+        axis = (2 * (qx * qz + qw * qy), 2 * (qy * qz - qw * qx), 1 - 2 * (qx * qx + qy * qy))
+        if axis[2] * math.hypot(pivot, half) < half or axis[2] < self._cos_upright:
+            return False                                     # leaning past the tipping angle
+        g = -self.gravity_z
+        w_axis = sum(a * w for a, w in zip(axis, ang))
+        w_perp2 = max(0.0, sum(w * w for w in ang) - w_axis * w_axis)
+        energy = 0.5 * sum(v * v for v in lin) + 0.5 * (0.5 * r * r * w_axis * w_axis
+                                                          + (3 * r * r + 4 * half * half) / 12 * w_perp2)
+        top = hi[2]
+        barrier = math.hypot(pivot, half) - half
+        if energy + g * (pos[2] - top - half) >= self.settings.energy_decision * g * barrier:
+            return False
+        points = bullet.getContactPoints(bodyA=slot.cell.object, physicsClientId=self.physics.client)
+        target = slot.cell.statics[self.target]
+        return bool(points) and all(pt[2] == target for pt in points)
+
     def _beside_container(self, pos, r: float) -> bool:
         if self.target not in self.cavities:
             return False
@@ -528,7 +577,9 @@ class BatchEngine:
 
     def _end_state(self, slot: _Slot) -> SimState:
         speeds = list(slot.speeds)
-        if slot.stalled is not None:
+        if slot.decided:
+            speeds = [0.0] * WINDOW_PARTS     # decided: it can only come to rest where it stands
+        elif slot.stalled is not None:
             # A stalled release reports its net speed over the stall window in every part.
             speeds = [slot.stalled / self.settings.stall_window] * WINDOW_PARTS
         part = max(1, len(speeds) // WINDOW_PARTS)
