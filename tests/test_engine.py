@@ -221,3 +221,18 @@ def test_with_sleeping_clutter_the_die_over_the_can_still_fails_and_beside_it_la
                        [can_x + 0.02, can_y, 1.0, 0.0, 0.0, 0.0],
                        [-0.15, -0.1, 0.77, 0.0, 0.0, 0.0]])
     assert list(label_states(config, "middle", states, np.arange(3)).labels) == [-1, -1, 1]
+
+
+def test_with_the_energy_decision_a_can_still_stands_at_the_centre_and_falls_past_the_edge(setups,
+                                                                                          tmp_path):
+    setup = setups["can_on_table"]
+    run = Run(setup, tmp_path)
+    states = np.array([[0.0, 0.0, 0.005, 0.05, 0.0, 0.0],     # low over the centre, a little tilted
+                       [0.36, 0.0, 0.05, 0.0, 0.0, 0.0],      # past the edge
+                       [0.0, 0.0, 0.005, 0.45, 0.0, 0.0]])    # past its tipping angle
+    labels = []
+    for engine in (EngineSettings(), EngineSettings(energy_decision=0.8, tip_angle=0.6)):
+        config = LabelConfig(simulation=setup.experiment.source, end_atoms=run.end_atoms,
+                             engine=engine)
+        labels.append(list(label_states(config, "middle", states).labels))
+    assert labels[0] == labels[1] == [1, -1, -1]
