@@ -186,3 +186,53 @@ def test_a_runaway_upward_jerk_times_out_within_max_time(setups):
         result = engine.run(np.array([[0.0, 0.0, 0.76, 0.0, 0.0, 0.0]]), row)
     assert time.perf_counter() - start < 30
     assert result.status[0] in ("timeout", "diverged")      # a failure either way
+
+
+LEVERS_ON = dict(contact_processing_threshold=0.001, split_impulse=False,
+                 restitution_velocity_threshold=0.5, object_margin=0.001, stall_window=0.3,
+                 stall_tolerance=0.002, tip_angle=1.0, clutter_sleep=True, energy_decision=0.5)
+
+
+def test_the_throughput_levers_are_off_by_default_and_out_of_the_hash():
+    default = EngineSettings()
+    assert all(getattr(default, k) in (None, False) for k in LEVERS_ON if k != "stall_tolerance")
+    assert set(default.identity()) == {"cells", "time_step", "solver_iterations",
+                                       "check_interval", "free_fall", "skip_misses"}
+    assert EngineSettings(tip_angle=1.0).identity()["tip_angle"] == 1.0
+
+
+def test_with_every_lever_on_the_die_lands_at_the_centre_and_falls_past_the_edge(die):
+    setup, description, _ = die
+    config = LabelConfig(simulation=setup.experiment.source, end_atoms=description.end,
+                         engine=EngineSettings(**LEVERS_ON))
+    clear = np.array([[0.0, 0.0, 0.005, 0.0, 0.0, 0.0],      # 5 mm over the centre
+                      [0.36, 0.0, 0.05, 0.0, 0.0, 0.0]])     # past the edge
+    out = label_states(config, "middle", clear)
+    assert list(out.labels) == [1, -1]
+
+
+def test_with_sleeping_clutter_the_die_over_the_can_still_fails_and_beside_it_lands(cluttered):
+    run, description = cluttered
+    setup = run.setup
+    config = LabelConfig(simulation=setup.experiment.source, end_atoms=description.end,
+                         engine=EngineSettings(clutter_sleep=True))
+    can_x, can_y = setup.experiment.clutter[0].position
+    states = np.array([[can_x, can_y, 1.0, 0.3, 0.2, 0.1],
+                       [can_x + 0.02, can_y, 1.0, 0.0, 0.0, 0.0],
+                       [-0.15, -0.1, 0.77, 0.0, 0.0, 0.0]])
+    assert list(label_states(config, "middle", states, np.arange(3)).labels) == [-1, -1, 1]
+
+
+def test_with_the_energy_decision_a_can_still_stands_at_the_centre_and_falls_past_the_edge(setups,
+                                                                                          tmp_path):
+    setup = setups["can_on_table"]
+    run = Run(setup, tmp_path)
+    states = np.array([[0.0, 0.0, 0.005, 0.05, 0.0, 0.0],     # low over the centre, a little tilted
+                       [0.36, 0.0, 0.05, 0.0, 0.0, 0.0],      # past the edge
+                       [0.0, 0.0, 0.005, 0.45, 0.0, 0.0]])    # past its tipping angle
+    labels = []
+    for engine in (EngineSettings(), EngineSettings(energy_decision=0.8, tip_angle=0.6)):
+        config = LabelConfig(simulation=setup.experiment.source, end_atoms=run.end_atoms,
+                             engine=engine)
+        labels.append(list(label_states(config, "middle", states).labels))
+    assert labels[0] == labels[1] == [1, -1, -1]
