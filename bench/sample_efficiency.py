@@ -53,7 +53,6 @@ from sbaes.sampling.executors import make_executor
 from sbaes.labeller import label_states
 from sbaes.stages.label import label_config, shared_limits
 from sbaes.stages.validate import held_out_extents, size_key
-from sbaes.learn.validation import wilson
 from sbaes.learn.weights import weight_indexes
 from sbaes.model.experiment import PARAMETERS
 from sbaes.model.constants import SIZES as SIZE_CATEGORIES

@@ -71,7 +71,7 @@ def test_golden_files(exported, name):
 
 
 def test_round_trip_through_unified_planning(exported):
-    up = pytest.importorskip("unified_planning")
+    pytest.importorskip("unified_planning")
     from unified_planning.io import PDDLReader
 
     run, release = exported

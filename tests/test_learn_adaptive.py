@@ -1,8 +1,6 @@
 """The adaptive refinement's statistics on synthetic labels: cells, splits, rounds, confirmation."""
 from __future__ import annotations
 
-import math
-
 import numpy as np
 import pytest
 
