@@ -46,6 +46,10 @@ def test_a_release_in_the_weak_edge_strip_is_a_weak_spot_not_a_changed_world(lab
     assert d.region.inside
     assert d.local is not None and d.local.n == 200 and d.local.relabelled == 0
     assert d.local.wilson95[1] < d.threshold          # the run's own labels fail here
+    # 1,200 releases per size: the nearest 200 lie more than a tenth of the span away, too
+    # far to speak for the pose; the copies (failing too) make it a weak spot all the same
+    assert d.local.reach > 0.1 and not d.local.near
+    assert d.given.wilson95[1] < d.threshold
     assert d.verdict == "weak_spot" and d.world_reasons == ()
     text = diagnosis_text(d)
     assert "weak spot" in text and "average over its box" in text

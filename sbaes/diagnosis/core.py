@@ -137,8 +137,9 @@ def local_rate(run: Run, params: Release, size: str | float, region,
     today = label_states(config, name if name in SIZES else "middle", states,
                          perturbation=perturbation, extents=extents).labels
     differ = int(np.sum(today != y[replayed]))
+    reach = max(radius[d] / s for d, s in zip(dims, span))
     return LocalRate(len(nearest), successes, wilson(successes, len(nearest)), name, radius,
-                     len(replayed), differ)
+                     len(replayed), differ, float(reach))
 
 
 def _region_model(scene: dict, path) -> Uncertainty | None:

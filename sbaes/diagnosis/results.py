@@ -9,6 +9,8 @@ from typing import Any
 from sbaes.model.constants import ANGLES
 from sbaes.model.experiment import Release
 
+NEAR = 0.1     # a local rate speaks for a pose while its labels lie within this share of the span
+
 # A robot places within a few millimetres and hundredths of a radian.
 JITTER_LENGTH = 0.002
 JITTER_ANGLE = 0.02
@@ -106,6 +108,13 @@ class LocalRate:
     radius: dict[str, float]     # how far the farthest of them lies, per region parameter
     replayed: int = 0            # the nearest of them simulated again today
     relabelled: int = 0          # ... whose label today's simulation changes
+    reach: float = 0.0           # the largest radius as a share of its parameter's limits
+
+    @property
+    def near(self) -> bool:
+        """The labels lie close enough to speak for the pose (within a tenth of every
+        region parameter's span); a small run's nearest 200 may lie far off."""
+        return self.reach <= NEAR
 
     @property
     def world_kept(self) -> bool:
@@ -120,7 +129,8 @@ class LocalRate:
     def to_json(self) -> dict[str, Any]:
         return {"n": self.n, "successes": self.successes, "success_rate": self.rate,
                 "wilson95": list(self.wilson95), "sample_set": self.sample_set,
-                "radius": self.radius, "replayed": self.replayed, "relabelled": self.relabelled}
+                "radius": self.radius, "reach": self.reach, "near": self.near,
+                "replayed": self.replayed, "relabelled": self.relabelled}
 
 
 @dataclass(frozen=True, slots=True)
@@ -237,7 +247,7 @@ class Diagnosis:
         fail more often than the threshold."""
         if self.region is None or not self.region.inside or self.local is None or not self.local.n:
             return False
-        return self.local.wilson95[1] < self.threshold or \
+        return (self.local.near and self.local.wilson95[1] < self.threshold) or \
             (self.given.n > 0 and self.given.wilson95[1] < self.threshold)
 
     @property

@@ -94,7 +94,9 @@ def diagnosis_text(d: Diagnosis) -> str:
         near = ", ".join(f"{p} ±{r:.3g}" for p, r in d.local.radius.items())
         lines.append(f"  the run's own {d.local.n} labelled releases nearest it ({d.local.sample_set}; "
                      f"{near}) succeed {d.local.rate:.3f} (Wilson 95% [{lo:.3f}, {hi:.3f}]); "
-                     f"the region's bound is an average over its box, not this rate")
+                     f"the region's bound is an average over its box, not this rate"
+                     + ("" if d.local.near else "; they lie too far off to speak for this "
+                        "pose (a larger run brings them closer)"))
     lines.append(_region_line(d.region, d.hint))
     if d.region is not None:
         if d.region.frame == "target" and d.region.violations:
