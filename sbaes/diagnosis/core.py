@@ -13,7 +13,6 @@ from __future__ import annotations
 
 import dataclasses
 import math
-from pathlib import Path
 from typing import Sequence
 
 import numpy as np
@@ -40,6 +39,7 @@ from sbaes.model.uncertainty import PERTURBATION, Uncertainty
 from sbaes.sampling.schema import EXTENT
 from sbaes.sim.example import simulate_release
 from sbaes.stages.describe import sentences
+from sbaes.stages.label import label_config as labelling_config
 from sbaes.stages.run import Run
 
 DEFAULT_TRIALS = 200
@@ -90,9 +90,10 @@ def estimate(config: LabelConfig, size: str | float, release: Release, n: int,
 
 
 def label_config(run: Run, uncertainty: Uncertainty | None = None) -> LabelConfig:
-    """The labeller's configuration for the run's releases under ``uncertainty``."""
-    return LabelConfig(simulation=str(Path(run.experiment.source).resolve()),
-                       end_atoms=run.end_atoms, uncertainty=uncertainty)
+    """The labeller's configuration for the run's releases under ``uncertainty`` (the
+    region's model, not the experiment's: the copies face what the region was learned
+    under)."""
+    return dataclasses.replace(labelling_config(run), uncertainty=uncertainty)
 
 
 def _sample_set(run: Run, size: str | float, present) -> str | None:

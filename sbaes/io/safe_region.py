@@ -33,7 +33,8 @@ from sbaes.errors import InputError, SbaesValueError
 from sbaes.io.fields import identifier_problem
 from sbaes.io.files import write_json
 from sbaes.io.stamps import Stamps
-from sbaes.model.constants import PARAMETERS, RANGE, REGION_NAMES, SAMPLE_SETS, SIZES
+from sbaes.model.constants import (MAX_RELEASES, PARAMETERS, RANGE, REGION_NAMES, SAMPLE_SETS,
+                                   SIZES)
 from sbaes.model.frame import WORLD, Frame
 from sbaes.model.region import Region
 
@@ -109,12 +110,9 @@ def _known(raw: Mapping[str, Any], allowed, path: Path | None, key: str) -> None
             raise _fail(path, where, f"unknown key; expected some of {', '.join(allowed)}")
 
 
-MAX_COUNT = 10**12     # releases: far beyond any run (10^8 per size on the command line)
-
-
 def _count(value: Any, path: Path | None, key: str) -> int:
-    if isinstance(value, bool) or not isinstance(value, int) or not 0 <= value <= MAX_COUNT:
-        raise _fail(path, key, f"expected a count (an integer in [0, {MAX_COUNT:.0e}]), "
+    if isinstance(value, bool) or not isinstance(value, int) or not 0 <= value <= MAX_RELEASES:
+        raise _fail(path, key, f"expected a count (an integer in [0, {MAX_RELEASES:.0e}]), "
                                f"got {json.dumps(value)[:40]}")
     return value
 

@@ -13,3 +13,6 @@ REGION_NAMES: tuple[str, ...] = (*SIZES, "all")
 RANGE: str = "range"
 #: Every sample set a store may hold: the size categories, or the range.
 SAMPLE_SETS: tuple[str, ...] = (*SIZES, RANGE)
+#: The largest count of releases a stored document may claim: far beyond any run
+#: (10^8 per size on the command line), so a larger one is a corrupt or forged file.
+MAX_RELEASES: int = 10**12

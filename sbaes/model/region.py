@@ -532,9 +532,9 @@ class Region:
         for b in range(len(self.boxes)):
             for j, d in enumerate(self.dims):
                 w = min(float(width[d]), float(hi_b[b, j] - lo_b[b, j]))
-                lo, hi = lo_b[b].copy(), hi_b[b].copy()
-                slabs.append((b, j, -1, lo.copy(), np.where(np.arange(len(lo)) == j, lo + w, hi)))
-                slabs.append((b, j, +1, np.where(np.arange(len(lo)) == j, hi - w, lo), hi.copy()))
+                at = np.arange(len(self.dims)) == j
+                slabs.append((b, j, -1, lo_b[b], np.where(at, lo_b[b] + w, hi_b[b])))
+                slabs.append((b, j, +1, np.where(at, hi_b[b] - w, lo_b[b]), hi_b[b]))
         vols = np.array([np.prod(s[4] - s[3]) for s in slabs])
         if vols.sum() <= 0:
             raise SbaesValueError("the region's boxes have no volume to draw a strip from.")

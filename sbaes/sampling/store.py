@@ -35,7 +35,7 @@ import pyarrow.parquet as pq
 from sbaes.errors import InputError, SbaesValueError, StoreError
 from sbaes.io.canonical import config_changes, config_hash, plain
 from sbaes.io.files import TEMPORARY_PREFIX, atomic_write
-from sbaes.model.constants import PARAMETERS, SAMPLE_SETS
+from sbaes.model.constants import MAX_RELEASES, PARAMETERS, SAMPLE_SETS
 from sbaes.sampling.sampler import ChunkTask, size_index
 from sbaes.sampling.schema import COLUMNS, RESULT_SCHEMA, STATUSES, schema_for, validate_result
 
@@ -58,7 +58,6 @@ log = logging.getLogger(__name__)
 
 MANIFEST_KEYS = ("format", "config_hash", "config", "seed", "chunk_size", "samples_per_size",
                  "chunks")
-MAX_COUNT = 10**12      # releases, ids: far beyond any run (10^8 per size on the command line)
 
 
 def _unique_keys(pairs):
@@ -72,8 +71,8 @@ def _unique_keys(pairs):
 def _count(entry: Mapping[str, Any], key: str) -> int:
     """A whole number >= 0 of a manifest entry (a bool, a float or a string is refused)."""
     value = entry[key]
-    if not isinstance(value, int) or isinstance(value, bool) or not 0 <= value <= MAX_COUNT:
-        raise ValueError(f"{key!r} must be a whole number in [0, {MAX_COUNT:.0e}], got {value!r}")
+    if not isinstance(value, int) or isinstance(value, bool) or not 0 <= value <= MAX_RELEASES:
+        raise ValueError(f"{key!r} must be a whole number in [0, {MAX_RELEASES:.0e}], got {value!r}")
     return value
 
 

@@ -140,7 +140,7 @@ class Run:
         limits = derive_limits(self.setup, self.frame, end)
         path = write_json(self.path(LIMITS), {size: {p: list(v) for p, v in per.items()}
                                               for size, per in limits.items()})
-        stamps.record("limits", self._limits_inputs(), [path])
+        stamps.record("limits", inputs, [path])
         return limits
 
     def reach_caps(self) -> list[tuple[str, str, str]]:
