@@ -100,10 +100,11 @@ def executor_options(parser: argparse.ArgumentParser, what: str = "chunks") -> N
 
 
 def threshold_option(parser: argparse.ArgumentParser) -> None:
-    """``--threshold``: the success probability a region must reach (labelling's adaptive
+    """``--threshold``: the average success a region must reach (labelling's adaptive
     rounds certify it, learning keeps the cells that reach it)."""
     parser.add_argument("--threshold", type=probability, default=0.9,
-                        help="desired success probability inside the region (default 0.9); "
+                        help="desired average success of fresh releases inside the region, "
+                             "per size (default 0.9; not a rate at every pose); "
                              "with --strategy adaptive the rounds certify it while labelling, "
                              "so learn with the same")
 

@@ -82,8 +82,10 @@ def _label_options(parser: argparse.ArgumentParser) -> None:
                         help="'categories': the paper's three sets (smallest graspable, actual, "
                              "largest graspable size) and their intersection (default); "
                              "'continuous': one set in which every release draws its own size "
-                             "uniformly in the graspable range, so the region is certified for "
-                             "every size in it; --samples is then the size of that set "
+                             "uniformly in the graspable range, so one region speaks for the "
+                             "whole range (its average success over sizes drawn uniformly in "
+                             "it, validated at random, category and held-out sizes); --samples "
+                             "is then the size of that set "
                              "(docs/sampling.md)")
     parser.add_argument("--seed", type=seed, default=0, help="the run's seed (default 0)")
     workers_option(parser)
