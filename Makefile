@@ -3,7 +3,7 @@ VENV   ?= .venv
 BIN    := $(VENV)/bin
 # make install / make demo: the core and figures; make test / make check: every extra the tests exercise.
 EXTRAS ?= plot
-TEST_EXTRAS ?= dev,plot,ray,planning
+TEST_EXTRAS ?= dev,plot,ray,planning,mujoco
 
 .PHONY: install demo test check bench reference clean
 

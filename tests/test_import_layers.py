@@ -17,7 +17,7 @@ LAYERS = (
     ("errors", "units"),
     ("model", "textfile"),
     ("io", "sim", "logic"),
-    ("sampling", "learn", "planning"),
+    ("sampling", "learn", "planning", "witness"),
     ("labeller",),
     ("stages",),
     ("diagnosis", "figures"),

@@ -26,7 +26,8 @@ def test_the_words_are_those_every_stored_sample_was_drawn_with():
                        "STRIP_STREAM": 7_200_000, "STRIP_PERTURBATION_STREAM": 7_300_000,
                        "VALIDATION_PERTURBATION_STREAM": 7_500_000,
                        "PERTURBATION_STREAM": 8_000_000, "EXECUTION_STREAM": 9_100_000,
-                       "CASE_STREAM": 9_200_000, "DIAGNOSIS_STREAM": 9_300_000}
+                       "CASE_STREAM": 9_200_000, "DIAGNOSIS_STREAM": 9_300_000,
+                       "WITNESS_STREAM": 9_400_000}
 
 
 def test_streams_are_defined_in_one_module_only():

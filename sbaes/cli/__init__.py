@@ -11,12 +11,12 @@ import sys
 from typing import Sequence
 
 from sbaes import __version__
-from sbaes.cli import diagnosis, figures, pipeline, planning, transfer  # noqa: F401  (register the verbs)
+from sbaes.cli import diagnosis, figures, pipeline, planning, transfer, witness  # noqa: F401  (register the verbs)
 from sbaes.cli.args import VERBS
 from sbaes.errors import SbaesError
 
-ORDER = ("run", "describe", "limits", "label", "learn", "export", "predict", "diagnose", "plot",
-         "transfer")
+ORDER = ("run", "describe", "limits", "label", "learn", "validate", "export", "predict", "diagnose",
+         "plot", "transfer")
 
 
 class Parser(argparse.ArgumentParser):

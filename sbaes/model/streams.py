@@ -21,5 +21,6 @@ PERTURBATION_STREAM = 8_000_000           # the training releases' perturbations
 EXECUTION_STREAM = 9_100_000              # bench/plans.py: perturbations of the plans' executions
 CASE_STREAM = 9_200_000                   # bench/diagnosis.py: the releases it diagnoses
 DIAGNOSIS_STREAM = 9_300_000              # diagnosis: perturbations of the jittered copies
+WITNESS_STREAM = 9_400_000                # validate --engine: the witness's releases in a region
 
 STREAMS = {name: value for name, value in globals().items() if name.endswith("_STREAM")}
