@@ -137,6 +137,9 @@ class WitnessEngine:
         self.geom_body = np.asarray(m.geom_bodyid)
         self.object_qpos = int(m.jnt_qposadr[m.body_jntadr[self.object_id]])
         self.object_qvel = int(m.jnt_dofadr[m.body_jntadr[self.object_id]])
+        self.object_geom = int(np.flatnonzero(self.geom_body == self.object_id)[0])
+        self.other_geoms = [(g, self.names[int(b)]) for g, b in enumerate(self.geom_body)
+                            if int(b) in self.names]
         self.free = [(b, int(m.jnt_qposadr[m.body_jntadr[self.body_id[b.name]]]))
                      for b in spec.bodies if b.free]
         self.boxes = [(b.name, *body_aabb(b)) for b in spec.bodies if b.kind != "floor"]
@@ -259,13 +262,7 @@ class WitnessEngine:
         recent = speeds[-self.rest_checks:]
         part = max(1, len(recent) // WINDOW_PARTS)
         window = tuple(max(recent[k:k + part]) for k in range(0, len(recent), part))[:WINDOW_PARTS]
-        tol = spec.thresholds["contact_tolerance"]
-        best: dict[str, tuple[float, float]] = {}
-        for name, nz, dist in self._object_contacts():
-            if dist > tol:
-                continue
-            z0, d0 = best.get(name, (-2.0, math.inf))
-            best[name] = (max(z0, nz), min(d0, dist))
+        best = self._touching()
         contacts = tuple(Contact(n, z, dd) for n, (z, dd) in sorted(best.items()))
         a = self.object_qpos
         pos = tuple(float(v) for v in d.qpos[a:a + 3])
@@ -277,6 +274,29 @@ class WitnessEngine:
         return SimState(time=time, object=spec.object.name, bodies=(body,), contacts=contacts,
                         support=self._support(pos, best), tilt=tilt(orn, spec.object.symmetry),
                         window_speeds=window, displacements=moved)
+
+    def _touching(self) -> dict[str, tuple[float, float]]:
+        """Per body within the contact tolerance of the object: the most upright normal
+        (from the body towards the object) and the smallest distance.  MuJoCo's contacts
+        give the touching ones; a distance query finds those a hair apart, which
+        Bullet's manifold keeps as points of positive distance."""
+        tol = self.spec.thresholds["contact_tolerance"]
+        best: dict[str, tuple[float, float]] = {}
+        for name, nz, dist in self._object_contacts():
+            z0, d0 = best.get(name, (-2.0, math.inf))
+            best[name] = (max(z0, nz), min(d0, dist))
+        fromto = np.zeros(6)
+        for geom, name in self.other_geoms:
+            dist = self.mj.mj_geomDistance(self.model, self.data, self.object_geom, geom, tol, fromto)
+            if dist > tol or dist <= 0.0:
+                continue
+            gap = fromto[:3] - fromto[3:]
+            length = float(np.linalg.norm(gap))
+            if length <= 1e-12:
+                continue
+            z0, d0 = best.get(name, (-2.0, math.inf))
+            best[name] = (max(z0, float(gap[2]) / length), min(d0, float(dist)))
+        return best
 
     def _support(self, pos, touching) -> tuple[str, float] | None:
         """The first body straight below the centre, and the gap to it (as the engine's)."""

@@ -72,15 +72,14 @@ def _free(body: Body) -> tuple[str, list[str]]:
 GEOMS = {"floor": _floor, "surface": _statics, "container": _statics, "obstacle": _free}
 
 
-def _pair(a: str, b: str, contact: Contact, timeconst: float, margin: float,
-          rolling_scale: float) -> str:
+def _pair(a: str, b: str, contact: Contact, timeconst: float, rolling_scale: float) -> str:
     m = contact.material
-    # margin = gap: MuJoCo reports contacts closer than the tolerance (as Bullet's manifold
-    # keeps points within its threshold) but pushes only on penetration.
+    # No margin: a contact pushes only on penetration (the end state's "touching within
+    # the tolerance" is measured by distance queries, sbaes.witness.engine).
     return (f'<pair geom1="{a}" geom2="{b}" condim="{m.condim}" '
             f'friction="{_f(*m.friction(rolling_scale))}" '
-            f'solref="{_f(timeconst, contact.dampratio)}" solimp="{IMPEDANCE}" '
-            f'margin="{_f(margin)}" gap="{_f(margin)}"/>')
+            f'solref="{_f(timeconst, contact.dampratio)}" solimp="{IMPEDANCE}"/>')
+
 
 
 def _option(time_step: float, gravity, impratio: float) -> str:
@@ -104,12 +103,11 @@ def scene_model(spec: SceneSpec, size: str, contacts: dict[tuple[str, str], Cont
                   f'<geom name="{own}" {_shape(obj.sizes[size])} mass="{_f(obj.mass[size])}"/>'
                   f'</body>')
     geoms[obj.name] = [own]
-    margin = spec.thresholds["contact_tolerance"]
     pairs = []
     for (a, b), contact in contacts.items():
         for ga in geoms[a]:
             for gb in geoms[b]:
-                pairs.append(_pair(ga, gb, contact, timeconst, margin, rolling_scale))
+                pairs.append(_pair(ga, gb, contact, timeconst, rolling_scale))
     return (f'<mujoco model="witness">{_option(time_step, spec.gravity, impratio)}'
             f'<default><geom contype="0" conaffinity="0"/></default>'
             f'<worldbody>{"".join(bodies)}</worldbody><contact>{"".join(pairs)}</contact></mujoco>')
@@ -135,4 +133,4 @@ def drop_model(pair: PairMaterial, geometry: Geometry, mass: float, time_step: f
             f'<geom name="plane" type="plane" size="0 0 1"/>'
             f'<body name="body"><freejoint/><geom name="body.0" {_shape(geometry)} '
             f'mass="{_f(mass)}"/></body></worldbody><contact>'
-            f'{_pair("plane", "body.0", contact, timeconst, 0.0, 1.0)}</contact></mujoco>')
+            f'{_pair("plane", "body.0", contact, timeconst, 1.0)}</contact></mujoco>')
