@@ -48,7 +48,7 @@ ADAPTIVE = {"die_on_inclined_table"}
 REFERENCE_SAMPLES = {"die_on_table": 1000, "pencil_into_box": 1000, "can_on_table": 1000,
                      "die_on_inclined_table": 3000}
 SEED = 11                     # the bench's draws (not a run's stream)
-CHUNK = 50
+CHUNK = 10_000                 # one job per measurement: each calibrates its pairs once
 
 
 @dataclass(frozen=True, slots=True)

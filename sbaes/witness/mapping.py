@@ -18,10 +18,11 @@ from functools import lru_cache
 from sbaes.model.world import Geometry, Material
 
 MAX_COMBINED = 10.0                 # Bullet clamps every combined friction to +-10
-CALIBRATION_SPEED = 1.0             # m/s at impact: a drop of 5 cm, the releases' order
-# Bullet's rebound of a flat face scatters from drop to drop (its manifold's points do not
-# all meet the plane in one step): the target is the median over these impact speeds.
-CALIBRATION_SPEEDS = (0.6, 0.8, 1.0, 1.2, 1.4)
+# A flat face's rebound in either engine depends on where in a step the face meets the
+# plane (Bullet's manifold points do not all meet it in one step; MuJoCo's soft contact
+# starts part-way through one): one drop scatters by +-0.05, so both sides of the
+# calibration are means over drops at these impact speeds (m/s; 1 m/s is a 5 cm drop).
+CALIBRATION_SPEEDS = tuple(0.5 + 0.1 * k for k in range(11))
 BULLET_RESTITUTION_THRESHOLD = 0.2  # m/s: below this impact speed Bullet does not bounce
 DAMPRATIO_RANGE = (0.05, 5.0)       # a unilateral spring-damper still rebounds at 1
 
@@ -98,7 +99,7 @@ def combine(a: Material, b: Material) -> PairMaterial:
 
 def bullet_rebound(obj: Material, other: Material, geometry: Geometry, mass: float,
                    time_step: float, solver_iterations: int, margin: float,
-                   gravity: tuple[float, float, float], speed: float = CALIBRATION_SPEED) -> float:
+                   gravity: tuple[float, float, float], speed: float = 1.0) -> float:
     """Rebound ratio (upward speed after / downward speed before) of ``geometry`` dropped
     flat onto a plane of ``other`` at ``speed``, in Bullet with sbaes's engine settings."""
     from sbaes.sim.physics import Physics
@@ -129,7 +130,7 @@ def _rebound(step, vz, speed: float, time_step: float) -> float:
 
 def mujoco_rebound(pair: PairMaterial, geometry: Geometry, mass: float, time_step: float,
                    timeconst: float, dampratio: float, gravity: tuple[float, float, float],
-                   impratio: float = 1.0, speed: float = CALIBRATION_SPEED) -> float:
+                   impratio: float = 1.0, speed: float = 1.0) -> float:
     """The same drop in MuJoCo, with the pair's contact at ``dampratio``."""
     import mujoco
 
@@ -144,32 +145,50 @@ def mujoco_rebound(pair: PairMaterial, geometry: Geometry, mass: float, time_ste
                     time_step)
 
 
+def mean_mujoco_rebound(pair: PairMaterial, geometry: Geometry, mass: float, time_step: float,
+                        timeconst: float, dampratio: float, gravity: tuple[float, float, float],
+                        impratio: float = 1.0, speeds=CALIBRATION_SPEEDS) -> float:
+    return sum(mujoco_rebound(pair, geometry, mass, time_step, timeconst, dampratio, gravity,
+                              impratio, v) for v in speeds) / len(speeds)
+
+
 @lru_cache(maxsize=256)
 def calibrate(pair: PairMaterial, target: float, geometry: Geometry, mass: float,
               time_step: float, timeconst: float, gravity: tuple[float, float, float],
               impratio: float = 1.0) -> float:
-    """The damping ratio at which MuJoCo's flat drop rebounds ``target`` (bisection; the
-    rebound falls as the ratio rises).  A rebound MuJoCo cannot reach gives the range's end."""
+    """The damping ratio at which MuJoCo's flat drops rebound ``target`` on average
+    (bisection; the rebound falls as the ratio rises).  A rebound MuJoCo cannot reach
+    gives the range's end."""
+    def rebound(ratio: float) -> float:
+        return mean_mujoco_rebound(pair, geometry, mass, time_step, timeconst, ratio, gravity,
+                                   impratio)
+
     lo, hi = DAMPRATIO_RANGE
-    if target <= mujoco_rebound(pair, geometry, mass, time_step, timeconst, hi, gravity, impratio):
+    if target <= rebound(hi):
         return hi
-    if target >= mujoco_rebound(pair, geometry, mass, time_step, timeconst, lo, gravity, impratio):
+    if target >= rebound(lo):
         return lo
-    for _ in range(14):
+    for _ in range(12):
         mid = 0.5 * (lo + hi)
-        if mujoco_rebound(pair, geometry, mass, time_step, timeconst, mid, gravity, impratio) > target:
+        if rebound(mid) > target:
             lo = mid
         else:
             hi = mid
     return 0.5 * (lo + hi)
 
 
+def mean_bullet_rebound(obj: Material, other: Material, geometry: Geometry, mass: float,
+                        time_step: float, solver_iterations: int, margin: float,
+                        gravity: tuple[float, float, float], speeds=CALIBRATION_SPEEDS) -> float:
+    return sum(bullet_rebound(obj, other, geometry, mass, time_step, solver_iterations, margin,
+                              gravity, v) for v in speeds) / len(speeds)
+
+
 @lru_cache(maxsize=256)
 def bullet_target(obj: Material, other: Material, geometry: Geometry, mass: float,
                   time_step: float, solver_iterations: int, margin: float,
                   gravity: tuple[float, float, float]) -> float:
-    """Bullet's measured rebound ratio for this pair and size: the median over
+    """Bullet's measured rebound ratio for this pair and size: the mean over
     :data:`CALIBRATION_SPEEDS` (cached: the same drops)."""
-    ratios = sorted(bullet_rebound(obj, other, geometry, mass, time_step, solver_iterations,
-                                   margin, gravity, speed) for speed in CALIBRATION_SPEEDS)
-    return ratios[len(ratios) // 2]
+    return mean_bullet_rebound(obj, other, geometry, mass, time_step, solver_iterations, margin,
+                               gravity)
