@@ -120,7 +120,8 @@ def _run_sbaes(argv: list[str], capsys) -> tuple[int, str, str]:
 
 
 EXTRAS = ("unified_planning", "matplotlib", "ray")     # a block needing an extra not installed
-EXPECTED = {"run": (0, 1), "learn": (0, 1), "predict": (0, 1), "diagnose": (0, 1)}
+EXPECTED = {"run": (0, 1), "learn": (0, 1), "predict": (0, 1), "diagnose": (0, 1),
+            "validate": (0, 1)}
 
 
 def test_every_command_in_the_docs_runs(project_copy, monkeypatch, capsys):

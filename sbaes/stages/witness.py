@@ -70,7 +70,9 @@ class WitnessResult:
 
     @property
     def fragile_sizes(self) -> list[str]:
-        return [s for s, r in self.by_size.items() if self.bullet.get(s) and not r.passed]
+        """The sizes failing in the witness that did not fail in Bullet."""
+        return [s for s, r in self.by_size.items() if self.bullet.get(s) is not False
+                and not r.passed]
 
     @property
     def verdict(self) -> str:
