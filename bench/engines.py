@@ -125,7 +125,10 @@ def measure(experiment: str, run_dir: str, n_limits: int, n_region: int, n_varia
         pieces.setdefault((job.tag, job.engine, job.size), []).append((job.start, out))
     labels = {key: np.concatenate([out for _, out in sorted(parts, key=lambda p: p[0])])
               for key, parts in pieces.items()}
+    from sbaes.witness.engine import WitnessEngine
+    spec = read_scene(doc.scene)
     result = {"experiment": experiment, "run": run_dir, "threshold": doc.threshold,
+              "mapping": [row for s in block_sizes for row in WitnessEngine(spec, s).mapping_table()],
               "limits": {}, "region": {}, "sensitivity": {}}
     for s in SIZES:
         b, f, w = (labels["limits", e, s] for e in ("bullet", "bullet-fine", "witness"))
@@ -163,6 +166,16 @@ def table(results: list[dict]) -> str:
             lines.append(f"  {r['experiment']:<22} {s:<7} n={v['n']:<4} agree {v['witness_vs_bullet']:.3f} "
                          f"| {v['bullet_fine_vs_bullet']:.3f}; success {v['success_bullet']:.3f} / "
                          f"{v['success_witness']:.3f}")
+    lines.append("the mapping per pair and size: Bullet's combined friction (sliding, rolling) and "
+                 "restitution; flat-drop rebound Bullet / witness; damping ratio; witness's deepest "
+                 "penetration at 1.0 and 2.4 m/s (mm)")
+    for r in results:
+        for row in r["mapping"]:
+            pen = " / ".join(f"{v * 1000:.2f}" for v in row["penetration"].values())
+            lines.append(f"  {r['experiment']:<22} {row['size']:<7} {'-'.join(row['pair']):<26} "
+                         f"mu {row['sliding']:.3g} roll {row['rolling']:.3g} e {row['restitution']:.3g}; "
+                         f"rebound {row['bullet_rebound']:.3f} / {row['witness_rebound']:.3f}; "
+                         f"zeta {row['dampratio']:.2f}; penetration {pen}")
     lines.append("witness inside the reference region (all), threshold; Bullet's recorded validation")
     for r in results:
         for s, v in r["region"].items():

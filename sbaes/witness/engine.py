@@ -129,6 +129,37 @@ class WitnessEngine:
             out[a, b] = PairContact(pair, damp)
         return out
 
+    def mapping_table(self, speeds=(1.0, 2.4)) -> list[dict]:
+        """Per pair of this size: Bullet's combined material, Bullet's and the witness's
+        mean flat-drop rebound, the calibrated damping ratio and the witness's deepest
+        penetration at ``speeds`` (m/s; 2.4 is a 30 cm drop) (docs/witness.md)."""
+        from sbaes.witness.mapping import mean_mujoco_rebound, mujoco_penetration
+        spec, opts = self.spec, self.options
+        bullet_step = spec.settle.time_step[self.size]
+        dt, tc = opts.time_step(bullet_step), opts.timeconst(bullet_step)
+        materials = {b.name: b.material for b in spec.bodies}
+        materials[spec.object.name] = spec.object.material
+        shapes = {b.name: (b.geometry, b.mass) for b in spec.bodies if b.free}
+        shapes[spec.object.name] = (self.geometry, spec.object.mass[self.size])
+        rows = []
+        for (a, b), contact in self.contacts.items():
+            geometry, mass = shapes[a]
+            m = contact.material
+            target = bullet_target(materials[a], materials[b], geometry, mass, bullet_step,
+                                   spec.solver_iterations, spec.object_margin, spec.gravity)
+            rows.append({
+                "size": self.size, "pair": [a, b], "sliding": m.sliding, "rolling": m.rolling,
+                "spinning": m.spinning, "restitution": m.restitution, "condim": m.condim,
+                "bullet_rebound": target, "dampratio": contact.dampratio,
+                "witness_rebound": mean_mujoco_rebound(m, geometry, mass, dt, tc,
+                                                       contact.dampratio, spec.gravity,
+                                                       opts.impratio),
+                "penetration": {repr(v): mujoco_penetration(m, geometry, mass, dt, tc,
+                                                            contact.dampratio, spec.gravity,
+                                                            opts.impratio, v)[0]
+                                for v in speeds}})
+        return rows
+
     def _index(self) -> None:
         m, mj, spec = self.model, self.mj, self.spec
         self.body_id = {b.name: mj.mj_name2id(m, mj.mjtObj.mjOBJ_BODY, b.name) for b in spec.bodies}

@@ -33,7 +33,7 @@ class Options:
     contact's time constant in its own steps, and the mapping's sensitivity knobs."""
 
     step_factor: float = 0.5          # the witness's step = Bullet's * this
-    timeconst_steps: float = 4.0      # MuJoCo's soft-contact time constant, in its steps
+    timeconst_steps: float = 2.0      # MuJoCo's soft-contact time constant, in its steps (its least)
     impratio: float = 1.0
     restitution_scale: float = 1.0    # the calibration target: Bullet's rebound * this
     rolling_scale: float = 1.0        # rolling and spinning friction * this
@@ -143,6 +143,28 @@ def mujoco_rebound(pair: PairMaterial, geometry: Geometry, mass: float, time_ste
     data.qvel[2] = -math.sqrt(max(speed * speed - 2 * 9.81 * 0.0005, 0.0))
     return _rebound(lambda: mujoco.mj_step(model, data), lambda: float(data.qvel[2]), speed,
                     time_step)
+
+
+def mujoco_penetration(pair: PairMaterial, geometry: Geometry, mass: float, time_step: float,
+                       timeconst: float, dampratio: float, gravity: tuple[float, float, float],
+                       impratio: float = 1.0, speed: float = 1.0) -> tuple[float, float]:
+    """The deepest penetration (m) of a flat drop at ``speed``, and the depth it rests at
+    0.3 s later: the soft contact's price, which the witness keeps under a millimetre."""
+    import mujoco
+
+    from sbaes.witness.mjcf import drop_model
+    model = mujoco.MjModel.from_xml_string(drop_model(pair, geometry, mass, time_step, timeconst,
+                                                      dampratio, gravity, impratio))
+    data = mujoco.MjData(model)
+    data.qpos[:3] = (0, 0, geometry.half_extents[2] + 0.0005)
+    data.qvel[2] = -math.sqrt(max(speed * speed - 2 * 9.81 * 0.0005, 0.0))
+    deepest = 0.0
+    for _ in range(int(0.3 / time_step)):
+        mujoco.mj_step(model, data)
+        if data.ncon:
+            deepest = max(deepest, -float(min(data.contact.dist[:data.ncon])))
+    resting = -float(min(data.contact.dist[:data.ncon])) if data.ncon else 0.0
+    return deepest, max(resting, 0.0)
 
 
 def mean_mujoco_rebound(pair: PairMaterial, geometry: Geometry, mass: float, time_step: float,
