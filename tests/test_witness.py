@@ -179,3 +179,26 @@ def test_a_witness_run_is_deterministic_for_its_seed(die):
     b = WitnessEngine(spec, "small").run(states)
     assert list(a.labels) == list(b.labels) and a.status == b.status
     assert np.array_equal(a.settle_time, b.settle_time)
+
+
+def test_only_the_witness_imports_mujoco():
+    import ast
+    from pathlib import Path
+    root = Path(__file__).resolve().parents[1] / "sbaes"
+    importers = set()
+    for path in root.rglob("*.py"):
+        for node in ast.walk(ast.parse(path.read_text(encoding="utf-8"))):
+            names = [a.name for a in node.names] if isinstance(node, ast.Import) else \
+                [node.module or ""] if isinstance(node, ast.ImportFrom) else []
+            if any(n.split(".")[0] == "mujoco" for n in names):
+                importers.add(path.relative_to(root).parts[0])
+    assert importers == {"witness"}
+
+
+def test_validate_without_mujoco_is_one_clear_line(monkeypatch, tmp_path, capsys):
+    import sys
+    from sbaes.cli import main
+    monkeypatch.setitem(sys.modules, "mujoco", None)
+    assert main(["validate", str(tmp_path), "--engine", "mujoco"]) == 2
+    err = capsys.readouterr().err
+    assert err.count("\n") == 1 and "pip install 'sbaes[mujoco]'" in err

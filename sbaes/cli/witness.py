@@ -28,13 +28,10 @@ def _validate_args(parser: argparse.ArgumentParser) -> None:
 @verb("validate", "judge a learned region in a second physics engine: is it physics, or an "
                   "artefact of Bullet?", _validate_args)
 def _validate(args: argparse.Namespace) -> int:
-    from sbaes.errors import InputError
-    try:
-        import mujoco  # noqa: F401
-    except ImportError:
-        raise InputError("the mujoco package is not installed; pip install 'sbaes[mujoco]'",
-                         key="--engine") from None
     from sbaes.stages.witness import witness_validate
+    from sbaes.witness import require_mujoco
+
+    require_mujoco()
 
     result = witness_validate(args.run, engine=args.engine, samples=args.samples,
                               seed=args.seed, region=args.region, workers=args.workers)
