@@ -1,8 +1,9 @@
 """Bullet against the MuJoCo witness: per-release agreement, regions judged, the mapping's sensitivity.
 
 For each experiment (die_on_table, pencil_into_box, can_on_table, die_on_inclined_table)
-and its reference run (``--runs DIR/<experiment>``, made with ``sbaes run <exp> --samples N
---seed 3`` when missing; the incline's with ``--strategy adaptive``):
+and its reference run (``--runs DIR/<experiment>``, made when missing with ``sbaes run <exp> --samples N --seed 3
+--validation-samples 400``: the die 1000 uniform releases per size, the others 3000 with
+``--strategy adaptive``):
 
 * over the limits, per size category, releases drawn uniformly in the size's limits are
   labelled by Bullet (sbaes's engine, one cell), by Bullet at half its time step, and by
@@ -44,8 +45,10 @@ from sbaes.sampling.sampler import chunk_rng, sample_uniform  # noqa: E402
 from sbaes.witness.mapping import Options, sensitivity_variants  # noqa: E402
 
 EXPERIMENTS = ("die_on_table", "pencil_into_box", "can_on_table", "die_on_inclined_table")
-ADAPTIVE = {"die_on_inclined_table"}
-REFERENCE_SAMPLES = {"die_on_table": 1000, "pencil_into_box": 1000, "can_on_table": 1000,
+# The small reference runs: the die's uniform run of 1000 per size already passes; the
+# others need the adaptive rounds to find a region from a few thousand releases.
+ADAPTIVE = {"pencil_into_box", "can_on_table", "die_on_inclined_table"}
+REFERENCE_SAMPLES = {"die_on_table": 1000, "pencil_into_box": 3000, "can_on_table": 3000,
                      "die_on_inclined_table": 3000}
 SEED = 11                     # the bench's draws (not a run's stream)
 CHUNK = 10_000                 # one job per measurement: each calibrates its pairs once

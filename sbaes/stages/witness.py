@@ -40,7 +40,7 @@ class _Job:
     size: str
     states: np.ndarray
     options: Options
-    key: tuple[str, int] = ("", 0)
+    start: int = 0
 
 
 def _simulate(job: _Job) -> np.ndarray:
@@ -62,7 +62,8 @@ class WitnessResult:
     bullet_passed: bool
     path: Path | None = None
     report_path: Path | None = None
-    notes: tuple[str, ...] = field(default=())
+    notes: tuple[str, ...] = ()
+    options_json: dict = field(default_factory=dict)     # the mapping's knobs (Options)
 
     @property
     def passed(self) -> bool:
@@ -93,8 +94,6 @@ class WitnessResult:
                 "options": self.options_json, "notes": list(self.notes),
                 "by_size": {s: {**r.to_dict(), "bullet_passed": self.bullet.get(s)}
                             for s, r in self.by_size.items()}}
-
-    options_json: dict = field(default_factory=dict)
 
 
 def _digest(path: Path | None) -> str | None:
@@ -130,8 +129,7 @@ def witness_validate(path: str | Path, *, engine: str = "mujoco", samples: int =
         rng = np.random.default_rng(np.random.SeedSequence(seed, spawn_key=(WITNESS_STREAM, k)))
         states = target.sample(samples, rng, PARAMETERS)
         for start in range(0, samples, CHUNK):
-            jobs.append(_Job(dict(doc.scene), size, states[start:start + CHUNK], options,
-                             (size, start)))
+            jobs.append(_Job(dict(doc.scene), size, states[start:start + CHUNK], options, start))
     won = dict.fromkeys(sizes, 0)
     with LocalExecutor(workers) as executor:
         for job, labels in executor.map_unordered(_simulate, jobs):
@@ -174,7 +172,7 @@ def section(result: WitnessResult) -> str:
         lines.append(f"| {size} | {r.n} | {rate} | [{r.wilson95[0]:.3f}, {r.wilson95[1]:.3f}] "
                      f"| {r.threshold} | {'passed' if r.passed else 'FAILED'} | "
                      f"{'n/a' if b is None else 'passed' if b else 'FAILED'} |")
-    lines += [f"", *(f"Note: {note}." for note in result.notes)]
+    lines += ["", *(f"Note: {note}." for note in result.notes)]
     return "\n".join(lines).rstrip() + "\n"
 
 
