@@ -99,14 +99,32 @@ def executor_options(parser: argparse.ArgumentParser, what: str = "chunks") -> N
     parser.add_argument("--address", help="address of a running Ray cluster (with --executor ray)")
 
 
+BEST = "best"      # --threshold best: the highest the labels allow (docs/learning.md)
+
+
+def threshold(text: str) -> float | str:
+    """A probability in (0, 1), or ``best``."""
+    if text == BEST:
+        return BEST
+    try:
+        return probability(text)
+    except argparse.ArgumentTypeError:
+        shown = text if len(text) <= 30 else f"{text[:20]}... ({len(text)} characters)"
+        raise argparse.ArgumentTypeError(
+            f"expected a number in (0, 1) or 'best', got {shown!r}") from None
+
+
 def threshold_option(parser: argparse.ArgumentParser) -> None:
     """``--threshold``: the average success a region must reach (labelling's adaptive
-    rounds certify it, learning keeps the cells that reach it)."""
-    parser.add_argument("--threshold", type=probability, default=0.9,
+    rounds certify it, learning keeps the cells that reach it), or ``best``."""
+    parser.add_argument("--threshold", type=threshold, default=0.9,
                         help="desired average success of fresh releases inside the region, "
                              "per size (default 0.9; not a rate at every pose); "
                              "with --strategy adaptive the rounds certify it while labelling, "
-                             "so learn with the same")
+                             "so learn with the same; 'best': learn at the highest threshold "
+                             "at which the labels give a non-empty intersection, found on the "
+                             "learner's own statistics (report.md; still validated on fresh "
+                             "releases)")
 
 
 def open_run(args: argparse.Namespace, *, writable: bool = True, create: bool = True):

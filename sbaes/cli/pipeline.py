@@ -5,7 +5,10 @@ import argparse
 import json
 import sys
 
+from sbaes.errors import InputError
+
 from sbaes.cli.args import (
+    BEST,
     executor_options,
     json_option,
     open_run,
@@ -103,9 +106,16 @@ def _label_into(run, args: argparse.Namespace) -> None:
     """Label with the command line's options and print the summary line."""
     from sbaes.stages import label_step
 
+    threshold = args.threshold
+    if threshold == BEST:
+        if args.strategy == "adaptive":
+            raise InputError("the adaptive rounds certify a number while labelling; label with "
+                             "a number (default 0.9), then learn with --threshold best",
+                             key="--threshold best")
+        threshold = 0.9           # uniform labelling does not use it
     summary = label_step(run, budget=args.samples, seed=args.seed, workers=args.workers,
                          executor=args.executor, address=args.address, strategy=args.strategy,
-                         threshold=args.threshold, size_mode=args.sizes)
+                         threshold=threshold, size_mode=args.sizes)
     print(summary.line())
     if summary.legend():
         print(f"  {summary.legend()}")
@@ -184,9 +194,31 @@ def _strip_line(result) -> str | None:
             "region's bound is an average over its boxes, not a rate at every pose (report.md)")
 
 
+def _best_line(result) -> str:
+    """What ``--threshold best`` found and learned at."""
+    best = result.best
+    sizes = ", ".join(f"{s} {'none' if b.threshold is None else f'{b.threshold:.2f}'}"
+                      for s, b in best.sizes.items())
+    return (f"  learned at the best threshold {result.document.threshold:.2f}: the highest "
+            f"(in steps of 0.01) at which these labels give a non-empty intersection "
+            f"(per size: {sizes}; report.md), validated on fresh releases at it")
+
+
+def _best_failed(result) -> str:
+    """An honest word when the region at the best threshold fails its validation."""
+    lows = [r["wilson95"][0] for r in result.document.validation["all"]["by_size"].values()
+            if r["n"]]
+    down = f"; its Wilson 95% lower bounds reach {min(lows):.3f} at the weakest size" if lows else ""
+    return ("the best threshold is the highest of many noisy cell rates, so its region is the "
+            f"one most likely to fall short on fresh releases{down}: learn with a lower number "
+            "for --threshold (the region grows, and is validated again)")
+
+
 def _learn_report(result) -> int:
     doc = result.document
     print(_region_line(doc))
+    if result.asked_best:
+        print(_best_line(result))
     print(_validation_line(doc, result.passed))
     strip = _strip_line(result)
     if strip:
@@ -204,6 +236,8 @@ def _learn_report(result) -> int:
             print(f"  {line}", file=sys.stderr)
         if result.advice:
             print(f"  {result.advice}", file=sys.stderr)
+        if result.asked_best and not result.passed:
+            print(f"  {_best_failed(result)}", file=sys.stderr)
     return 0 if result.passed else 1
 
 

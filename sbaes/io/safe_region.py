@@ -52,7 +52,7 @@ _CONTAINMENT_WORK = 2_000_000    # box fragments the containment check may make 
 
 SIZE_MODES = ("categories", "continuous")
 LEARNING_KEYS = ("size_mode", "certified", "grid", "samples_per_bin", "min_count", "strategy",
-                 "adaptive")
+                 "adaptive", "best_threshold")
 # Every top-level key the format has, in the order to_json writes them.
 KEYS = ("format", "frame", "experiment", "operator", "object", "target", "threshold",
         *LEARNING_KEYS, "parameters", "limits", "limits_by_size", "weights", "weights_by_size",
@@ -491,6 +491,8 @@ class SafeRegionDocument:
         _known(raw_samples, sets, path, "samples")
         samples = {str(s): _count(n, path, f"samples.{s}") for s, n in raw_samples.items()}
         learning = {k: doc[k] for k in LEARNING_KEYS if k in doc}
+        if "best_threshold" in doc:
+            _check_best(doc["best_threshold"], threshold, path)
         raw_recall = _mapping(doc.get("recall", {}), path, "recall")
         _known(raw_recall, sets, path, "recall")
         recall = {str(s): (math.nan if r is None else _probability(r, path, f"recall.{s}"))
@@ -509,6 +511,17 @@ class SafeRegionDocument:
                              for s, w in raw_weights_by_size.items()},
             learning=learning, recall=recall, samples=samples, validation=validation,
             scene=scene, frame=frame, path=path)
+
+
+def _check_best(value: Any, threshold: float, path: Path | None) -> None:
+    """A region learned with ``--threshold best`` records the search; the threshold it
+    learned at is the intersection's best common one."""
+    best = _mapping(value, path, "best_threshold")
+    common = _mapping(best.get("all"), path, "best_threshold.all")
+    found = _number(common.get("threshold"), path, "best_threshold.all.threshold")
+    if abs(found - threshold) > 1e-12:
+        raise _fail(path, "best_threshold.all.threshold",
+                    f"{found:g} is not the document's threshold {threshold:g}")
 
 
 class _Duplicated(dict):

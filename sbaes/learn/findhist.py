@@ -112,6 +112,13 @@ def _rates(pos: np.ndarray, tot: np.ndarray, min_count: int) -> tuple[np.ndarray
     return rate, tot >= min_count
 
 
+def _threshold(value: Any, method: str) -> float:
+    if not open_unit_float().check(value):
+        raise SbaesValueError(f"The 'threshold' argument of FindHist.{method} must be a float "
+                              f"in (0, 1). Got {value!r} instead.")
+    return float(value)
+
+
 class _HistAccumulator:
     """Counts of positives and of all samples on the grid of ``dims``."""
 
@@ -374,21 +381,16 @@ class FindHist(LearnerMixin):
 
     def _finish(self, wi: WeightIndexes, grid: HyperGrid, histogram: Histogram,
                 lim: dict, m: int) -> "FindHist":
-        # Algorithm 1, line 6: FIND-HIST.
-        res = find_hist(wi, histogram, float(self.threshold), int(self.min_count))
-        # Algorithm 1, line 7: extract HR with F > threshold (trusted cells only).
-        if self.certified:
-            lower, _ = wilson(res.positives, res.counts)
-            safe = res.trusted & (np.asarray(lower) > self.threshold)
-        else:
-            safe = res.trusted & (np.nan_to_num(res.rate, nan=0.0) > self.threshold)
-        edges = {d: grid.edges(d) for d in res.dims}
-        region = Region.from_cells(res.dims, edges, safe, lim)
-
+        # Kept so that region_at can ask another threshold of the same statistics.
+        self._histogram = histogram
         self.weight_report_ = wi
+        self.grid_ = grid
+        self.limits_ = lim
+        res, safe = self._decide(float(self.threshold))
+        region = self._region(res, safe)
+
         self.weights_ = dict(wi.weights)
         self.order_ = wi.order()
-        self.grid_ = grid
         self.dims_ = res.dims
         self.counts_ = res.counts
         self.positives_ = res.positives
@@ -397,7 +399,6 @@ class FindHist(LearnerMixin):
         self.safe_ = np.asarray(safe)
         self.max_rate_ = res.max_rate
         self.history_ = res.steps
-        self.limits_ = lim
         self.n_samples_ = int(m)
         self.region_ = region
         box = region.largest_box()
@@ -410,7 +411,35 @@ class FindHist(LearnerMixin):
         self._fitted = True
         return self
 
+    def _decide(self, threshold: float) -> tuple[FindHistResult, np.ndarray]:
+        """Algorithm 1, lines 6-7 at ``threshold``: FIND-HIST's dims and the safe cells."""
+        res = find_hist(self.weight_report_, self._histogram, threshold, int(self.min_count))
+        # Algorithm 1, line 7: extract HR with F > threshold (trusted cells only).
+        if self.certified:
+            lower, _ = wilson(res.positives, res.counts)
+            safe = res.trusted & (np.asarray(lower) > threshold)
+        else:
+            safe = res.trusted & (np.nan_to_num(res.rate, nan=0.0) > threshold)
+        return res, np.asarray(safe)
+
+    def _region(self, res: FindHistResult, safe: np.ndarray) -> Region:
+        edges = {d: self.grid_.edges(d) for d in res.dims}
+        return Region.from_cells(res.dims, edges, safe, self.limits_)
+
     # ------------------------------------------------------------------ use
+
+    def region_at(self, threshold: float) -> Region:
+        """The region this fit gives at another ``threshold``, from the same weights, grid
+        and histogram: no sample is read again (the dims FIND-HIST picks may differ, as
+        they would in a fit at that threshold)."""
+        self._check_is_fitted()
+        res, safe = self._decide(_threshold(threshold, "region_at"))
+        return self._region(res, safe)
+
+    def any_safe_at(self, threshold: float) -> bool:
+        """Whether :meth:`region_at` would be non-empty (without building it)."""
+        self._check_is_fitted()
+        return bool(self._decide(_threshold(threshold, "any_safe_at"))[1].any())
 
     def success_rate(self, X: Any) -> np.ndarray:
         """Estimated success rate of the cell each state falls in (NaN if untrusted or outside)."""

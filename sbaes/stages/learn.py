@@ -12,10 +12,13 @@ from __future__ import annotations
 from dataclasses import dataclass, field
 from pathlib import Path
 
+import numpy as np
+
 from sbaes.errors import InputError
 from sbaes.io.files import write_text
 from sbaes.io.safe_region import SafeRegionDocument
 from sbaes.learn.advice import GridFacts, advice, explain
+from sbaes.learn.best_threshold import BestThresholds, adaptive_search, find_hist_search
 from sbaes.learn.findhist import FindHist
 from sbaes.learn.safe_space import find_safe_state_space
 from sbaes.learn.validation import pooled
@@ -34,9 +37,14 @@ from sbaes.io.stamps import Stamps
 from sbaes.stages.validate import STRIP_WIDTH, Request, held_out_extents, size_key, validate_many
 
 
+#: ``LearnOptions.threshold`` asking for the highest threshold the labels allow
+#: (``sbaes.learn.best_threshold``).
+BEST = "best"
+
+
 @dataclass(frozen=True, slots=True)
 class LearnOptions:
-    threshold: float = 0.9
+    threshold: float | str = 0.9      # a probability, or BEST
     certified: bool = False
     grid: str = "relevant"
     samples_per_bin: int = 50
@@ -57,6 +65,8 @@ class LearnResult:
     why: tuple[str, ...] = ()   # why each empty or failing region is so (sbaes.learn.advice)
     advice: str = ""            # what to do about it ('' when every region passed)
     strips: dict = field(default_factory=dict)   # per region and size: its boundary strip measured
+    best: BestThresholds | None = None    # the best thresholds these labels allow
+    asked_best: bool = False              # learned at best.all.threshold (--threshold best)
 
     @property
     def failing_sizes(self) -> tuple[str, ...]:
@@ -90,6 +100,28 @@ def _recall(store: SampleStore, region, adaptive=None, sets=SIZES) -> dict[str, 
     return recall
 
 
+def _successes(store: SampleStore, adaptive, sets) -> dict[str, np.ndarray]:
+    """Each set's successful uniform releases (of an adaptive run, its initial round's)."""
+    out = {}
+    for size in sets:
+        chunks = adaptive[size].uniform_chunks() if adaptive else chunk_source(store, size)()
+        parts = [X[y == 1] for X, y in chunks]
+        out[size] = np.concatenate(parts) if parts else np.zeros((0, len(PARAMETERS)))
+    return out
+
+
+def _best_threshold(best: BestThresholds, run_dir: Path) -> float:
+    """The intersection's best common threshold, or the reason there is none."""
+    if best.all.threshold is None:
+        shown = ", ".join(f"{s} {'none' if b.threshold is None else f'{b.threshold:.2f}'}"
+                          for s, b in best.sizes.items())
+        raise InputError("holds labels on which no threshold from 0.01 to 0.99 gives a non-empty "
+                         f"intersection (best per size: {shown}); label more releases "
+                         "(a larger --samples) or learn with a number for --threshold",
+                         path=run_dir / "samples")
+    return best.all.threshold
+
+
 def learn_step(run: Run, options: LearnOptions = LearnOptions(),
                engine: EngineSettings = EngineSettings()) -> LearnResult:
     """Learn, validate and write the run's safe region."""
@@ -107,25 +139,42 @@ def learn_step(run: Run, options: LearnOptions = LearnOptions(),
         if not counts.get(size):
             raise InputError(f"holds no samples of the {size} size", path=run_dir / "samples")
     strategy = strategy_of(store)
+    asked_best = options.threshold == BEST
     adaptive = None
     if strategy == "adaptive":
         # The rounds decided the regions while labelling; replaying them reads it back.
-        adaptive = adaptive_learners(store, options.threshold)
-        regions = {s: adaptive[s].region_ for s in sets}
+        adaptive = adaptive_learners(store, store.config["adaptive"]["threshold"] if asked_best
+                                     else options.threshold)
+        best, cells = adaptive_search({s: adaptive[s] for s in sets},
+                                      _successes(store, adaptive, sets))
+        threshold = _best_threshold(best, run_dir) if asked_best else options.threshold
+        # At the best threshold the region is the cells' (docs/learning.md): the confirmed
+        # boxes were tested at the labelling threshold.
+        regions = {s: cells[s](threshold) if asked_best else adaptive[s].region_ for s in sets}
         regions["all"] = intersect_all(regions[s] for s in sets)
         weights = {s: adaptive[s].weights_ for s in sets}
         history = {}
         learning = {"strategy": strategy, "adaptive": {s: adaptive[s].summary() for s in sets}}
     else:
-        learner = FindHist(threshold=options.threshold, certified=options.certified,
-                           grid=options.grid, samples_per_bin=options.samples_per_bin,
-                           min_count=options.min_count)
+        learner = FindHist(threshold=0.9 if asked_best else options.threshold,
+                           certified=options.certified, grid=options.grid,
+                           samples_per_bin=options.samples_per_bin, min_count=options.min_count)
         space = find_safe_state_space({s: chunk_source(store, s) for s in sets}, set_limits,
-                                      threshold=options.threshold, learner=learner, sizes=sets)
+                                      threshold=learner.threshold, learner=learner, sizes=sets)
+        best = find_hist_search(space.learners, _successes(store, None, sets))
+        threshold = options.threshold
+        if asked_best:
+            # Learned again at the threshold found: the same statistics, so the same regions
+            # region_at gave, with FIND-HIST's steps and the advice of that threshold.
+            threshold = _best_threshold(best, run_dir)
+            space = find_safe_state_space({s: chunk_source(store, s) for s in sets}, set_limits,
+                                          threshold=threshold, learner=learner, sizes=sets)
         regions, weights, history = space.regions, space.weights, space.history
         learning = {"certified": options.certified, "grid": options.grid,
                     "samples_per_bin": options.samples_per_bin, "min_count": options.min_count}
     learning = {"size_mode": mode, **learning}
+    if asked_best:
+        learning["best_threshold"] = best.to_json()
 
     geometries = world.sizes(exp.object)
     extents = held_out_extents(*(geometries[s].largest_extent for s in SIZES))
@@ -137,7 +186,7 @@ def learn_step(run: Run, options: LearnOptions = LearnOptions(),
     requests.append(Request(regions["all"], (*SIZES, *extents, RANGE), options.seed + 1, graspable))
     with make_executor(options.executor, options.workers, options.address) as pool:
         results = validate_many(requests, config, n=options.validation_samples,
-                                threshold=options.threshold, executor=pool,
+                                threshold=threshold, executor=pool,
                                 desc="validating the regions" if mode == "categories"
                                 else "validating the range")
         # The boundary strips: measured (report.md), not a verdict.  A region that
@@ -149,9 +198,9 @@ def learn_step(run: Run, options: LearnOptions = LearnOptions(),
         strips = dict(zip(bounded, validate_many(
             [Request(regions[name], strip_sizes[name],
                      options.seed + (name == "all"), strip=STRIP_WIDTH) for name in bounded],
-            config, n=max(100, options.validation_samples // 4), threshold=options.threshold,
+            config, n=max(100, options.validation_samples // 4), threshold=threshold,
             executor=pool, desc="measuring the boundary strips"))) if bounded else {}
-    validation = {name: pooled(r, options.threshold) for name, r in zip(names, results)}
+    validation = {name: pooled(r, threshold) for name, r in zip(names, results)}
     recall = _recall(store, regions["all"], adaptive, sets)
     if mode == "continuous":
         # The range's certificate covers every size in it, the three categories among them:
@@ -163,7 +212,7 @@ def learn_step(run: Run, options: LearnOptions = LearnOptions(),
     extra = {size_key(e): world.geometry(exp.object, e) for e in extents}
     document = SafeRegionDocument(
         experiment=exp.name, operator=exp.operator, object=exp.object, target=exp.target,
-        threshold=options.threshold, regions=regions, limits=common, parameters=PARAMETERS,
+        threshold=threshold, regions=regions, limits=common, parameters=PARAMETERS,
         limits_by_size={**{s: dict(limits[s]) for s in SIZES},
                         **({RANGE: dict(set_limits[RANGE])} if mode == "continuous" else {})},
         weights=weights["middle"], weights_by_size=weights, learning=learning,
@@ -179,7 +228,7 @@ def learn_step(run: Run, options: LearnOptions = LearnOptions(),
                           engine, extra, graspable if mode == "continuous" else None))
     facts = {} if adaptive else {s: GridFacts.of(s, space.learners[s]) for s in sets}
     verdicts = {**validation, RANGE: validation["all"]} if mode == "continuous" else validation
-    why = tuple(line for line in explain(regions, verdicts, facts, options.threshold, sets)
+    why = tuple(line for line in explain(regions, verdicts, facts, threshold, sets)
                 # One region, nothing intersected: what explains the range explains all.
                 if mode == "categories" or not line.startswith("all (the intersection)"))
     hint = advice(facts) if why else ""
@@ -188,8 +237,10 @@ def learn_step(run: Run, options: LearnOptions = LearnOptions(),
     pieces = {name: len(r.components()) for name, r in regions.items()}
     text = report(document.to_json(), history, recall, pieces, seed=store.seed,
                   validation_seed=options.seed, why=why, advice=hint,
-                  extents={s: geometries[s].largest_extent for s in SIZES}, strips=strips)
+                  extents={s: geometries[s].largest_extent for s in SIZES}, strips=strips,
+                  best=best, asked_best=asked_best)
     report_path = write_text(run_dir / "report.md", text)
     # The verdict is the exported intersection's (what planners assert); a failing per-size
     # region is reported beside it (docs/learning.md, "The verdict").
-    return LearnResult(path, report_path, document, document.passed, why, hint, strips)
+    return LearnResult(path, report_path, document, document.passed, why, hint, strips, best,
+                       asked_best)

@@ -99,18 +99,51 @@ def _strips(strips: Mapping[str, Mapping[str, Any]], threshold: float,
     return lines
 
 
+def _share(v: float) -> str:
+    return f"{v:.2%}" if v < 0.001 else f"{v:.1%}"
+
+
+def _best(best, threshold: float, asked: bool, adaptive: bool) -> list[str]:
+    """The best threshold table: per size and for the intersection."""
+    def row(name: str, b) -> str:
+        if b.threshold is None:
+            return f"| {name} | none (empty at every threshold) | - | - |"
+        recall = ", ".join(f"{s} {_fmt(r)}" for s, r in b.recall.items())
+        return f"| {name} | {b.threshold:.2f} | {_share(b.share)} | {recall} |"
+    rule = ("a cell of the rounds counts when its own releases' Wilson lower bound (z of the "
+            "rounds) reaches it; the confirmation's releases are not used" if adaptive else
+            "FIND-HIST on these labels, " + ("a cell's Wilson 95% lower bound" if best.certified
+                                             else "a cell's success rate") + " above it")
+    lines = ["", "## The best threshold these labels allow", "",
+             f"The highest threshold (in steps of 0.01) at which each region is non-empty: {rule}. "
+             "It is the best this learner finds on these labels, the highest of many noisy cell "
+             "rates, so it is optimistic: only a region validated on fresh releases at that "
+             "threshold carries it (docs/learning.md).", "",
+             "| region | best threshold | share of limits | recall |", "|---|---|---|---|"]
+    lines += [row(size, b) for size, b in best.sizes.items()]
+    lines.append(row("all (best common threshold)", best.all))
+    if asked:
+        lines += ["", f"Learned at the best common threshold {threshold:.2f} (--threshold best)"
+                  + ("; the regions are the rounds' cells at that threshold, not the boxes the "
+                     "confirmation round tested at the labelling threshold." if adaptive else ".")]
+    return lines
+
+
 def report(doc: dict, history: dict[str, list], recall: dict[str, float],
            pieces: dict[str, int] | None = None, *, seed: int | None = None,
            validation_seed: int | None = None, extents: Mapping[str, float] | None = None,
            why: Sequence[str] = (), advice: str = "",
-           strips: Mapping[str, Mapping[str, Any]] | None = None) -> str:
+           strips: Mapping[str, Mapping[str, Any]] | None = None, best=None,
+           asked_best: bool = False) -> str:
     """``report.md``: settings and seeds, verdict (and why), limits, weights, FIND-HIST, boxes,
     validation, recall.
 
     ``pieces`` counts each region's connected pieces; ``extents`` maps each size category
     to the object's largest extent in metres; ``why``
     and ``advice`` explain an empty or failing region (``sbaes.learn.advice``); ``strips``
-    holds, per region and size, the measured success inside its boundary strip.
+    holds, per region and size, the measured success inside its boundary strip; ``best``
+    the best thresholds the labels allow (``sbaes.learn.best_threshold``), ``asked_best``
+    whether the regions were learned at its common one.
     """
     params = doc["parameters"]
     extents = extents or {}
@@ -181,6 +214,8 @@ def report(doc: dict, history: dict[str, list], recall: dict[str, float],
                          f"{'yes' if r['passed'] else 'NO'} |")
     if strips:
         lines += _strips(strips, doc["threshold"], extents)
+    if best is not None:
+        lines += _best(best, doc["threshold"], asked_best, doc.get("strategy") == "adaptive")
     if recall:
         lines += ["", "## Recall", "",
                   "Share of the training releases that succeeded which the intersection contains:", ""]
