@@ -2,7 +2,8 @@
 (a test helper, not part of the package).
 
 A release succeeds iff its centre is within ``half_width`` of the origin in x
-and y; the object stays exactly where it was released. It obeys the labeller
+and y (with ``rate`` below 1: with that probability there, a plateau whose best
+achievable threshold is known); the object stays exactly where it was released. It obeys the labeller
 contract (picklable, top level, ``RESULT_SCHEMA`` rows for ``task.states()``),
 so executors, the store and resuming can be exercised in milliseconds.
 """
@@ -30,11 +31,15 @@ class AnalyticConfig:
     half_width: float = 0.3
     delay: float = 0.0
     timeout_z: float | None = None
+    rate: float = 1.0
 
     def __post_init__(self) -> None:
         if not self.half_width > 0:
             raise SbaesValueError(f"The 'half_width' parameter of AnalyticConfig must be > 0. "
                                   f"Got {self.half_width!r} instead.")
+        if not 0 < self.rate <= 1:
+            raise SbaesValueError(f"The 'rate' parameter of AnalyticConfig must be in (0, 1]. "
+                                  f"Got {self.rate!r} instead.")
         if not self.delay >= 0:
             raise SbaesValueError(f"The 'delay' parameter of AnalyticConfig must be >= 0. "
                                   f"Got {self.delay!r} instead.")
@@ -62,6 +67,10 @@ def analytic_labeller(task: ChunkTask) -> pa.Table:
     states = task.states()
     x, y, z = states[:, 0], states[:, 1], states[:, 2]
     success = (np.abs(x) < config.half_width) & (np.abs(y) < config.half_width)
+    if config.rate < 1:
+        # A draw per release, fixed by the chunk, so a rerun labels the same.
+        rng = np.random.default_rng([task.seed, task.size_index, task.chunk_index, task.start_id])
+        success &= rng.random(task.count) < config.rate
     status = np.full(task.count, "ok", dtype=object)
     if config.timeout_z is not None:
         timed_out = z > config.timeout_z
