@@ -150,3 +150,19 @@ def test_the_adaptive_rounds_refuse_best(tmp_path, capsys):
                  "--samples", "100", "--run", str(tmp_path)])
     assert code == 2
     assert "learn with --threshold best" in capsys.readouterr().err
+
+
+def test_boxes_confirmed_at_the_labelling_threshold_count_up_to_it(tmp_path):
+    adaptive(tmp_path, budget=1_500)             # success iff |x|, |y| < 0.3: confirmed at 0.9
+    learners = replay(tmp_path)
+    uniform = {s: np.concatenate([X[y == 1] for X, y in learners[s].uniform_chunks()])
+               for s in SIZES}
+    best, cells = adaptive_search(learners, uniform)
+    for size in SIZES:
+        confirmed = learners[size].region_
+        assert not confirmed.is_empty()
+        assert best.sizes[size].threshold >= 0.9
+        at = cells[size](0.9)
+        points = confirmed.sample(200, np.random.default_rng(0))
+        assert at.contains(points).all()
+    assert best.all.threshold >= 0.9

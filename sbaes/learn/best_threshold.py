@@ -35,7 +35,8 @@ GRID = tuple(round(k * STEP, 2) for k in range(99, 0, -1))
 
 #: How the best threshold was searched, recorded in safe_region.json.
 FIND_HIST = "find-hist histogram of the uniform labels"
-ADAPTIVE_CELLS = "adaptive cells, each size's own releases of the rounds"
+ADAPTIVE_CELLS = ("adaptive cells, each size's own releases of the rounds, and the boxes "
+                  "confirmed at the labelling threshold")
 
 RegionAt = Callable[[float], Region]
 
@@ -126,14 +127,18 @@ def find_hist_search(learners: Mapping[str, FindHist],
 
 
 class CellRegions:
-    """A size's region at any threshold from the adaptive rounds' final cells: the cells
-    within its reach whose own releases (at least ``min_samples`` of them) have a Wilson
-    lower bound at the rounds' ``z`` at or above the threshold, the rule by which the
-    rounds call a cell safe (without its slice checks). The confirmation round's releases
-    are not counted: they tested boxes at the labelling threshold, not these cells."""
+    """A size's region at any threshold from the adaptive rounds: the final cells within
+    its reach whose own releases (at least ``min_samples`` of them) have a Wilson lower
+    bound at the rounds' ``z`` at or above the threshold, the rule by which the rounds call
+    a cell safe (without its slice checks); and, at thresholds up to the labelling one, the
+    boxes the confirmation round confirmed (they reach the labelling threshold, so every
+    lower one too). The confirmation's releases are not counted in the cells: they tested
+    boxes at the labelling threshold, not these cells."""
 
     def __init__(self, learner: AdaptiveLearner) -> None:
         r = learner.refinement_
+        self.labelled = float(r.threshold)
+        self.confirmed = learner.region_
         self.dims = r.dims
         self.limits = dict(r.limits)
         options = r.options
@@ -145,11 +150,16 @@ class CellRegions:
         self.lower = np.where(n >= options.min_samples, lower, -1.0)
         self.boxes = [r.clip(r.cuts.frame_box(c.lo, c.hi)) for c in leaves]
 
+    def _with_confirmed(self, threshold: float) -> bool:
+        return threshold <= self.labelled + 1e-12 and not self.confirmed.is_empty()
+
     def nonempty(self, threshold: float) -> bool:
-        return bool(np.any(self.lower >= threshold))
+        return bool(np.any(self.lower >= threshold)) or self._with_confirmed(threshold)
 
     def __call__(self, threshold: float) -> Region:
         kept = [b for b, lo in zip(self.boxes, self.lower) if lo >= threshold]
+        if self._with_confirmed(threshold):
+            kept += list(self.confirmed.boxes)
         if not self.dims:
             return Region.whole(self.limits) if kept else Region.empty(self.limits)
         return Region(self.dims, tuple(kept), self.limits)
