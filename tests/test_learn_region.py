@@ -131,6 +131,14 @@ def test_intersection_across_dims_and_limits():
     assert intersect_all([a, b, Region.whole(LIM)]).volume() == pytest.approx(ab.volume())
 
 
+def test_two_whole_boxes_intersect_in_the_tighter_limits():
+    a = Region.whole({"x": (0.0, 1.0), "y": (0.0, 1.0)})
+    b = Region.whole({"x": (0.5, 2.0), "y": (0.0, 1.0)})
+    ab = a & b
+    assert ab.dims == () and not ab.is_empty() and ab.limits["x"] == (0.5, 1.0)
+    assert (a & Region.empty(a.limits)).is_empty()
+
+
 def test_disjoint_limits_give_empty():
     a = Region.whole({"x": (0.0, 1.0)})
     b = Region.whole({"x": (2.0, 3.0)})

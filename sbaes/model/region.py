@@ -228,6 +228,8 @@ class Region:
         b = Region(other.dims, other.boxes, {**limits}).extended(dims)
         if not a.boxes or not b.boxes:
             return Region(dims, (), limits)
+        if not dims:            # both the whole sampling box
+            return Region.whole(limits)
         alo, ahi = a._arrays(dims)
         blo, bhi = b._arrays(dims)
         lo = np.maximum(alo[:, None, :], blo[None, :, :]).reshape(-1, len(dims))
