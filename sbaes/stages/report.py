@@ -111,7 +111,8 @@ def _best(best, threshold: float, asked: bool, adaptive: bool) -> list[str]:
         recall = ", ".join(f"{s} {_fmt(r)}" for s, r in b.recall.items())
         return f"| {name} | {b.threshold:.2f} | {_share(b.share)} | {recall} |"
     rule = ("a cell of the rounds counts when its own releases' Wilson lower bound (z of the "
-            "rounds) reaches it; the confirmation's releases are not used" if adaptive else
+            "rounds) reaches it, and up to the labelling threshold the boxes the confirmation "
+            "round confirmed count too" if adaptive else
             "FIND-HIST on these labels, " + ("a cell's Wilson 95% lower bound" if best.certified
                                              else "a cell's success rate") + " above it")
     lines = ["", "## The best threshold these labels allow", "",
@@ -124,8 +125,9 @@ def _best(best, threshold: float, asked: bool, adaptive: bool) -> list[str]:
     lines.append(row("all (best common threshold)", best.all))
     if asked:
         lines += ["", f"Learned at the best common threshold {threshold:.2f} (--threshold best)"
-                  + ("; the regions are the rounds' cells at that threshold, not the boxes the "
-                     "confirmation round tested at the labelling threshold." if adaptive else ".")]
+                  + ("; the regions are the rounds' cells at that threshold (with the boxes "
+                     "confirmed at the labelling threshold if it is at least as high), validated "
+                     "above on fresh releases." if adaptive else ".")]
     return lines
 
 
