@@ -10,6 +10,7 @@ from sbaes.learn.adaptive import (OPEN, SAFE, UNSAFE, AdaptiveLearner, AdaptiveO
                                   pass_counts, spread)
 from sbaes.model.region import Box, Region
 from sbaes.learn.synthetic import SyntheticTask
+from sbaes.model.streams import ROUND_STREAM, STRIP_ROUND_STREAM
 from sbaes.sampling.rounds import part_states
 
 OPTIONS = AdaptiveOptions()
@@ -21,7 +22,7 @@ def drive(refinement: Refinement, label, seed: int = 0, rows: list | None = None
     ``label``; each round's ``(X, y)`` appended to ``rows`` if given."""
     rng = np.random.default_rng(seed)
     while blocks := refinement.plan():
-        X = np.concatenate([part_states(seed, 1, (b.round, b.key, 0, b.count, b.box)) for b in blocks])
+        X = np.concatenate([part_states(seed, 1, (b.round, b.key, 0, b.count, b.box, b.stream)) for b in blocks])
         y = label(X, rng)
         refinement.add(X, y)
         if rows is not None:
@@ -155,6 +156,52 @@ def test_the_confirmation_round_drops_boxes_the_rounds_were_wrong_about():
     assert kept[0.85] <= 2 and kept[0.97] >= 18
 
 
+def test_a_box_whose_face_strip_fails_is_cut_back_and_a_good_box_is_kept_as_is():
+    # Success at 0.98 on x in (-1.5, -0.5) and (0.5, 1.0), except the 1 cm inside the
+    # right interval's upper face (x in (0.99, 1.0)), which succeeds 0.3 of the time. The
+    # rounds cannot cut 1 cm out of a 4 m range (min_width: 6.25 cm), so the box they
+    # propose ends at 1.0 and passes on average; its face strip must not be kept.
+    limits = {**SyntheticTask().limits, "x": (-2.0, 2.0)}
+
+    def label(X, rng):
+        x = X[:, 0]
+        p = np.where(((x > -1.5) & (x < -0.5)) | ((x > 0.5) & (x < 1.0)), 0.98, 0.0)
+        p = np.where((x > 0.99) & (x < 1.0), 0.3, p)
+        return np.where(rng.random(len(X)) < p, 1, -1)
+
+    refinement = drive(Refinement(limits, 4000, 0.8), label, seed=0)
+    region = refinement.region()
+    strips = refinement.summary()["strips"]
+    proposed = {(e["box"]["x"][0], e["box"]["x"][1]): e for e in strips if e["round"] == 0}
+    assert (0.5, 1.0) in {(round(lo, 1), hi) for lo, hi in proposed}       # the failing face, proposed
+    right = next(e for (lo, hi), e in proposed.items() if hi == 1.0)
+    assert right["verdict"] == "shrunk" and right["to"]["x"][1] == pytest.approx(0.99)
+    assert [f["side"] for f in right["faces"] if f["shown_below"]] == ["upper"]
+    left = next(e for (lo, hi), e in proposed.items() if hi < 0)
+    assert left["verdict"] == "kept" and not any(f["shown_below"] for f in left["faces"])
+    assert Box({"x": tuple(left["box"]["x"])}) in region.boxes               # unchanged
+    # The region holds the right interval up to the strip, not the strip.
+    probe = lambda x: np.array([[x, 0, 1.0, 0, 0, 0]])                       # noqa: E731
+    assert region.contains(probe(0.985))[0] and not region.contains(probe(0.995))[0]
+    # Every kept box's last strip round found no face below the threshold.
+    for box in region.boxes:
+        record = next(e for e in reversed(strips) if e["box"] == box.to_dict())
+        assert record["verdict"] == "kept"
+
+
+def test_the_strip_rounds_share_one_verdict_and_draw_from_their_own_stream():
+    limits = {**SyntheticTask().limits, "x": (-2.0, 2.0)}
+    refinement = Refinement(limits, 4000, 0.8)
+    seen = set()
+
+    def label(X, rng):
+        seen.update(b.stream for b in refinement._pending)
+        return np.where((X[:, 0] > 0.5) & (X[:, 0] < 1.0) & (rng.random(len(X)) < 0.98), 1, -1)
+
+    drive(refinement, label)
+    assert seen == {ROUND_STREAM, STRIP_ROUND_STREAM}
+
+
 def test_clopper_pearson_and_the_power_aware_confirmation_plan():
     assert clopper_pearson_lower(50, 50, 0.05) == pytest.approx(0.05 ** (1 / 50))
     assert clopper_pearson_lower(0, 50, 0.05) == 0.0
@@ -230,7 +277,7 @@ def test_sizes_share_one_partition_and_a_cell_one_size_fails_is_not_safe():
              id(b): lambda X: (np.abs(X[:, 0]) < 0.3) & ~((X[:, 0] > 0.1) & (X[:, 1] > 0.1))}
     while plans := {id(r): (r, r.plan()) for r in (a, b) if r.plan()}:
         for key, (r, blocks) in plans.items():
-            X = np.concatenate([part_states(0, 1 + (r is b), (bl.round, bl.key, 0, bl.count, bl.box))
+            X = np.concatenate([part_states(0, 1 + (r is b), (bl.round, bl.key, 0, bl.count, bl.box, bl.stream))
                                 for bl in blocks])
             r.add(X, np.where(truth[key](X) ^ (rng.random(len(X)) < 0.01), 1, -1))
     assert a.dims == b.dims

@@ -21,7 +21,8 @@ def test_a_stream_word_is_never_a_size_or_chunk_index():
 
 
 def test_the_words_are_those_every_stored_sample_was_drawn_with():
-    assert STREAMS == {"ROUND_STREAM": 5_000_000, "SIZE_STREAM": 6_000_000,
+    assert STREAMS == {"ROUND_STREAM": 5_000_000, "STRIP_ROUND_STREAM": 5_100_000,
+                       "SIZE_STREAM": 6_000_000,
                        "VALIDATION_SIZE_STREAM": 6_500_000, "VALIDATION_STREAM": 7_000_000,
                        "STRIP_STREAM": 7_200_000, "STRIP_PERTURBATION_STREAM": 7_300_000,
                        "VALIDATION_PERTURBATION_STREAM": 7_500_000,

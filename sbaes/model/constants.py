@@ -16,3 +16,7 @@ SAMPLE_SETS: tuple[str, ...] = (*SIZES, RANGE)
 #: The largest count of releases a stored document may claim: far beyond any run
 #: (10^8 per size on the command line), so a larger one is a corrupt or forged file.
 MAX_RELEASES: int = 10**12
+#: The inner boundary strip along a region's faces (m for positions, rad for angles): where
+#: a planner that moves a release to the nearest safe pose puts it.  The learn step
+#: measures it beside each region; the adaptive confirmation tests every box's strips.
+STRIP_WIDTH: dict[str, float] = {p: (0.05 if p in ANGLES else 0.01) for p in PARAMETERS}

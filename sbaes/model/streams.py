@@ -11,6 +11,7 @@ from it: the values are part of the results.
 from __future__ import annotations
 
 ROUND_STREAM = 5_000_000                  # the adaptive rounds' blocks: (size, ROUND_STREAM, round, ...)
+STRIP_ROUND_STREAM = 5_100_000            # ... the confirmation's face strips: (size, STRIP_ROUND_STREAM, round, ...)
 SIZE_STREAM = 6_000_000                   # the training releases' sizes (continuous-size run)
 VALIDATION_SIZE_STREAM = 6_500_000        # the validation releases' sizes
 VALIDATION_STREAM = 7_000_000             # the validation releases' states

@@ -3,8 +3,10 @@
 A round's blocks (boxes with a number of releases, ``sbaes.learn.adaptive.Block``) are
 cut into parts of at most ``chunk_size`` releases and packed into chunks; the store and
 the labellers see ordinary chunks. The states of a part are drawn from
-``SeedSequence(seed, spawn_key=(size, ROUND_STREAM, round, key_hi, key_lo, part))``, where
-``key`` is the stable 64-bit key of the cell (or box) the block samples: a pure function
+``SeedSequence(seed, spawn_key=(size, stream, round, key_hi, key_lo, part))``, where
+``stream`` is the block's word (``ROUND_STREAM``; ``STRIP_ROUND_STREAM`` for the
+confirmation's face strips) and ``key`` the stable 64-bit key of the cell (or box) the
+block samples: a pure function
 of the seed, the round and the cell, whatever the workers, the executor or the order in
 which chunks finish. Running the rounds is ``sbaes.stages.rounds``.
 """
@@ -17,19 +19,19 @@ from typing import Protocol
 import numpy as np
 
 from sbaes.errors import SbaesValueError
-from sbaes.model.streams import ROUND_STREAM
 from sbaes.sampling.sampler import ChunkTask, sample_uniform
 
-Part = tuple[int, int, int, int, tuple]   # round, key, part, count, box ((name, lo, hi), ...)
+Part = tuple[int, int, int, int, tuple, int]   # round, key, part, count, box ((name, lo, hi), ...), stream
 
 
 class PlannedBlock(Protocol):
-    """What a round plans: ``count`` releases inside ``box`` from stream ``(round, key)``."""
+    """What a round plans: ``count`` releases inside ``box`` from stream ``(stream, round, key)``."""
 
     round: int
     key: int
     count: int
     box: tuple[tuple[str, float, float], ...]
+    stream: int
 
 
 @dataclass(frozen=True, slots=True)
@@ -54,8 +56,8 @@ class RoundChunk(ChunkTask):
 
 def part_states(seed: int, size_idx: int, part: Part) -> np.ndarray:
     """The states of one part of a block (see the module docstring for its stream)."""
-    round_, key, index, count, box = part
-    seq = np.random.SeedSequence(seed, spawn_key=(size_idx, ROUND_STREAM, round_, key >> 32,
+    round_, key, index, count, box, stream = part
+    seq = np.random.SeedSequence(seed, spawn_key=(size_idx, stream, round_, key >> 32,
                                                   key & 0xFFFFFFFF, index))
     return sample_uniform(box, count, np.random.default_rng(seq))
 
@@ -69,7 +71,7 @@ def pack(blocks: Iterable[PlannedBlock], chunk_size: int) -> list[tuple[Part, ..
             if current and rows + count > chunk_size:
                 chunks.append(tuple(current))
                 current, rows = [], 0
-            current.append((block.round, block.key, index, count, block.box))
+            current.append((block.round, block.key, index, count, block.box, block.stream))
             rows += count
     if current:
         chunks.append(tuple(current))

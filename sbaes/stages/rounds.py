@@ -41,8 +41,9 @@ from sbaes.sampling.store import SampleStore, SizeTally
 
 # 2: the sizes share one partition, judged on all their labels; 3: they confirm the
 # same boxes (the cover of the cells every size can reach), planned together; 4: small
-# boxes are pooled, and the plan spends only what raises the expected kept mass
-ROUNDS_VERSION = "sbaes.rounds/4"
+# boxes are pooled, and the plan spends only what raises the expected kept mass; 5: the
+# boxes' face strips are tested (and failing faces cut off) before the confirmation
+ROUNDS_VERSION = "sbaes.rounds/5"
 
 
 def adaptive_config(threshold: float, options: AdaptiveOptions, budget: int) -> dict[str, Any]:

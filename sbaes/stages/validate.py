@@ -16,7 +16,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from sbaes.learn.validation import ValidationResult, decided, from_counts, from_looks, looks
-from sbaes.model.constants import ANGLES, PARAMETERS, RANGE
+from sbaes.model.constants import PARAMETERS, RANGE, STRIP_WIDTH  # noqa: F401 (STRIP_WIDTH: learn's)
 from sbaes.model.region import Region
 from sbaes.model.size_range import SizeRange
 from sbaes.model.streams import (STRIP_PERTURBATION_STREAM, STRIP_STREAM,
@@ -56,11 +56,6 @@ def held_out_extents(small: float, middle: float, large: float) -> list[float]:
 
 def size_key(size: str | float) -> str:
     return size if isinstance(size, str) else f"{size:.4g}"
-
-
-# The inner boundary strip measured beside each region: where diagnose's nearest repair
-# moves a release (a margin of 1 cm or 0.05 rad inside the face).
-STRIP_WIDTH = {p: (0.05 if p in ANGLES else 0.01) for p in PARAMETERS}
 
 
 @dataclass(frozen=True, slots=True)

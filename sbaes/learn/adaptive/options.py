@@ -32,6 +32,9 @@ class AdaptiveOptions:
     z: float = 2.5                    # Wilson bound of the in-round "safe" (stricter than 95 %: the
                                       # confirmation must pass too, and a close call rarely does)
     widen_alpha: float = 1e-4         # KS level at which an undecided band adds a parameter
+    strip_fraction: float = 0.1       # of the budget: kept from the refinement for the face strips
+    strip_samples: int = 20           # fresh releases per box face strip per size and strip round
+    strip_rounds: int = 3             # strip rounds at most (a shrunk box is tested again)
 
     def __post_init__(self) -> None:
         def check(name: str, ok: bool, what: str) -> None:
@@ -40,12 +43,13 @@ class AdaptiveOptions:
                                       f"Got {getattr(self, name)!r} instead.")
         for name in ("confidence", "initial_fraction", "round_fraction",
                      "confirm_fraction", "min_width", "unsafe_share", "unsafe_margin",
-                     "min_safe_volume", "widen_alpha"):
+                     "min_safe_volume", "widen_alpha", "strip_fraction"):
             v = getattr(self, name)
             check(name, isinstance(v, (int, float)) and 0 < v < 1, "a number in (0, 1)")
-        check("initial_fraction", self.initial_fraction + self.confirm_fraction < 1,
-              "such that initial_fraction + confirm_fraction < 1")
-        for name in ("min_samples", "cell_samples", "max_cell_samples", "bins", "splits"):
+        check("initial_fraction", self.initial_fraction + self.confirm_fraction + self.strip_fraction < 1,
+              "such that initial_fraction + confirm_fraction + strip_fraction < 1")
+        for name in ("min_samples", "cell_samples", "max_cell_samples", "bins", "splits", "strip_samples",
+                     "strip_rounds"):
             v = getattr(self, name)
             check(name, isinstance(v, int) and not isinstance(v, bool) and v >= 1, "an int >= 1")
         for name in ("z", "slice_z", "split_evidence"):

@@ -18,7 +18,9 @@ from sbaes.learn.adaptive.cells import (EXHAUSTED, OPEN, SAFE, UNSAFE, Cell, in_
                                        stable_key)
 from sbaes.learn.adaptive.confirmation import clopper_pearson_lower, joint_plans, spread
 from sbaes.learn.adaptive.options import AdaptiveOptions, check_threshold
+from sbaes.learn.adaptive.strips import StripRounds, faces, slab, widths_for
 from sbaes.model.region import Box, Region
+from sbaes.model.streams import ROUND_STREAM, STRIP_ROUND_STREAM
 from sbaes.learn.validation import wilson
 from sbaes.learn.weights import WeightIndexes, weight_indexes
 
@@ -31,6 +33,7 @@ class Block:
     key: int                                   # 64-bit, stable: hash of the cell or box
     count: int
     box: tuple[tuple[str, float, float], ...]  # every parameter, in the refinement's order
+    stream: int = ROUND_STREAM                 # the spawn-key word (the face strips': their own)
 
     def limits(self) -> dict[str, tuple[float, float]]:
         return {name: (lo, hi) for name, lo, hi in self.box}
@@ -53,6 +56,7 @@ class Cuts:
     members: list = field(default_factory=list, repr=False, compare=False)
     leaves: list = field(default_factory=list, repr=False, compare=False)
     _judged: tuple = ()
+    _strips: StripRounds | None = field(default=None, repr=False, compare=False)
     _confirmation: list | None = field(default=None, repr=False, compare=False)
 
     def join(self, member: "Refinement") -> int:
@@ -81,45 +85,72 @@ class Cuts:
             self._judged = state
         return self.leaves
 
+    def strips(self, threshold: float, options: AdaptiveOptions) -> StripRounds | None:
+        """The face strip rounds the sizes share (``strips.py``); None while a member still refines.
+
+        The candidate boxes: the cells safe and within reach of every size, those every size
+        clearly passes (its own releases' Wilson lower bound at z = 1 at least halfway from
+        the threshold to 1) covered apart from the close calls, each tier as few disjoint
+        boxes (``Region.cover``). Every box tested costs releases and a share of the level,
+        so few boxes are better than many."""
+        if not all(m.refined for m in self.members):
+            return None
+        if self._strips is None:
+            cells, own = self._confirmable(threshold, options)
+            clear = (1 + threshold) / 2
+            tiers = ([c for j, c in enumerate(cells) if min(r[j] for r in own) >= clear],
+                     [c for j, c in enumerate(cells) if min(r[j] for r in own) < clear])
+            boxes: list[Box] = []
+            tier_of: list[int] = []
+            if not self.dims:
+                boxes = [Box({})] if cells else []
+                tier_of = [0] * len(boxes)
+            else:
+                for t, tier in enumerate(tiers):
+                    if tier:
+                        cover = Region(self.dims, tuple(self.frame_box(c.lo, c.hi) for c in tier),
+                                       self.frame).cover()
+                        boxes += cover
+                        tier_of += [t] * len(cover)
+            self._strips = StripRounds(boxes, tier_of, widths_for(self.frame, self.dims), threshold,
+                                       options, len(self.members))
+            self._strips.start(self._afford)
+        return self._strips
+
+    def _afford(self, member: int, releases: int) -> bool:
+        """Whether a member may spend ``releases`` more on strips and keep its confirmation share."""
+        m = self.members[member]
+        return releases <= m.remaining - m.confirm_budget
+
+    def _confirmable(self, threshold: float, options: AdaptiveOptions) -> tuple[list[Cell], list[list[float]]]:
+        """The safe cells every size reaches, and each size's own rate in them."""
+        leaves = self.judge(threshold, options)
+        cells = [c for c in leaves if c.status == SAFE and all(m.reachable(c) for m in self.members)]
+        return cells, [m.own_rates(cells) for m in self.members]
+
     def confirmation(self, threshold: float,
                      options: AdaptiveOptions) -> list[tuple[list[list[Box]], list[int]]] | None:
         """Per member, its confirmation items (each a list of boxes tested as one) and their
-        releases; None while a member still refines.
+        releases; None while a member still refines or the strip rounds go on.
 
         Planned once for all sizes, on the rounds' labels only: what planners get is the
-        intersection, so every size tests the same boxes, and a box one size is unlikely
-        to pass is worth less to the others. The boxes: the cells safe and within reach of
-        every size, those every size clearly passes (its own releases' Wilson lower bound
-        at z = 1 at least halfway from the threshold to 1) covered apart from the close
-        calls, each tier as few disjoint boxes (``Region.cover``). The releases: each size
+        intersection, so every size tests the same boxes (those the strip rounds kept, some
+        of them shrunk), and a box one size is unlikely to pass is worth less to the others.
+        The releases: each size
         plans its own budget (``confirmation_plan``) with every box's worth scaled by the
         chance that the other sizes pass it under their plans, a few rounds of best
         responses from plans made alone (``joint_plans``). The boxes of a tier that some
         size would leave untested (too small to be worth a test of their own) are then
         pooled into one item per tier and the plans made again.
         """
-        if not all(m.refined for m in self.members):
+        strips = self.strips(threshold, options)
+        if strips is None or not strips.finished:
             return None
         if self._confirmation is not None:
             return self._confirmation
-        leaves = self.judge(threshold, options)
         members = self.members
-        cells = [c for c in leaves if c.status == SAFE and all(m.reachable(c) for m in members)]
-        own = [m.own_rates(cells) for m in members]
-        clear = (1 + threshold) / 2
-        tiers = ([c for j, c in enumerate(cells) if min(r[j] for r in own) >= clear],
-                 [c for j, c in enumerate(cells) if min(r[j] for r in own) < clear])
-        boxes: list[Box] = []
-        tier_of: list[int] = []
-        if not self.dims:
-            boxes = [Box({})] if cells else []
-            tier_of = [0] * len(boxes)
-        else:
-            for t, tier in enumerate(tiers):
-                if tier:
-                    cover = Region(self.dims, tuple(self.frame_box(c.lo, c.hi) for c in tier), self.frame).cover()
-                    boxes += cover
-                    tier_of += [t] * len(cover)
+        cells, own = self._confirmable(threshold, options)
+        boxes, tier_of = strips.kept()
         shaped = [[m.clip(b) for b in boxes] for m in members]
         volumes = [[b.volume() for b in bs] for bs in shaped]
         rates = [m.box_rates(bs, cells, r) for m, bs, r in zip(members, shaped, own)]
@@ -232,13 +263,18 @@ class Refinement:
         return round(self.options.confirm_fraction * self.budget)
 
     @property
+    def strip_budget(self) -> int:
+        """Kept from the refinement for the face strips (they may spend more if it ends early)."""
+        return round(self.options.strip_fraction * self.budget)
+
+    @property
     def done(self) -> bool:
         return self.phase == "done"
 
     @property
     def refined(self) -> bool:
-        """Whether the refinement rounds are over (confirming or done)."""
-        return self.phase in ("confirm", "done")
+        """Whether the refinement rounds are over (testing the strips, confirming or done)."""
+        return self.phase in ("strips", "confirm", "done")
 
     @property
     def remaining(self) -> int:
@@ -285,7 +321,7 @@ class Refinement:
             box = tuple((p, *self.limits[p]) for p in self.parameters)
             self._pending = [Block(0, stable_key("uniform"), self.initial_budget, box)]
         elif self.phase == "refine":
-            left = self.budget - self.confirm_budget - self.used
+            left = self.budget - self.confirm_budget - self.strip_budget - self.used
             step = max(1, round(self.options.round_fraction * self.budget))
             self.leaves = self.cuts.judge(self.threshold, self.options)
             if self._widen():
@@ -296,6 +332,8 @@ class Refinement:
                 self._pending = [Block(self.round, c.key, n, self._box(c.lo, c.hi)) for c, n in plan]
             else:
                 self._start_confirmation()
+        if self.phase == "strips" and not self._pending:
+            self._plan_strips()
         if self.phase == "confirm" and not self._pending:
             self._plan_confirmation()
         return list(self._pending)
@@ -312,6 +350,8 @@ class Refinement:
         positive = y == 1
         if self.phase == "confirm":
             self._finish_confirmation(X, positive)
+        elif self.phase == "strips":
+            self._record_strips(positive)
         else:
             self.X = X if self.X is None else np.concatenate([self.X, X])
             self.y = positive if self.y is None else np.concatenate([self.y, positive])
@@ -360,7 +400,45 @@ class Refinement:
         return {"round": self.round, "releases": int(self.used), "cells": count}
 
     def _start_confirmation(self) -> None:
-        self.phase = "confirm"
+        self.phase = "strips"
+
+    def _plan_strips(self) -> None:
+        """This size's releases of the current strip round: ``strip_samples`` in the inner
+        strip along each face under test, of the box clipped to this size's limits. Waits
+        (plans nothing) while another size still refines or has not labelled the round."""
+        strips = self.cuts.strips(self.threshold, self.options)
+        while strips is not None:
+            if strips.finished:
+                self.phase = "confirm"
+                return
+            if len(strips.labels) == strips.members:
+                strips.resolve(self.cuts._afford)
+                continue
+            if self._member in strips.labels:
+                return                  # labelled; the other sizes have not yet
+            self._pending, self._tested = [], []
+            for i, box_faces in strips.testing.items():
+                own = self.clip(strips.boxes[i])
+                for face in box_faces:
+                    part = slab(own, face, strips.widths[face[0]])
+                    if part.volume() <= 0:
+                        continue
+                    key = stable_key(f"strip:{face!r}:" + repr(sorted(part.bounds.items())))
+                    self._pending.append(Block(self.round, key, self.options.strip_samples,
+                                               self._full_box(part), STRIP_ROUND_STREAM))
+                    self._tested.append((i, face))
+            if self._pending:
+                return
+            strips.record(self._member, {})
+
+    def _record_strips(self, positive: np.ndarray) -> None:
+        results: dict = {}
+        start = 0
+        for target, block in zip(self._tested, self._pending):
+            results[target] = (int(positive[start:start + block.count].sum()), block.count)
+            start += block.count
+        self._tested = []
+        self.cuts.strips(self.threshold, self.options).record(self._member, results)
 
     def own_rates(self, cells: Sequence[Cell]) -> list[float]:
         """Per cell, the Wilson lower bound (z = 1) of this size's own releases in it.
@@ -444,6 +522,10 @@ class Refinement:
         self.phase = "done"
 
     # -- the result -----------------------------------------------------------------------
+    def _strip_history(self) -> list[dict]:
+        strips = self.cuts._strips
+        return [] if strips is None else [_own_counts(e, self._member) for e in strips.history]
+
     def region(self) -> Region:
         """The union of the confirmed boxes (over the split parameters)."""
         if not self.done:
@@ -457,9 +539,21 @@ class Refinement:
         """What safe_region.json records of the rounds."""
         return {"budget": self.budget, "used": int(self.used), "rounds": self.round,
                 "uniform": int(self.uniform_rows), "dims": list(self.dims), "widened": self.widened,
-                "history": self.history, "confirmation": self.confirmation,
+                "history": self.history, "strips": self._strip_history(), "confirmation": self.confirmation,
                 "alpha_per_item": ((1 - self.options.confidence) / max(1, sum(c["n"] > 0 for c in self.confirmation))),
                 "options": {"threshold": self.threshold, **self.options.to_config()}}
+
+
+def _own_counts(entry: dict, member: int) -> dict:
+    """A strip round's record of one box as one size saw it (the verdict is every size's)."""
+    out = {k: v for k, v in entry.items() if k != "faces"}
+    if "faces" in entry:
+        out["faces"] = []
+        for f in entry["faces"]:
+            out["faces"].append({"parameter": f["parameter"], "side": f["side"],
+                                 "n": f["n"][member], "successes": f["successes"][member],
+                                 "shown_below": f["shown_below"]})
+    return out
 
 
 def shared_refinements(limits_by_set: Mapping[str, Mapping[str, tuple[float, float]]], budget: int,
