@@ -92,13 +92,16 @@ def surface_corners(surface) -> list[tuple[float, float, float]]:
             for sx in (-1, 1) for sy in (-1, 1)]
 
 
+def _caps(symbols) -> list[tuple[str, str, str]]:
+    return sorted((s.arguments[0].name, s.arguments[1].name, s.arguments[2].name)
+                  for s in symbols if s.name == "reach_cap" and len(s.arguments) == 3)
+
+
 def reach_caps(setup: Setup, frame: Frame, end_atoms: tuple[str, ...] = (),
                program: Path = LIMITS_PROGRAM) -> list[tuple[str, str, str]]:
     """``(size, parameter, "low" | "high")`` for each position limit that the robot's
     workspace cuts short of what the target allows."""
-    return sorted((s.arguments[0].name, s.arguments[1].name, s.arguments[2].name)
-                  for s in solve([program], domain_facts(setup, frame, end_atoms))
-                  if s.name == "reach_cap" and len(s.arguments) == 3)
+    return _caps(solve([program], domain_facts(setup, frame, end_atoms)))
 
 
 def derive_limits(setup: Setup, frame: Frame, end_atoms: tuple[str, ...] = (),
@@ -106,10 +109,17 @@ def derive_limits(setup: Setup, frame: Frame, end_atoms: tuple[str, ...] = (),
     """Per size category, the interval of each releasing-state parameter (SI).
 
     Refuses first (``InputError``) a postcondition no end state can meet."""
+    return limits_and_caps(setup, frame, end_atoms, program)[0]
+
+
+def limits_and_caps(setup: Setup, frame: Frame, end_atoms: tuple[str, ...] = (),
+                    program: Path = LIMITS_PROGRAM) -> tuple[Limits, list[tuple[str, str, str]]]:
+    """:func:`derive_limits` and :func:`reach_caps` from one solve of the program."""
     from sbaes.logic.postconditions import refuse_unsatisfiable
     refuse_unsatisfiable(setup, end_atoms)
     found: dict[str, dict[str, list[tuple[float, float]]]] = {}
-    for sym in solve([program], domain_facts(setup, frame, end_atoms)):
+    symbols = solve([program], domain_facts(setup, frame, end_atoms))
+    for sym in symbols:
         if sym.name != "limit" or len(sym.arguments) != 4:
             continue
         size, param, lo, hi = sym.arguments
@@ -131,4 +141,4 @@ def derive_limits(setup: Setup, frame: Frame, end_atoms: tuple[str, ...] = (),
                                  f"{setup.experiment.target!r} lies outside the robot's workspace "
                                  "or release clearance", path=setup.experiment.source, key=param)
             limits[size][param] = (lo, hi)
-    return limits
+    return limits, _caps(symbols)

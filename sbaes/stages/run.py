@@ -17,7 +17,7 @@ from sbaes.errors import InputError, StoreError
 from sbaes.io.experiments import load_setup
 from sbaes.io.files import write_json
 from sbaes.io.safe_region import SafeRegionDocument, load_safe_region
-from sbaes.logic.limits import LIMITS_PROGRAM, Limits, derive_limits, reach_caps
+from sbaes.logic.limits import LIMITS_PROGRAM, Limits, limits_and_caps, reach_caps
 from sbaes.logic.postconditions import Postcondition, required_end_atoms
 from sbaes.model.constants import PARAMETERS, SIZES
 from sbaes.model.frame import Frame, frame_of
@@ -51,6 +51,7 @@ class Run:
         self.setup = setup
         self.dir = Path(directory) if directory else default_directory(setup)
         self.writable = writable
+        self._caps: list[tuple[str, str, str]] | None = None     # the reach caps, once solved
         if writable:
             refuse_links_leaving(self.dir)
         # ``create=False``: a step that only consumes what an earlier one made (export,
@@ -130,22 +131,27 @@ class Run:
         description and the run's identity it was derived from are unchanged."""
         end = self.description.end
         if not self.writable:
-            return derive_limits(self.setup, self.frame, end)
+            limits, self._caps = limits_and_caps(self.setup, self.frame, end)
+            return limits
         stamps = Stamps(self.dir)
         inputs = self._limits_inputs()
         if stamps.fresh("limits", inputs) is not None:
             kept = _read_limits(self.path(LIMITS))
             if kept is not None:
                 return kept
-        limits = derive_limits(self.setup, self.frame, end)
+        # One solve gives the reach caps too (`sbaes limits` prints both).
+        limits, self._caps = limits_and_caps(self.setup, self.frame, end)
         path = write_json(self.path(LIMITS), {size: {p: list(v) for p, v in per.items()}
                                               for size, per in limits.items()})
         stamps.record("limits", inputs, [path])
         return limits
 
     def reach_caps(self) -> list[tuple[str, str, str]]:
-        """Where the robot's reach, not the target, bounds a position limit."""
-        return reach_caps(self.setup, self.frame, self.description.end)
+        """Where the robot's reach, not the target, bounds a position limit (from the
+        solve that derived the limits, if this run derived them)."""
+        if self._caps is None:
+            self._caps = reach_caps(self.setup, self.frame, self.description.end)
+        return list(self._caps)
 
     def _limits_inputs(self) -> dict:
         # run.json holds the setup's identity (claim_run checked it is the current one).

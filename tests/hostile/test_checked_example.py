@@ -333,3 +333,21 @@ def test_the_python_api_refuses_a_region_edited_after_learn_too(tmp_path, small_
     path.write_text(path.read_text() + "\n")              # even a byte is an edit
     with pytest.raises(InputError, match="changed since 'sbaes learn' wrote it"):
         CertifiedRegion.load(path)
+
+
+def test_limits_solves_the_limits_program_once(capsys, project_copy, monkeypatch):
+    from sbaes.logic import limits as limits_module
+    solved = []
+    real = limits_module.solve
+
+    def counting(programs, *args, **kwargs):
+        solved.extend(str(p) for p in programs)
+        return real(programs, *args, **kwargs)
+
+    monkeypatch.setattr(limits_module, "solve", counting)
+    run = project_copy / "run"
+    for _ in range(2):                  # derived, then read back from limits.json
+        solved.clear()
+        code, out, _ = _sbaes(capsys, "limits", _simulation(project_copy), "--run", run)
+        assert code == 0 and "success requires" in out
+        assert solved == [str(limits_module.LIMITS_PROGRAM)]
