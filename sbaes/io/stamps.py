@@ -11,14 +11,23 @@ from __future__ import annotations
 
 import hashlib
 import json
-from collections.abc import Iterable, Mapping
+import os
+from collections.abc import Iterable, Iterator, Mapping
+from contextlib import contextmanager
 from pathlib import Path
 from typing import Any
 
+try:
+    import fcntl
+except ImportError:  # pragma: no cover - non-POSIX
+    fcntl = None
+
+from sbaes.errors import InputError
 from sbaes.io.canonical import plain
 from sbaes.io.files import write_json
 
 STAMPS = "stamps.json"
+STAMPS_LOCK = ".stamps.lock"
 FORMAT = "sbaes.stamps/1"
 
 
@@ -80,13 +89,37 @@ class Stamps:
     def record(self, step: str, inputs: Mapping[str, Any], outputs: Iterable[Path]) -> None:
         """Remember what ``step`` made from ``inputs`` (paths inside the run directory)."""
         names = [str(Path(p).resolve().relative_to(self.run_dir.resolve())) for p in outputs]
-        self._steps = self._read()     # another step may have written since this one read
-        self._steps[step] = {"inputs": plain(dict(inputs)),
-                             "outputs": {n: file_digest(self.run_dir / n) for n in names}}
-        write_json(self.path, {"format": FORMAT, "steps": self._steps})
+        entry = {"inputs": plain(dict(inputs)),
+                 "outputs": {n: file_digest(self.run_dir / n) for n in names}}
+        with self._locked():
+            self._steps = self._read()     # another step may have written since this one read
+            self._steps[step] = entry
+            write_json(self.path, {"format": FORMAT, "steps": self._steps})
 
     def forget(self, step: str) -> None:
         """Drop a step's stamp (it failed or was interrupted half-way)."""
-        self._steps = self._read()
-        if self._steps.pop(step, None) is not None:
-            write_json(self.path, {"format": FORMAT, "steps": self._steps})
+        with self._locked():
+            self._steps = self._read()
+            if self._steps.pop(step, None) is not None:
+                write_json(self.path, {"format": FORMAT, "steps": self._steps})
+
+    @contextmanager
+    def _locked(self) -> Iterator[None]:
+        """Hold ``RUN/.stamps.lock`` while stamps.json is read and rewritten: two verbs
+        recording at once would otherwise each write what they read, and one stamp would
+        be lost. Waits for the other (a record takes milliseconds); the lock file is never
+        followed through a link (it could create a file outside the run directory)."""
+        if fcntl is None:  # pragma: no cover - non-POSIX
+            yield
+            return
+        path = self.run_dir / STAMPS_LOCK
+        try:
+            fd = os.open(path, os.O_RDWR | os.O_CREAT | os.O_NOFOLLOW, 0o644)
+        except OSError as exc:
+            raise InputError(f"cannot open the stamps' lock ({exc.strerror or exc}; a link is "
+                             "never followed)", path=path) from None
+        try:
+            fcntl.flock(fd, fcntl.LOCK_EX)
+            yield
+        finally:
+            os.close(fd)
