@@ -112,9 +112,15 @@ class Cuts:
                                        self.frame).cover()
                         boxes += cover
                         tier_of += [t] * len(cover)
+            # Strips only for boxes the confirmation would test for every size (alone or
+            # pooled), planned as it will be, on what the strips will leave of the budget:
+            # the others are lost to the intersection anyway.
+            budgets = [max(m.confirm_budget, m.remaining - m.strip_budget) for m in self.members]
+            items, plans = self._plan_items(boxes, tier_of, budgets, cells, own, threshold, options)
+            planned = {j for k, item in enumerate(items) if all(p[k] > 0 for p in plans) for j in item}
             self._strips = StripRounds(boxes, tier_of, widths_for(self.frame, self.dims), threshold,
                                        options, len(self.members))
-            self._strips.start(self._afford)
+            self._strips.start(self._afford, planned)
         return self._strips
 
     def _afford(self, member: int, releases: int) -> bool:
@@ -148,13 +154,23 @@ class Cuts:
             return None
         if self._confirmation is not None:
             return self._confirmation
-        members = self.members
         cells, own = self._confirmable(threshold, options)
         boxes, tier_of = strips.kept()
+        items, plans = self._plan_items(boxes, tier_of, [m.remaining for m in self.members], cells, own,
+                                        threshold, options)
+        shaped = [[m.clip(b) for b in boxes] for m in self.members]
+        self._confirmation = [([[bs[j] for j in item] for item in items], plan)
+                              for bs, plan in zip(shaped, plans)]
+        return self._confirmation
+
+    def _plan_items(self, boxes: list[Box], tier_of: list[int], budgets: list[int], cells: list[Cell],
+                    own: list[list[float]], threshold: float, options: AdaptiveOptions
+                    ) -> tuple[list[list[int]], list[list[int]]]:
+        """The confirmation's items (lists of box indices) and each member's releases per item."""
+        members = self.members
         shaped = [[m.clip(b) for b in boxes] for m in members]
         volumes = [[b.volume() for b in bs] for bs in shaped]
         rates = [m.box_rates(bs, cells, r) for m, bs, r in zip(members, shaped, own)]
-        budgets = [m.remaining for m in members]
         items = [[j] for j in range(len(boxes))]
         plans = joint_plans(items, volumes, rates, budgets, threshold, options)
         # Boxes some size leaves untested are lost to the intersection; pooled per tier they
@@ -166,9 +182,7 @@ class Cuts:
             pooled = {j for g in groups for j in g}
             items = [[j] for j in range(len(boxes)) if j not in pooled] + groups
             plans = joint_plans(items, volumes, rates, budgets, threshold, options)
-        self._confirmation = [([[bs[j] for j in item] for item in items], plan)
-                              for bs, plan in zip(shaped, plans)]
-        return self._confirmation
+        return items, plans
 
     def frame_box(self, lo: Sequence[float], hi: Sequence[float]) -> Box:
         """Unit coordinates of the split parameters in SI units of the shared frame (not

@@ -30,7 +30,7 @@ from sbaes.model.region import Box
 
 Face = tuple[str, int]          # (parameter, side): -1 the lower face, +1 the upper one
 
-KEPT, SHRUNK, DROPPED, UNTESTED = "kept", "shrunk", "dropped", "untested"
+KEPT, SHRUNK, DROPPED, UNTESTED, UNPLANNED = "kept", "shrunk", "dropped", "untested", "unplanned"
 
 
 def strip_width(parameter: str, span: float) -> float:
@@ -101,9 +101,13 @@ class StripRounds:
     history: list[dict] = field(default_factory=list)
     finished: bool = False
 
-    def start(self, afford: Callable[[int, int], bool]) -> None:
-        """Choose the first round's boxes (all faces of every candidate box)."""
-        self._choose(list(range(len(self.boxes))), afford)
+    def start(self, afford: Callable[[int, int], bool], planned: set[int]) -> None:
+        """Choose the first round's boxes: those of ``planned``, the boxes the confirmation
+        would test for every size (the others are dropped: it would not keep them)."""
+        for i in range(len(self.boxes)):
+            if i not in planned:
+                self._drop(i, UNPLANNED)
+        self._choose([i for i in range(len(self.boxes)) if i in planned], afford)
 
     def _choose(self, pending: list[int], afford: Callable[[int, int], bool]) -> None:
         self.testing, self.labels = {}, {}
