@@ -13,6 +13,7 @@ import re
 from typing import Any
 
 from sbaes.io.yamlfile import Located
+from sbaes.model.constants import MAX_RELEASES
 
 _MISSING = object()
 
@@ -23,6 +24,11 @@ MAX_IDENTIFIER = 64
 
 # No quantity of the domain (SI units) comes near this; larger is a typo or an attack.
 MAX_MAGNITUDE = 1e6
+
+
+def is_count(value: Any) -> bool:
+    """Whether ``value`` is a stored count of releases: an int (not a bool) in [0, MAX_RELEASES]."""
+    return isinstance(value, int) and not isinstance(value, bool) and 0 <= value <= MAX_RELEASES
 
 
 def identifier_problem(value: Any) -> str | None:

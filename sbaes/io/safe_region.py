@@ -30,7 +30,7 @@ from typing import Any
 import numpy as np
 
 from sbaes.errors import InputError, SbaesValueError
-from sbaes.io.fields import identifier_problem
+from sbaes.io.fields import identifier_problem, is_count
 from sbaes.io.files import write_json
 from sbaes.io.stamps import Stamps
 from sbaes.model.constants import (MAX_RELEASES, PARAMETERS, RANGE, REGION_NAMES, SAMPLE_SETS,
@@ -111,7 +111,7 @@ def _known(raw: Mapping[str, Any], allowed, path: Path | None, key: str) -> None
 
 
 def _count(value: Any, path: Path | None, key: str) -> int:
-    if isinstance(value, bool) or not isinstance(value, int) or not 0 <= value <= MAX_RELEASES:
+    if not is_count(value):
         raise _fail(path, key, f"expected a count (an integer in [0, {MAX_RELEASES:.0e}]), "
                                f"got {json.dumps(value)[:40]}")
     return value

@@ -34,6 +34,7 @@ import pyarrow.parquet as pq
 
 from sbaes.errors import InputError, SbaesValueError, StoreError
 from sbaes.io.canonical import config_changes, config_hash, plain
+from sbaes.io.fields import is_count
 from sbaes.io.files import TEMPORARY_PREFIX, atomic_write
 from sbaes.model.constants import MAX_RELEASES, PARAMETERS, SAMPLE_SETS
 from sbaes.sampling.sampler import ChunkTask, size_index
@@ -71,7 +72,7 @@ def _unique_keys(pairs):
 def _count(entry: Mapping[str, Any], key: str) -> int:
     """A whole number >= 0 of a manifest entry (a bool, a float or a string is refused)."""
     value = entry[key]
-    if not isinstance(value, int) or isinstance(value, bool) or not 0 <= value <= MAX_RELEASES:
+    if not is_count(value):
         raise ValueError(f"{key!r} must be a whole number in [0, {MAX_RELEASES:.0e}], got {value!r}")
     return value
 

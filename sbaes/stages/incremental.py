@@ -7,12 +7,11 @@ every step run again (the labelled samples are always kept).
 """
 from __future__ import annotations
 
-import hashlib
 from collections.abc import Callable, Iterator, Sequence
 from dataclasses import dataclass
 from pathlib import Path
 
-from sbaes.io.files import json_text, plain
+from sbaes.io.canonical import config_hash
 from sbaes.io.safe_region import SafeRegionDocument
 from sbaes.stages.export import export_step
 from sbaes.stages.learn import LearnOptions, LearnResult, learn_step
@@ -32,10 +31,6 @@ class StepOutcome:
     learned: LearnResult | None = None   # learn, when made
     document: SafeRegionDocument | None = None   # learn, when kept
     skipped: str = ""                  # why the step could not run (no plot extra)
-
-
-def _digest(*parts) -> str:
-    return hashlib.sha256(json_text(plain(list(parts))).encode("utf-8")).hexdigest()
 
 
 def _step(stamps: Stamps, name: str, inputs, force: bool, make: Callable[[], Sequence[Path]]):
@@ -72,7 +67,8 @@ def learn_export_plot(run: Run, options: LearnOptions, *, points: int, force: bo
 
     setup = run.setup
     export_inputs = inputs_of(run.dir, (REGION,),
-                              {"setup": _digest(setup.operator, setup.experiment.release)})
+                              {"setup": config_hash({"operator": setup.operator,
+                                                     "release": setup.experiment.release})})
     paths, made = _step(stamps, "export", export_inputs, force,
                         lambda: export_step(run).paths)
     yield StepOutcome("export", made, paths)
@@ -81,6 +77,7 @@ def learn_export_plot(run: Run, options: LearnOptions, *, points: int, force: bo
         yield StepOutcome("plot", False, skipped=no_plot)
         return
     plot_inputs = inputs_of(run.dir, (REGION, "samples/manifest.json"),
-                            {"points": points, "setup": _digest(setup.world, setup.experiment)})
+                            {"points": points, "setup": config_hash({"world": setup.world,
+                                                                     "experiment": setup.experiment})})
     paths, made = _step(stamps, "plot", plot_inputs, force, lambda: plot(run, points=points))
     yield StepOutcome("plot", made, paths)
