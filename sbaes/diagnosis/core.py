@@ -108,10 +108,23 @@ def _sample_set(run: Run, size: str | float, present) -> str | None:
                key=lambda s: abs(sizes[s].largest_extent - size), default=None)
 
 
+def nearest_labels(X: np.ndarray, point: np.ndarray, span: np.ndarray, k: int,
+                   sized: tuple[np.ndarray, float, float] | None = None) -> np.ndarray:
+    """Indices of the ``k`` rows of ``X`` nearest ``point``: the largest distance over the
+    columns, each a share of its ``span``; ties in row order. ``sized = (extents, target,
+    extent_span)`` makes the release's size one more such coordinate (a continuous run)."""
+    distance = np.max(np.abs(X - point) / span, axis=1)
+    if sized is not None:
+        extents, target, extent_span = sized
+        distance = np.maximum(distance, np.abs(extents - target) / extent_span)
+    return np.argsort(distance, kind="stable")[:k]
+
+
 def local_rate(run: Run, params: Release, size: str | float, region,
                config: LabelConfig) -> LocalRate | None:
     """The run's ``NEIGHBOURS`` labelled releases nearest ``params`` over the region's
-    parameters (each distance a share of its limits' span, the largest one counting): their
+    parameters (each distance a share of its limits' span, the largest one counting; in a
+    continuous-size run the release's size too, as a share of the labelled sizes' span): their
     success, and how many of the nearest ``REPLAYED`` today's simulation labels otherwise
     (0 in the world they were labelled in: the engine is deterministic).  None when the
     run holds no labels for the size."""
@@ -123,22 +136,39 @@ def local_rate(run: Run, params: Release, size: str | float, region,
     dims = list(region.dims)
     point = np.array([getattr(params, d) for d in dims])
     span = np.array([max(region.limits[d][1] - region.limits[d][0], 1e-12) for d in dims])
-    table = store.read(name)
+    # Only the columns needed: the states and labels, and what replays a release (its
+    # perturbation, its own size), if the store holds them.
+    first = store.records(name)[0]
+    held = set(store.read_chunk(name, first.index).column_names)
+    extras = [c for c in (*PERTURBATION, EXTENT) if c in held]
+    table = store.read(name, [*PARAMETERS, "label", *extras])
     X = np.column_stack([table.column(d).to_numpy() for d in dims])
     y = table.column("label").to_numpy()
-    nearest = np.argsort(np.max(np.abs(X - point) / span, axis=1), kind="stable")[:NEIGHBOURS]
+    sized = None
+    if EXTENT in held:
+        # Each release of a continuous run has its own size: a large die's pose is judged
+        # by releases of about its size, not by a small die's labels at the same pose.
+        extent = table.column(EXTENT).to_numpy()
+        target = run.world.geometry(run.experiment.object, size).largest_extent
+        sized = (extent, target, max(float(extent.max() - extent.min()), 1e-12))
+    nearest = nearest_labels(X, point, span, NEIGHBOURS, sized)
     successes = int(np.sum(y[nearest] == 1))
     radius = {d: float(np.max(np.abs(X[nearest, j] - point[j]))) for j, d in enumerate(dims)}
+    shares = [radius[d] / s for d, s in zip(dims, span)]
+    if sized is not None:
+        extent, target, extent_span = sized
+        radius["extent"] = float(np.max(np.abs(extent[nearest] - target)))
+        shares.append(radius["extent"] / extent_span)
     replayed = nearest[:REPLAYED]
     states = np.column_stack([table.column(p).to_numpy()[replayed] for p in PARAMETERS])
-    perturbed = [c for c in PERTURBATION if c in table.column_names]
+    perturbed = [c for c in PERTURBATION if c in held]
     perturbation = (np.column_stack([table.column(c).to_numpy()[replayed] for c in PERTURBATION])
                     if len(perturbed) == len(PERTURBATION) else None)
-    extents = table.column(EXTENT).to_numpy()[replayed] if EXTENT in table.column_names else None
+    extents = table.column(EXTENT).to_numpy()[replayed] if EXTENT in held else None
     today = label_states(config, name if name in SIZES else "middle", states,
                          perturbation=perturbation, extents=extents).labels
     differ = int(np.sum(today != y[replayed]))
-    reach = max(radius[d] / s for d, s in zip(dims, span))
+    reach = max(shares)
     return LocalRate(len(nearest), successes, wilson(successes, len(nearest)), name, radius,
                      len(replayed), differ, float(reach))
 
