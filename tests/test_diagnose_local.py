@@ -24,3 +24,4 @@ def test_a_large_die_is_judged_by_labels_of_its_own_size():
 def test_without_sizes_the_nearest_pose_decides_and_ties_keep_row_order():
     X = np.array([[0.0, 0.1], [0.1, 0.0], [0.05, 0.0], [0.3, 0.3]])
     assert list(nearest_labels(X, np.zeros(2), np.ones(2), 3)) == [2, 0, 1]
+

@@ -41,11 +41,12 @@ class LabelConfig:
     uncertainty: Uncertainty | None = None   # None: the nominal world
     object: str | None = None             # release this object instead (a shape transfer)
     sizes: SizeRange | None = None        # the range a continuous-size run's releases draw from
+    frame: Frame | None = None            # the run's frame (plain data); None: derived from the world
 
 
 @lru_cache(maxsize=8)
 def _context(simulation: str, end_atoms: tuple[str, ...],
-             other: str | None = None) -> tuple[Setup, Postcondition, Frame]:
+             other: str | None = None) -> tuple[Setup, Postcondition]:
     setup = load_setup(simulation)
     if other is not None:
         setup = dataclasses.replace(
@@ -53,7 +54,7 @@ def _context(simulation: str, end_atoms: tuple[str, ...],
     exp = setup.experiment
     post = Postcondition.compile(setup.operator, exp.object, exp.target, end_atoms,
                                  setup.world.physics)
-    return setup, post, frame_of(setup.world, exp.target, exp.frame)
+    return setup, post
 
 
 @dataclass(frozen=True, slots=True)
@@ -72,7 +73,7 @@ def perturbations_for(config: LabelConfig, seed: int, key: tuple[int, ...],
     """The applied perturbations of releases ``ids`` of stream ``(seed, key)`` (None: nominal)."""
     if config.uncertainty is None:
         return None
-    setup, _, _ = _context(config.simulation, config.end_atoms, config.object)
+    setup, _ = _context(config.simulation, config.end_atoms, config.object)
     exp = setup.experiment
     return draw(config.uncertainty, Nominal.of(setup.world, exp.object, exp.target), seed, key, ids)
 
@@ -93,8 +94,9 @@ def label_states(config: LabelConfig, size: str | float, states: np.ndarray,
     ``states`` are in the experiment's frame (``sbaes.model.frame``), converted to world
     poses just before the engine; ``world=True`` says they are world poses already.
     ``extents``: each release's own size (largest extent, m); ``size`` is then ignored."""
-    setup, post, frame = _context(config.simulation, config.end_atoms, config.object)
+    setup, post = _context(config.simulation, config.end_atoms, config.object)
     exp = setup.experiment
+    frame = config.frame if config.frame is not None else frame_of(setup.world, exp.target, exp.frame)
     settings = config.engine
     if settings.skip_misses and not (post.mentions("on", exp.object, exp.target)
                                      or post.mentions("inside", exp.object, exp.target)):

@@ -59,7 +59,7 @@ def label_config(run: Run, engine: EngineSettings = EngineSettings(),
     return LabelConfig(simulation=str(Path(exp.source).resolve()),
                        end_atoms=run.end_atoms,
                        engine=engine, uncertainty=exp.uncertainty,
-                       sizes=size_range(run.setup, mode))
+                       sizes=size_range(run.setup, mode), frame=run.frame)
 
 
 def label_config_hash(run: Run, engine: EngineSettings, mode: str = "categories") -> dict:

@@ -72,7 +72,8 @@ def transfer(run: Run, other: str, *, n: int, seed: int = 0,
         raise InputError("the learned intersection is empty: nothing to transfer",
                          path=run.path("safe_region.json"), key="regions.all")
     end = _renamed(run.end_atoms, exp.object, other)
-    config = LabelConfig(simulation=str(Path(exp.source).resolve()), end_atoms=end, object=other)
+    config = LabelConfig(simulation=str(Path(exp.source).resolve()), end_atoms=end, object=other,
+                         frame=run.frame)
     with make_executor(executor, workers, address) as pool:
         by_size = validate(region, list(SIZES), config, n=n, threshold=document.threshold,
                            seed=seed + TRANSFER_SEED_OFFSET, executor=pool,

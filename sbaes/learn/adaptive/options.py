@@ -32,7 +32,7 @@ class AdaptiveOptions:
     z: float = 2.5                    # Wilson bound of the in-round "safe" (stricter than 95 %: the
                                       # confirmation must pass too, and a close call rarely does)
     widen_alpha: float = 1e-4         # KS level at which an undecided band adds a parameter
-    strip_fraction: float = 0.1       # of the budget: kept from the refinement for the face strips
+    strip_fraction: float = 0.2       # of the budget: kept from the refinement for the face strips
     strip_samples: int = 20           # fresh releases per box face strip per size and strip round
     strip_rounds: int = 3             # strip rounds at most (a shrunk box is tested again)
 
