@@ -99,6 +99,30 @@ def _strips(strips: Mapping[str, Mapping[str, Any]], threshold: float,
     return lines
 
 
+def _face_strips(doc: dict) -> list[str]:
+    """The adaptive confirmation's face strips, per size: what became of the boxes and the
+    lowest strip of a box it kept (its last strip round)."""
+    parts = []
+    for size, a in doc["adaptive"].items():
+        entries = a.get("strips") or []
+        if not entries:
+            continue
+        first = [e["verdict"] for e in entries if e["round"] == 0]
+        later = [e["verdict"] for e in entries]
+        final = [e for e in entries if e["verdict"] == "kept"]
+        faces = [(f["successes"], f["n"]) for e in final for f in e.get("faces", []) if f["n"]]
+        low = min(faces, key=lambda f: f[0] / f[1]) if faces else None
+        parts.append(f"{size}: {first.count('kept')} boxes kept as proposed, {first.count('shrunk')} cut "
+                     f"back, {later.count('dropped') + later.count('untested')} dropped, "
+                     f"{first.count('unplanned')} not worth a test"
+                     + (f"; lowest face strip of a kept box {low[0]}/{low[1]}" if low else ""))
+    if not parts:
+        return []
+    return ["", "Face strips (fresh releases in the 1 cm, 0.05 rad inner strip along every face of "
+            "every box the confirmation tests, before it; a face whose Wilson upper bound lies below the "
+            "threshold is cut off and the box tested again): " + "; ".join(parts) + "."]
+
+
 def report(doc: dict, history: dict[str, list], recall: dict[str, float],
            pieces: dict[str, int] | None = None, *, seed: int | None = None,
            validation_seed: int | None = None, extents: Mapping[str, float] | None = None,
@@ -152,6 +176,7 @@ def report(doc: dict, history: dict[str, list], recall: dict[str, float],
                          f"({', '.join(a['dims'])}) | "
                          + "/".join(str(cells.get(k, 0)) for k in ("safe", "unsafe", "open", "exhausted"))
                          + f" | {kept} ({tested}) |")
+        lines += _face_strips(doc)
     lines += ["", "## Regions" if doc.get("strategy") == "adaptive" else "## FIND-HIST", "",
               "| size | steps (dims: max trusted F) | final dims | boxes | share of limits |",
               "|---|---|---|---|---|"]
