@@ -7,13 +7,14 @@ confirmation round, every size draws ``strip_samples`` fresh releases in the inn
 *shown below* the threshold when, for some size, the Wilson upper bound of its strip's
 releases at z = the learner's one-sided confidence lies below the threshold. Such a box
 is shrunk by the strip on each face shown below (it disappears if nothing is left) and
-all its faces are tested again in the next strip round. A box still not cleared when the
-strip rounds (``strip_rounds``) or the releases they may spend run out is dropped.
+its faces along the parameters it was cut in are tested again in the next strip round
+(the other faces keep their verdict: their strips were tested on the box before the cut,
+which reached the cut's width further). A box still not cleared when the strip rounds
+(``strip_rounds``) or the releases they may spend run out is dropped.
 
-What a kept box then carries: each of its faces' strips, at its final extent, was tested
-on fresh releases of every size that reaches it and none was shown below. That is a check
-against a clear failure, not a bound: a strip that passes may still succeed less often
-than the threshold. The confirmation round, on releases drawn after the boxes are fixed,
+What a kept box then carries: each of its faces' strips was tested on fresh releases of
+every size and none was shown below. That is a check against a clear failure, not a
+bound: a strip that passes may still succeed less often than the threshold. The confirmation round, on releases drawn after the boxes are fixed,
 then certifies each box's average as before.
 """
 from __future__ import annotations
@@ -103,13 +104,15 @@ class StripRounds:
 
     def start(self, afford: Callable[[int, int], bool], planned: set[int]) -> None:
         """Choose the first round's boxes: those of ``planned``, the boxes the confirmation
-        would test for every size (the others are dropped: it would not keep them)."""
+        would test for every size (the others are dropped: it would not keep them), with
+        all their faces."""
         for i in range(len(self.boxes)):
             if i not in planned:
                 self._drop(i, UNPLANNED)
-        self._choose([i for i in range(len(self.boxes)) if i in planned], afford)
+        self._choose({i: faces(self.boxes[i], self.widths) for i in range(len(self.boxes)) if i in planned},
+                     afford)
 
-    def _choose(self, pending: list[int], afford: Callable[[int, int], bool]) -> None:
+    def _choose(self, pending: dict[int, list[Face]], afford: Callable[[int, int], bool]) -> None:
         self.testing, self.labels = {}, {}
         if self.round >= self.options.strip_rounds:
             for i in pending:
@@ -118,7 +121,7 @@ class StripRounds:
             return
         cost = 0
         for i in sorted(pending, key=lambda i: (-self.boxes[i].volume(), i)):
-            box_faces = faces(self.boxes[i], self.widths)
+            box_faces = pending[i]
             more = cost + len(box_faces) * self.options.strip_samples
             if all(afford(m, more) for m in range(self.members)):
                 self.testing[i] = box_faces
@@ -142,7 +145,7 @@ class StripRounds:
             return True
         if len(self.labels) < self.members:
             return False
-        retest = []
+        retest: dict[int, list[Face]] = {}
         for i, box_faces in self.testing.items():
             box = self.boxes[i]
             entry = {"round": self.round, "box": box.to_dict(), "faces": []}
@@ -163,7 +166,8 @@ class StripRounds:
                 if smaller is not None:
                     entry["to"] = smaller.to_dict()
                     self.boxes[i] = smaller
-                    retest.append(i)
+                    moved = {d for d, _ in failing}
+                    retest[i] = [f for f in faces(smaller, self.widths) if f[0] in moved]
                 else:
                     self.boxes[i] = None
             self.history.append(entry)
