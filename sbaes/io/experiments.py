@@ -85,7 +85,8 @@ def _experiment(f: Fields, path: Path, world: World, operators: dict[str, Operat
         if body in scene:
             raise f.error(f"scene.{i}", f"{body!r} is in the scene twice: two copies of one "
                                         "body would overlap")
-        if body in world.containers and world.containers[body].stands_on not in scene_raw:
+        if body in world.containers and world.containers[body].stands_on is not None \
+                and world.containers[body].stands_on not in scene_raw:
             raise f.error(f"scene.{i}", f"container {body!r} stands on "
                                         f"{world.containers[body].stands_on!r}, which is not in the scene")
         scene.append(body)

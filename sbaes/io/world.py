@@ -5,6 +5,7 @@ from pathlib import Path
 
 from sbaes.errors import InputError
 from sbaes.io.fields import Fields, identifier_problem
+from sbaes.io.scene_bodies import urdf_container, urdf_surface
 from sbaes.io.uncertainty import read_uncertainty
 from sbaes.io.yamlfile import load_yaml
 from sbaes.model.world import (
@@ -61,9 +62,11 @@ def load_world(domain_dir: str | Path) -> World:
     physics = _physics(sections["physics"][0])
     floor = _material(sections["floor"][0], "floor") if "floor" in sections \
         else Material(0.6, 0.2)
-    surfaces = _named(sections["surfaces"][0], "surfaces", _surface)
+    surfaces = _named(sections["surfaces"][0], "surfaces",
+                      lambda f, k, n: _surface(f, k, n, domain_dir))
     containers = _named(sections["containers"][0], "containers",
-                        lambda f, k, n: _container(f, k, n, surfaces)) if "containers" in sections else {}
+                        lambda f, k, n: _container(f, k, n, surfaces, domain_dir)) \
+        if "containers" in sections else {}
     objects = _named(sections["objects"][0], "objects", _object)
     robot = _robot(sections["robot"][0], objects)
     clash = set(surfaces) & set(containers)
@@ -124,8 +127,10 @@ def _material(f: Fields, key: str) -> Material:
                                                maximum=1.0))
 
 
-def _surface(f: Fields, key: str, name: str) -> Surface:
+def _surface(f: Fields, key: str, name: str, domain_dir: Path) -> Surface:
     f.mapping(key)
+    if f.raw(f"{key}.urdf", None) is not None:
+        return urdf_surface(f, key, name, _material(f, key), domain_dir)
     return Surface(name=name, top_centre=_position(f, f"{key}.top_centre", 3),
                    size=f.vector(f"{key}.size", 2, positive=True, maximum=MAX_LENGTH),
                    thickness=f.number(f"{key}.thickness", positive=True, maximum=MAX_LENGTH),
@@ -134,8 +139,11 @@ def _surface(f: Fields, key: str, name: str) -> Surface:
                    material=_material(f, key))
 
 
-def _container(f: Fields, key: str, name: str, surfaces: dict[str, Surface]) -> Container:
+def _container(f: Fields, key: str, name: str, surfaces: dict[str, Surface],
+               domain_dir: Path) -> Container:
     f.mapping(key)
+    if f.raw(f"{key}.urdf", None) is not None:
+        return urdf_container(f, key, name, _material(f, key), domain_dir, surfaces)
     stands_on = f.identifier(f"{key}.stands_on")
     if stands_on not in surfaces:
         raise f.error(f"{key}.stands_on", f"unknown surface {stands_on!r}; known: {', '.join(surfaces)}")

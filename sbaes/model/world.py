@@ -127,6 +127,53 @@ class Container:
 
 
 @dataclass(frozen=True, slots=True)
+class BodyFile:
+    """The URDF a static scene body is loaded from, and where it stands.
+
+    ``digest`` (the sha256 over the model's files) is the file's identity in a
+    configuration hash; ``path``, where it lies on this machine, is not.  The body's
+    top or cavity (``UrdfSurface``, ``UrdfContainer``) is ``geometry``: derived from
+    the file's collision boxes or declared in the domain."""
+
+    source: str                                  # the ``urdf:`` value as written
+    digest: str
+    files: tuple[tuple[str, str], ...]           # (path relative to the model's root, sha256)
+    run_path: str                                # where a run keeps its copy, run-relative
+    position: tuple[float, float, float]         # the URDF's base frame in the world
+    orientation_rpy: tuple[float, float, float]
+    scale: float                                 # pybullet's globalScaling
+    geometry: str                                # "derived" or "declared"
+    path: str = field(default="", compare=False, metadata={"plain": False})
+    model: Any = field(default=None, compare=False, repr=False, metadata={"plain": False})
+
+
+@dataclass(frozen=True, slots=True, kw_only=True)
+class UrdfSurface(Surface):
+    """A support surface loaded from a URDF.  The fields of ``Surface`` describe its
+    support face (``top:``, a box in the file's frame, placed and scaled with the body);
+    pybullet collides with the file's own shapes."""
+
+    file: BodyFile
+
+
+@dataclass(frozen=True, slots=True, kw_only=True)
+class UrdfContainer(Container):
+    """A container loaded from a URDF.  ``inner`` and ``position`` are its cavity's size
+    and centre (``cavity:``, a box in the file's frame, placed and scaled with the body),
+    ``base_z`` the cavity's floor and ``wall`` 0: the file holds the walls."""
+
+    file: BodyFile
+
+    def parts(self):
+        raise SbaesValueError(f"container {self.name!r} is a URDF; it has no box parts")
+
+
+def body_file(body: "Surface | Container") -> BodyFile | None:
+    """The URDF a static body is loaded from, None for a box table or container."""
+    return getattr(body, "file", None)
+
+
+@dataclass(frozen=True, slots=True)
 class Geometry:
     """The shape of one object at one size: a box or a z-axis cylinder."""
 

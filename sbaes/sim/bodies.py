@@ -12,7 +12,7 @@ from __future__ import annotations
 from dataclasses import dataclass
 from typing import NamedTuple
 
-from sbaes.model.world import Geometry, ObjectSpec, World
+from sbaes.model.world import Geometry, ObjectSpec, World, body_file
 from sbaes.sim.physics import Physics, quaternion
 
 FLOOR_GROUP = 1 << 30          # the floor's collision group: it meets every cell
@@ -89,10 +89,14 @@ def add_floor(physics: Physics, world: World, *, cells: bool = False) -> int:
 
 def add_statics(physics: Physics, world: World, scene: tuple[str, ...],
                 group: int | None = None) -> dict[str, int]:
-    """The named surfaces and containers, by name."""
+    """The named surfaces and containers, by name (a URDF body loaded from its file)."""
     out = {}
     for name in scene:
-        if name in world.surfaces:
+        model = body_file(world.body(name))
+        if model is not None:
+            body = physics.add_urdf(model.path, model.position, quaternion(model.orientation_rpy),
+                                    scale=model.scale, material=world.body(name).material)
+        elif name in world.surfaces:
             s = world.surfaces[name]
             body = physics.add_box(s.half_extents, s.body_position, quaternion(s.tilt_rpy),
                                    material=s.material)

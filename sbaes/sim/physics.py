@@ -18,6 +18,8 @@ from sbaes.sim._bullet import pybullet as p
 # textbook one (and can be computed ahead); Bullet's angular default is 0 too.
 LINEAR_DAMPING = 0.0
 ANGULAR_DAMPING = 0.0
+# A scene body's URDF is loaded once per cell: its visual meshes are parsed once per world.
+URDF_FLAGS = p.URDF_ENABLE_CACHED_GRAPHICS_SHAPES
 
 
 def engine_parameters(time_step: float, solver_iterations: int) -> dict:
@@ -110,6 +112,18 @@ class Physics:
             collisionFramePositions=[list(c) for _, c in parts],
             physicsClientId=self.client)
         return self._body(shape, 0.0, (0, 0, 0), (0, 0, 0, 1), material, None)
+
+    def add_urdf(self, path: str, position, orientation, *, scale: float,
+                 material: Material) -> int:
+        """A static body loaded from a URDF: fixed base, the domain's material on its link."""
+        try:
+            body = p.loadURDF(path, basePosition=list(position), baseOrientation=list(orientation),
+                              globalScaling=scale, useFixedBase=True, useMaximalCoordinates=True,
+                              flags=URDF_FLAGS, physicsClientId=self.client)
+        except p.error:
+            raise PhysicsError(f"pybullet could not load {path}") from None
+        p.changeDynamics(body, -1, **material_dynamics(material), physicsClientId=self.client)
+        return body
 
     # -- running ------------------------------------------------------------------
     def step(self, n: int = 1) -> None:
