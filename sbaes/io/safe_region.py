@@ -307,14 +307,22 @@ def _check_frame(frame: Frame, scene: Mapping[str, Any], path: Path | None) -> N
 
 
 def _check_origin(frame: Frame, target: str, scene: Mapping[str, Any], path: Path | None) -> None:
-    """A target frame's origin is the centre of its surface's top face, as the scene's own
-    body of that surface places it: a frame moved apart from its table is refused."""
+    """A target frame's origin is the centre of its surface's top face (a URDF surface's
+    ``top`` box), or the centre of its container's cavity floor, as the scene's own body
+    of that target places it: a frame moved apart from its table or tray is refused."""
     if frame.is_world or not isinstance(scene.get("bodies"), list):
         return
     body = next((b for b in scene["bodies"] if isinstance(b, Mapping) and b.get("name") == target
-                 and b.get("kind") == "surface"), None)
+                 and b.get("kind") in ("surface", "container")), None)
     if body is None:
         return
+    if body.get("kind") == "container":
+        _check_cavity_origin(frame, target, body, path)
+        return
+    if body.get("shape") == "urdf":
+        body = body.get("top")
+        if not isinstance(body, Mapping):
+            raise _fail(path, f"scene.bodies.{target}.top", "expected the support face's box")
     try:
         centre = np.asarray(body["position"], dtype=float).reshape(3)
         half = np.asarray(body["half_extents"], dtype=float).reshape(3)
@@ -331,6 +339,22 @@ def _check_origin(frame: Frame, target: str, scene: Mapping[str, Any], path: Pat
         raise _fail(path, "frame.origin", f"{list(frame.origin)} is not the top centre "
                                           f"{[round(float(v), 6) for v in top]} of the "
                                           f"{target} the scene block places")
+
+
+def _check_cavity_origin(frame: Frame, target: str, body: Mapping[str, Any],
+                         path: Path | None) -> None:
+    if "cavity" not in body and body.get("shape") != "urdf":
+        return        # a document from before the cavity was written out
+    try:
+        (x1, x2), (y1, y2), (z1, _) = (tuple(float(v) for v in axis) for axis in body["cavity"])
+    except (KeyError, TypeError, ValueError):
+        raise _fail(path, f"scene.bodies.{target}.cavity", "expected three [lo, hi] intervals "
+                                                           "of numbers") from None
+    floor = [(x1 + x2) / 2, (y1 + y2) / 2, z1]
+    if not np.allclose(floor, frame.origin, atol=1e-6):
+        raise _fail(path, "frame.origin", f"{list(frame.origin)} is not the cavity floor's centre "
+                                          f"{[round(v, 6) for v in floor]} of the {target} the "
+                                          "scene block places")
 
 
 @dataclass(frozen=True, slots=True)

@@ -17,7 +17,7 @@ from typing import Any
 from sbaes.model.frame import Frame
 from sbaes.model.streams import PERTURBATION_STREAM, VALIDATION_PERTURBATION_STREAM
 from sbaes.model.uncertainty import Nominal
-from sbaes.model.world import Geometry, Material, World
+from sbaes.model.world import Geometry, Material, World, body_file
 from sbaes.sim.clutter import clutter_pose as _clutter_pose
 from sbaes.sim.engine import (DIVERGED_SPEED, FALL_MARGIN, EngineSettings, check_steps_for,
                               rest_checks_for, time_step_for)
@@ -121,6 +121,40 @@ def _dynamics(m: Material, margin: float | None, free: bool) -> dict:
     return out
 
 
+URDF_LOAD = ("loadURDF(file (relative to the run directory), basePosition=position, "
+             "baseOrientation=getQuaternionFromEuler(orientation_rpy), globalScaling="
+             "global_scaling, useFixedBase=True, useMaximalCoordinates=True) instead of "
+             "createCollisionShape and createMultiBody")
+
+
+def _urdf_body(world: World, name: str) -> dict:
+    """A static body loaded from a URDF: the file by run-relative path and content hash,
+    its pose and scale, and the box the logic reads (its top face or its cavity)."""
+    body = world.body(name)
+    model = body_file(body)
+    out = {"name": name, "kind": "container" if name in world.containers else "surface",
+           "shape": "urdf", "file": model.run_path, "sha256": model.digest,
+           "source": model.source, "files": {rel: digest for rel, digest in model.files},
+           "position": list(model.position), "orientation_rpy": list(model.orientation_rpy),
+           "global_scaling": model.scale, "mass": 0, **_material(body.material),
+           "collision_margin": None, "collision_shape": URDF_LOAD,
+           "dynamics": _dynamics(body.material, None, False)}
+    if name in world.containers:
+        out["cavity"] = [list(a) for a in body.cavity]
+        out["cavity_from"] = GEOMETRY_FROM[model.geometry]
+    else:
+        out["top"] = {"half_extents": list(body.half_extents), "position": list(body.body_position),
+                      "orientation_rpy": list(body.tilt_rpy),
+                      "note": "the support face is this box's top face; the file's shapes "
+                              "are what pybullet collides with"}
+        out["top_from"] = GEOMETRY_FROM[model.geometry]
+    return out
+
+
+GEOMETRY_FROM = {"derived": "derived from the file's collision boxes (docs/formats.md)",
+                 "declared": "declared in the domain"}
+
+
 def _bodies(world: World, scene: tuple[str, ...], clutter: tuple, keep_others: bool) -> list:
     margin = world.physics.collision_margin
     bodies: list[dict[str, Any]] = [{
@@ -130,7 +164,9 @@ def _bodies(world: World, scene: tuple[str, ...], clutter: tuple, keep_others: b
         "collision_shape": "createCollisionShape(GEOM_PLANE)",
         "dynamics": _dynamics(world.floor, None, False)}]
     for name in scene:
-        if name in world.surfaces:
+        if body_file(world.body(name)) is not None:
+            bodies.append(_urdf_body(world, name))
+        elif name in world.surfaces:
             s = world.surfaces[name]
             bodies.append({"name": name, "kind": "surface", "shape": "box",
                            "half_extents": list(s.half_extents), "position": list(s.body_position),

@@ -27,6 +27,7 @@ from sbaes.sim.engine import EngineSettings
 from sbaes.stages.label import (check_store, label_config, sample_limits, shared_limits, size_mode_of,
                                 size_range)
 from sbaes.sim.scene_spec import scene_block
+from sbaes.stages.models import keep_models
 from sbaes.stages.report import report
 from sbaes.stages.rounds import adaptive_learners, strategy_of
 from sbaes.stages.run import Run
@@ -183,6 +184,7 @@ def learn_step(run: Run, options: LearnOptions = LearnOptions(),
                 # One region, nothing intersected: what explains the range explains all.
                 if mode == "categories" or not line.startswith("all (the intersection)"))
     hint = advice(facts) if why else ""
+    keep_models(setup, run_dir)          # the files the scene block names, beside it
     path = document.write(run_dir / "safe_region.json")
     Stamps(run_dir).record("region", {}, [path])     # so a hand-edited region is refused
     pieces = {name: len(r.components()) for name, r in regions.items()}
