@@ -39,3 +39,21 @@ objects:
     restitution: 0.2
     rolling_friction: 0.002        # m; as the can: damps Bullet's rocking of an end face
     spinning_friction: 0.002
+  lego_brick:
+    shape: mesh
+    file: pybullet_data:lego/lego.urdf   # its collision is a 32 x 32 x 23 mm box (the URDF's)
+    symmetry: none                       # studs on one side only (the URDF's box has them not)
+    mass: 0.0023                         # kg, a 2x2 brick of ABS
+    lateral_friction: 0.6
+    restitution: 0.3
+    rolling_friction: 0.0001
+    spinning_friction: 0.0001
+  mug:
+    shape: mesh
+    file: pybullet_data:objects/mug.urdf # collision: mug_col.obj, a cup and five handle pieces
+    symmetry: none                       # the handle
+    mass: 0.35                           # kg, a ceramic mug
+    lateral_friction: 0.8
+    restitution: 0.2
+    rolling_friction: 0.002              # as the can: damps Bullet's rocking of a rim
+    spinning_friction: 0.002

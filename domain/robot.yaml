@@ -6,6 +6,8 @@ robot:
   graspable:
     box: [0.005, 0.015]
     cylinder: [0.12, 0.25]
+    lego_brick: [0.016, 0.064]     # a 1x1 to a 4x4 brick's footprint
+    mug: [0.08, 0.14]              # an espresso cup to a large mug (height or handle span)
   release_clearance: [0.0, 0.3]    # m above the target's top, lowest point of the object
   workspace:                       # reachable release positions of the object's centre
     x: [-0.45, 0.45]

@@ -64,7 +64,8 @@ def load_world(domain_dir: str | Path) -> World:
     surfaces = _named(sections["surfaces"][0], "surfaces", _surface)
     containers = _named(sections["containers"][0], "containers",
                         lambda f, k, n: _container(f, k, n, surfaces)) if "containers" in sections else {}
-    objects = _named(sections["objects"][0], "objects", _object)
+    objects = _named(sections["objects"][0], "objects",
+                     lambda f, k, n: _object(f, k, n, domain_dir))
     robot = _robot(sections["robot"][0], objects)
     clash = set(surfaces) & set(containers)
     if clash:
@@ -151,9 +152,11 @@ def _container(f: Fields, key: str, name: str, surfaces: dict[str, Surface]) -> 
                      base_z=surface.height_at(*position))
 
 
-def _object(f: Fields, key: str, name: str) -> ObjectSpec:
+def _object(f: Fields, key: str, name: str, domain_dir: Path) -> ObjectSpec:
     f.mapping(key)
     shape = f.text(f"{key}.shape", choices=SHAPES)
+    if shape == "mesh":
+        return _mesh_object(f, key, name, domain_dir)
     if shape == "box":
         size = f.vector(f"{key}.size", 3, positive=True, maximum=MAX_LENGTH)
         geometry = Geometry("box", tuple(s / 2 for s in size))
@@ -168,6 +171,20 @@ def _object(f: Fields, key: str, name: str) -> ObjectSpec:
         raise f.error(f"{key}.symmetry", "symmetry 'cylinder' needs shape 'cylinder'")
     return ObjectSpec(name=name, geometry=geometry, symmetry=symmetry,
                       density=f.number(f"{key}.density", minimum=1.0, maximum=30000.0),
+                      material=_material(f, key))
+
+
+def _mesh_object(f: Fields, key: str, name: str, domain_dir: Path) -> ObjectSpec:
+    from sbaes.io.mesh import check_symmetry, read_mesh_object
+    geometry, density, _ = read_mesh_object(f, key, domain_dir)
+    if geometry.largest_extent > MAX_LENGTH:
+        raise f.error(f"{key}.scale", f"the mesh is {geometry.largest_extent:g} m across: are its "
+                                      "units millimetres? give scale: 0.001")
+    symmetry = f.text(f"{key}.symmetry", "none", choices=SYMMETRIES)
+    problem = check_symmetry(geometry, symmetry)
+    if problem:
+        raise f.error(f"{key}.symmetry", problem)
+    return ObjectSpec(name=name, geometry=geometry, symmetry=symmetry, density=density,
                       material=_material(f, key))
 
 

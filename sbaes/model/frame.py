@@ -50,6 +50,8 @@ def centre_height(geometry: Geometry, rpy: np.ndarray, extents: np.ndarray | Non
         h = a[2] * c + geometry.radius * np.sqrt(np.clip(1.0 - c * c, 0.0, 1.0))
     elif geometry.shape == "box":
         h = np.abs(row) @ a
+    elif geometry.shape == "mesh":
+        h = geometry.centre_height(row)     # the convex hull's lowest vertex
     else:
         raise SbaesValueError(f"no centre height for shape {geometry.shape!r}")
     return h if extents is None else h * factor

@@ -13,7 +13,7 @@ import numpy as np
 
 from sbaes.errors import SbaesValueError
 
-SHAPES = ("box", "cylinder")
+SHAPES = ("box", "cylinder", "mesh")
 SYMMETRIES = ("none", "box", "cube", "cylinder")
 
 
@@ -128,7 +128,8 @@ class Container:
 
 @dataclass(frozen=True, slots=True)
 class Geometry:
-    """The shape of one object at one size: a box or a z-axis cylinder."""
+    """The shape of one object at one size: a box or a z-axis cylinder (a mesh:
+    ``sbaes.model.mesh.MeshGeometry``)."""
 
     shape: str
     half_extents: tuple[float, float, float]  # for a cylinder: (r, r, length / 2)
@@ -151,6 +152,11 @@ class Geometry:
         if self.shape == "cylinder":
             return math.hypot(self.radius, self.half_extents[2])
         return math.sqrt(sum(h * h for h in self.half_extents))
+
+    @property
+    def rest_height(self) -> float:
+        """Height of the centre above the lowest point when upright (reference orientation)."""
+        return self.half_extents[2]
 
     @property
     def volume(self) -> float:
@@ -261,7 +267,7 @@ class World:
         """Centre and orientation (rpy) of a clutter object standing on its surface."""
         x, y = clutter.position
         geometry = self.objects[clutter.object].geometry
-        z = self.surfaces[clutter.on].height_at(x, y) + geometry.half_extents[2]
+        z = self.surfaces[clutter.on].height_at(x, y) + geometry.rest_height
         return (x, y, z), (0.0, 0.0, clutter.yaw)
 
     def geometry(self, object_name: str, size: str | float) -> Geometry:

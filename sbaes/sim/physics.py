@@ -47,6 +47,9 @@ class Physics:
         self.solver_iterations = solver_iterations
         self.time = 0.0
         self.steps = 0  # integer step count: exact elapsed times, whatever the history
+        # Mesh bodies: their inertia diagonal per kg (Bullet's own guess for a mesh is its
+        # bounding box's, and it guesses again whenever the mass changes).
+        self._inertia_per_kg: dict[int, tuple[float, float, float]] = {}
         p.setGravity(*gravity, physicsClientId=self.client)
         p.setPhysicsEngineParameter(**engine_parameters(time_step, solver_iterations),
                                     physicsClientId=self.client)
@@ -85,6 +88,8 @@ class Physics:
     def add_object(self, geometry: Geometry, position, orientation, *, mass: float,
                    material: Material, margin: float | None = None) -> int:
         """A free object (the released one or clutter): never put to sleep, undamped."""
+        if geometry.shape == "mesh":
+            return self._add_mesh(geometry, position, orientation, mass, material, margin)
         if geometry.shape == "cylinder":
             shape = p.createCollisionShape(p.GEOM_CYLINDER, radius=geometry.radius,
                                            height=geometry.length, physicsClientId=self.client)
@@ -97,10 +102,31 @@ class Physics:
                          physicsClientId=self.client)
         return body
 
+    def _add_mesh(self, geometry, position, orientation, mass: float, material: Material,
+                  margin: float | None) -> int:
+        """A mesh object: its convex pieces (written about the centre of mass, in the file's
+        axes) scaled, with the mesh's inertia.  Bullet keeps the margin of the pieces of a
+        compound at its own 0.001 m; a single piece takes ``margin``."""
+        s = geometry.scale
+        shape = p.createCollisionShape(p.GEOM_MESH, fileName=geometry.mesh.collision_file,
+                                       meshScale=[s, s, s], physicsClientId=self.client)
+        body = self._body(shape, mass, position, orientation, material, None)
+        per_kg = tuple(v / geometry.volume for v in geometry.inertia_diagonal(1.0))
+        self._inertia_per_kg[body] = per_kg
+        # Bullet drops the margin when it takes a new inertia: the margin goes last.
+        p.changeDynamics(body, -1, linearDamping=LINEAR_DAMPING, angularDamping=ANGULAR_DAMPING,
+                         activationState=p.ACTIVATION_STATE_DISABLE_SLEEPING,
+                         mass=mass, localInertiaDiagonal=[v * mass for v in per_kg],
+                         physicsClientId=self.client)
+        if margin is not None:
+            p.changeDynamics(body, -1, collisionMargin=margin, physicsClientId=self.client)
+        return body
+
     def remove_object(self, body: int) -> None:
         """Remove a free object.  Its collision shape stays with the client (Bullet refuses
         to free a shape a removed maximal-coordinate body held); it goes with the world."""
         p.removeBody(body, physicsClientId=self.client)
+        self._inertia_per_kg.pop(body, None)
 
     def add_compound(self, parts, *, material: Material) -> int:
         """A static body made of boxes given as (half extents, world centre)."""
@@ -130,6 +156,8 @@ class Physics:
         kwargs = dict(lateralFriction=lateral_friction, restitution=restitution)
         if mass is not None:
             kwargs["mass"] = mass
+            if body in self._inertia_per_kg:
+                kwargs["localInertiaDiagonal"] = [v * mass for v in self._inertia_per_kg[body]]
         p.changeDynamics(body, -1, physicsClientId=self.client, **kwargs)
 
     def filter_collisions(self, body: int, group: int, mask: int) -> None:

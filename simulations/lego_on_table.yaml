@@ -1,0 +1,11 @@
+# A Lego brick (pybullet_data's lego/lego.urdf) placed on the table of die_on_table.
+experiment: lego_on_table
+description: A 2x2 Lego brick released 1 cm above the centre of a 0.6 m x 0.6 m table.
+operator: release_on
+object: lego_brick
+target: table
+frame: target         # one region for every size: clearance, not the centre's height
+scene: [table]
+size: middle
+release: {x: 0.0, y: 0.0, z: 0.7615, roll: 0.0, pitch: 0.0, yaw: 0.0}
+max_time: 3.0
