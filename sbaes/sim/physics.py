@@ -18,6 +18,8 @@ from sbaes.sim._bullet import pybullet as p
 # textbook one (and can be computed ahead); Bullet's angular default is 0 too.
 LINEAR_DAMPING = 0.0
 ANGULAR_DAMPING = 0.0
+MAX_RAY_PASSES = 8     # through a hollow object's own walls (a mug's bottom: one)
+RAY_STEP = 1e-6        # m below a hit on the object itself the ray goes on
 # A scene body's URDF is loaded once per cell: its visual meshes are parsed once per world.
 URDF_FLAGS = p.URDF_ENABLE_CACHED_GRAPHICS_SHAPES
 
@@ -209,17 +211,26 @@ class Physics:
         return [(pt[7], pt[8]) for pt in
                 p.getClosestPoints(a, b, distance, physicsClientId=self.client)]
 
-    def ray_down(self, start, length: float = 10.0, mask: int = -1) -> tuple[int, float] | None:
+    def ray_down(self, start, length: float = 10.0, mask: int = -1,
+                 past: int | None = None) -> tuple[int, float] | None:
         """First body whose group meets ``mask`` straight below ``start``, and the hit height.
 
         A ray that starts inside a convex body does not hit that body, so a ray
-        from an object's centre finds what lies beneath it."""
-        end = (start[0], start[1], start[2] - length)
-        hit = p.rayTestBatch([start], [end], collisionFilterMask=mask,
-                             physicsClientId=self.client)[0]
-        if hit[0] < 0:
-            return None
-        return hit[0], hit[3][2]
+        from an object's centre finds what lies beneath it.  A hollow object (a mug,
+        its centre above its own inner bottom) is hit by it: a hit on ``past`` goes on
+        from just below the hit, so the answer is the first other body beneath."""
+        top, bottom = start[2], start[2] - length
+        for _ in range(MAX_RAY_PASSES):
+            hit = p.rayTestBatch([(start[0], start[1], top)], [(start[0], start[1], bottom)],
+                                 collisionFilterMask=mask, physicsClientId=self.client)[0]
+            if hit[0] < 0:
+                return None
+            if hit[0] != past:
+                return hit[0], hit[3][2]
+            top = hit[3][2] - RAY_STEP
+            if top <= bottom:
+                return None
+        return None
 
     def close(self) -> None:
         if self.client >= 0:

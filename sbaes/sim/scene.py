@@ -71,7 +71,7 @@ def _closest_contacts(physics: Physics, cell: Cell, tolerance: float) -> tuple[C
 def _support(physics: Physics, cell: Cell, position, contacts: tuple[Contact, ...],
              rule: ContactRule) -> tuple[str, float] | None:
     """The first body straight below the object's centre, and the gap to it."""
-    hit = physics.ray_down(position, mask=cell.ray_mask)
+    hit = physics.ray_down(position, mask=cell.ray_mask, past=cell.object)
     if hit is None or hit[0] not in cell.names:
         return None
     name = cell.names[hit[0]]
