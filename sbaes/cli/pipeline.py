@@ -17,6 +17,7 @@ from sbaes.cli.args import (
     verb,
     workers_option,
 )
+from sbaes.io.scene_bodies import geometry_lines
 
 
 def _printing(what: str):
@@ -31,7 +32,8 @@ def _printing(what: str):
 @verb("describe", "run the example simulation and print its start and end sentences",
       _printing("the description"))
 def _describe(args: argparse.Namespace) -> int:
-    description, path = open_run(args).describe()
+    run = open_run(args)
+    description, path = run.describe()
     if args.json:
         print(json.dumps(description.to_json()))
         return 0
@@ -39,6 +41,8 @@ def _describe(args: argparse.Namespace) -> int:
     print(f"{description.experiment}: example release {tr.status} after {tr.settle_time:.2f} s")
     print("  start: " + ", ".join(description.start))
     print("  end:   " + ", ".join(description.end))
+    for line in geometry_lines(run.world, run.experiment.scene):
+        print(f"  {line}")
     print(f"  written to {path}")
     return 0
 

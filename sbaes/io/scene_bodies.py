@@ -283,3 +283,24 @@ def urdf_container(f: Fields, key: str, name: str, material: Material, domain_di
                          position=(float(world_centre[0]), float(world_centre[1])),
                          material=material, base_z=float(world_centre[2] - world_half[2]),
                          file=_file(model, position, rpy, scale, how))
+
+
+def geometry_lines(world, scene: tuple[str, ...]) -> list[str]:
+    """One line per URDF body of ``scene``: the box the logic reads, and whether it was
+    derived from the file or declared (what ``describe`` and ``limits`` print)."""
+    out = []
+    for name in scene:
+        body = world.body(name)
+        model = getattr(body, "file", None)
+        if model is None:
+            continue
+        how = ("derived from the collision boxes of" if model.geometry == "derived"
+               else "declared for")
+        if name in world.containers:
+            box = "  ".join(f"{a} [{lo:.4g}, {hi:.4g}]" for a, (lo, hi) in zip("xyz", body.cavity))
+            out.append(f"{name}: cavity {box} (world, m), {how} {model.source}")
+        else:
+            x, y, z = body.top_centre
+            out.append(f"{name}: top face {body.size[0]:.4g} x {body.size[1]:.4g} m centred at "
+                       f"({x:.4g}, {y:.4g}, {z:.4g}), {how} {model.source}")
+    return out

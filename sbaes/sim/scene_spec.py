@@ -87,6 +87,12 @@ PREDICATES = {
 }
 
 
+# A mesh object may be hollow (a mug's centre lies above its own inner bottom).
+HOLLOW_ABOVE = {"above(O,B)": PREDICATES["above(O,B)"] + "; a hit on O itself does not count: "
+                                                       "the ray goes on from 1e-6 m below that hit "
+                                                       "(at most 8 times)"}
+
+
 FRAME_HEIGHT = ("R = the rotation matrix of getQuaternionFromEuler([roll, pitch, yaw]), "
                 "R_2i its world-z row; a box of half extents a: h = sum_i |R_2i| a_i; a "
                 "cylinder of radius r and length 2 l along its local z: "
@@ -328,7 +334,7 @@ def scene_block(setup, frame: Frame, success: dict, engine: EngineSettings,
         "size_range": None if size_range is None else
         size_range_block(world, exp.object, engine, size_range),
         "success": success,
-        "predicates": {**PREDICATES,
+        "predicates": {**PREDICATES, **(HOLLOW_ABOVE if spec.geometry.shape == "mesh" else {}),
                        "thresholds": {"contact_tolerance": phys.contact_tolerance,
                                       "support_normal": phys.support_normal,
                                       "upright_tolerance": phys.upright_tolerance,

@@ -10,6 +10,7 @@ then derived as the block's ``size_range`` says.
 from __future__ import annotations
 
 import math
+import os
 import re
 
 import pybullet as p
@@ -71,7 +72,8 @@ class World:
     """The scene of one object size, reused release after release (``extent``: an object
     of that largest extent, as a continuous-size run's ``size_range`` says)."""
 
-    def __init__(self, scene: dict, size: str, extent: float | None = None) -> None:
+    def __init__(self, scene: dict, size: str, extent: float | None = None,
+                 root: str | None = None) -> None:
         self.scene, self.size = scene, size
         own = None if extent is None else sized(scene, extent)
         self.client = c = p.connect(p.DIRECT)
@@ -84,9 +86,16 @@ class World:
         self.free: list[tuple[int, list, tuple]] = []     # id, start position, orientation
         for body in scene["bodies"]:
             orn = p.getQuaternionFromEuler(body["orientation_rpy"])
-            bid = p.createMultiBody(baseMass=body["mass"], baseCollisionShapeIndex=_shape(c, body),
-                                    basePosition=body["position"], baseOrientation=orn,
-                                    useMaximalCoordinates=True, physicsClientId=c)
+            if body["shape"] == "urdf":       # a file of the run directory ``root``
+                bid = p.loadURDF(os.path.join(root, body["file"]), basePosition=body["position"],
+                                 baseOrientation=orn, globalScaling=body["global_scaling"],
+                                 useFixedBase=True, useMaximalCoordinates=True,
+                                 physicsClientId=c)
+            else:
+                bid = p.createMultiBody(baseMass=body["mass"],
+                                        baseCollisionShapeIndex=_shape(c, body),
+                                        basePosition=body["position"], baseOrientation=orn,
+                                        useMaximalCoordinates=True, physicsClientId=c)
             p.changeDynamics(bid, -1, **_dynamics(body["dynamics"]), physicsClientId=c)
             self.ids[body["name"]], self.kinds[body["name"]] = bid, body["kind"]
             if body.get("free"):
@@ -220,7 +229,14 @@ class World:
             if pt[8] <= tol and pt[2] in names:
                 normals[names[pt[2]]] = max(normals.get(names[pt[2]], -2.0), pt[7][2])
         pos, orn = p.getBasePositionAndOrientation(body, physicsClientId=c)
-        hit = p.rayTestBatch([pos], [(pos[0], pos[1], pos[2] - 10.0)], physicsClientId=c)[0]
+        top, bottom = pos[2], pos[2] - 10.0
+        hit = p.rayTestBatch([pos], [(pos[0], pos[1], bottom)], physicsClientId=c)[0]
+        for _ in range(8):            # past the object itself (a hollow one), as the block says
+            if hit[0] != body or hit[3][2] - 1e-6 <= bottom:
+                break
+            top = hit[3][2] - 1e-6
+            hit = p.rayTestBatch([(pos[0], pos[1], top)], [(pos[0], pos[1], bottom)],
+                                 physicsClientId=c)[0]
         support = None
         if hit[0] in names and hit[0] != body:
             name = names[hit[0]]
@@ -280,19 +296,20 @@ def _label(world: World, scene: dict, state) -> int:
     return 1 if ok else -1
 
 
-def labels(scene: dict, size: str, states, extents=None) -> list[int]:
+def labels(scene: dict, size: str, states, extents=None, root: str | None = None) -> list[int]:
     """+1 / -1 per releasing state, decided from the block alone (``extents``: each
-    release's own size, a world of that size per release)."""
+    release's own size, a world of that size per release; ``root``: the run directory
+    the block's model files are relative to)."""
     if extents is not None:
         out = []
         for state, extent in zip(states, extents):
-            world = World(scene, "middle", float(extent))
+            world = World(scene, "middle", float(extent), root)
             try:
                 out.append(_label(world, scene, state))
             finally:
                 world.close()
         return out
-    world = World(scene, size)
+    world = World(scene, size, root=root)
     try:
         return [_label(world, scene, state) for state in states]
     finally:
