@@ -92,7 +92,7 @@ def read_mesh_object(f: Fields, key: str, domain_dir: Path) -> tuple[MeshGeometr
                       collision_sha256=digest, pieces=len(pieces), volume=volume,
                       centre_of_mass=tuple(float(v) for v in com),
                       inertia=tuple(tuple(float(v) for v in row) for row in inertia),
-                      mass_from=mass_from, collision_file=str(path),
+                      mass_from=mass_from, collision_file=str(path), source=model,
                       hull=np.ascontiguousarray(hull, dtype=np.float64))
     scale = f.number(f"{key}.scale", 1.0, positive=True, maximum=1e6)
     geometry = MeshGeometry.of(shape, scale)

@@ -39,6 +39,13 @@ class MeshShape:
     collision_file: str = field(default="", compare=False, metadata={"plain": False})
     hull: np.ndarray = field(default=None, compare=False, repr=False,
                              metadata={"plain": False})   # (m, 3), relative to the centre
+    source: object = field(default=None, compare=False, repr=False,
+                           metadata={"plain": False})     # the sbaes.io.model_files.Model
+
+    @property
+    def collision_run_path(self) -> str:
+        """Where a run keeps the collision OBJ, relative to the run directory."""
+        return f"models/{self.collision_sha256[:16]}/collision.obj"
 
     @property
     def half_extents(self) -> tuple[float, float, float]:

@@ -93,16 +93,52 @@ FRAME_HEIGHT = ("R = the rotation matrix of getQuaternionFromEuler([roll, pitch,
                 "h = l |R_22| + r sqrt(1 - R_22^2)")
 
 
+FRAME_HEIGHT_MESH = ("R = the rotation matrix of getQuaternionFromEuler([roll, pitch, yaw]), "
+                     "R_2 its world-z row; h = scale * max_v (-R_2 . v) over the vertices v of "
+                     "object.model.hull (the convex hull of the collision pieces about the "
+                     "centre of mass, at scale 1)")
+
+
 def _geometry(g: Geometry) -> dict:
+    if g.shape == "mesh":
+        return {"scale": g.scale, "half_extents": list(g.half_extents),
+                "half_extents_note": "half the sides of the hull's box in the body axes"}
     if g.shape == "cylinder":
         return {"radius": g.radius, "length": g.length, "axis": "local z"}
     return {"half_extents": list(g.half_extents)}
 
 
 def _shape(g: Geometry) -> str:
+    if g.shape == "mesh":
+        return ("createCollisionShape(GEOM_MESH, fileName=<run directory>/model.collision.file, "
+                "meshScale=[scale] * 3): a compound of one convex hull per OBJ object")
     if g.shape == "cylinder":
         return "createCollisionShape(GEOM_CYLINDER, radius=radius, height=length)"
     return "createCollisionShape(GEOM_BOX, halfExtents=half_extents)"
+
+
+def _mesh_block(g: Geometry, sizes: dict[str, Geometry], density: float,
+                margin: float) -> dict:
+    """What a mesh object adds: its files by content hash, its mass properties per size."""
+    if g.shape != "mesh":
+        return {}
+    mesh = g.mesh
+    return {"model": {
+        **mesh.model,
+        "collision": {"file": mesh.collision_run_path, "sha256": mesh.collision_sha256,
+                      "pieces": mesh.pieces, "made": mesh.collision,
+                      "frame": "the file's axes, origin at the centre of mass, scale 1"},
+        "hull": mesh.hull.tolist(),
+        "volume": mesh.volume, "centre_of_mass_in_file": list(mesh.centre_of_mass),
+        "inertia_per_density": [list(r) for r in mesh.inertia],
+        "mass_from": mesh.mass_from},
+        "inertia_diagonal": {k: list(s.inertia_diagonal(density)) for k, s in sizes.items()},
+        "inertia_frame": "the body axes (the file's) at the centre of mass; products of "
+                         "inertia are left out",
+        "mesh_dynamics": "after createMultiBody: changeDynamics(body, -1, mass=mass[size], "
+                         "localInertiaDiagonal=inertia_diagonal[size], plus dynamics without "
+                         "collisionMargin), then changeDynamics(body, -1, collisionMargin="
+                         f"{margin!r}) (a compound's pieces keep Bullet's 0.001 m)"}
 
 
 def _material(m: Material) -> dict:
@@ -236,7 +272,8 @@ def scene_block(setup, frame: Frame, success: dict, engine: EngineSettings,
                    "half_diagonal": {k: g.half_diagonal for k, g in sizes.items()},
                    "diverged_speed": DIVERGED_SPEED},
         "release": {
-            "frame": {**frame.to_dict(), "h": FRAME_HEIGHT},
+            "frame": {**frame.to_dict(),
+                      "h": FRAME_HEIGHT_MESH if spec.geometry.shape == "mesh" else FRAME_HEIGHT},
             "steps": list(RELEASE_STEPS),
             "overlap": "a failure, not simulated",
             "skip_misses": engine.skip_misses,
@@ -283,7 +320,8 @@ def scene_block(setup, frame: Frame, success: dict, engine: EngineSettings,
                    "dynamics": _dynamics(spec.material, margin, True),
                    "release": "pose of the centre of mass, zero velocity (unless "
                               "'uncertainty' perturbs it); orientation "
-                              "getQuaternionFromEuler([roll, pitch, yaw])"},
+                              "getQuaternionFromEuler([roll, pitch, yaw])",
+                   **_mesh_block(spec.geometry, sizes, spec.density, margin)},
         "uncertainty": None if exp.uncertainty is None else {
             **exp.uncertainty.to_dict(),
             "nominal": dataclasses.asdict(Nominal.of(world, exp.object, exp.target)),

@@ -26,6 +26,7 @@ from sbaes.sampling.store import SampleStore
 from sbaes.stages.describe import (Description, describe, read_description, refuse_failed_example,
                                    write_description)
 from sbaes.stages.identity import RUN_FILE, claim_run
+from sbaes.stages.models import keep_models
 from sbaes.io.stamps import Stamps, file_digest, inputs_of
 
 DESCRIPTION = "description.lp"
@@ -56,6 +57,8 @@ class Run:
         # ``create=False``: a step that only consumes what an earlier one made (export,
         # plot, transfer) records no identity, so a mistyped --run leaves nothing behind.
         claim_run(setup, self.dir, create=writable and create, same_configuration=writable)
+        if writable and create:
+            keep_models(setup, self.dir)
 
     @classmethod
     def open(cls, simulation: str | Path, directory: str | Path | None = None, *,
