@@ -124,13 +124,17 @@ def check_symmetry(geometry: MeshGeometry, symmetry: str) -> str | None:
         ops = [np.diag(v) for v in ((1, -1, -1), (-1, 1, -1), (-1, -1, 1))]
     elif symmetry == "cylinder":
         ops = [_rz(a) for a in np.linspace(0.0, 2 * math.pi, 13)[1:-1]]
+    elif symmetry == "cube":
+        quarter = _rz(math.pi / 2)
+        ops = [quarter, quarter[[2, 0, 1]][:, [2, 0, 1]], quarter[[1, 2, 0]][:, [1, 2, 0]]]
     else:
-        return f"symmetry {symmetry!r} is not available for a mesh (none, box or cylinder)"
+        return f"symmetry {symmetry!r} is not available for a mesh"
     for op in ops:
         moved = (d @ (hull @ op.T).T).max(axis=1)
         worst = float(np.abs(moved - support).max())
         if worst > tolerance:
             what = {"box": "a half turn about each of its axes",
+                    "cube": "a quarter turn about each of its axes",
                     "cylinder": "a turn about its local z axis"}[symmetry]
             return (f"the mesh does not look the same after {what} (its hull moves by "
                     f"{worst * 1000:.1f} mm); declare symmetry none")
