@@ -92,7 +92,7 @@ def read_mesh_object(f: Fields, key: str, domain_dir: Path) -> tuple[MeshGeometr
                       collision_sha256=digest, pieces=len(pieces), volume=volume,
                       centre_of_mass=tuple(float(v) for v in com),
                       inertia=tuple(tuple(float(v) for v in row) for row in inertia),
-                      mass_from=mass_from, collision_file=str(path),
+                      mass_from=mass_from, collision_file=str(path), source=model,
                       hull=np.ascontiguousarray(hull, dtype=np.float64))
     scale = f.number(f"{key}.scale", 1.0, positive=True, maximum=1e6)
     geometry = MeshGeometry.of(shape, scale)
@@ -124,13 +124,17 @@ def check_symmetry(geometry: MeshGeometry, symmetry: str) -> str | None:
         ops = [np.diag(v) for v in ((1, -1, -1), (-1, 1, -1), (-1, -1, 1))]
     elif symmetry == "cylinder":
         ops = [_rz(a) for a in np.linspace(0.0, 2 * math.pi, 13)[1:-1]]
+    elif symmetry == "cube":
+        quarter = _rz(math.pi / 2)
+        ops = [quarter, quarter[[2, 0, 1]][:, [2, 0, 1]], quarter[[1, 2, 0]][:, [1, 2, 0]]]
     else:
-        return f"symmetry {symmetry!r} is not available for a mesh (none, box or cylinder)"
+        return f"symmetry {symmetry!r} is not available for a mesh"
     for op in ops:
         moved = (d @ (hull @ op.T).T).max(axis=1)
         worst = float(np.abs(moved - support).max())
         if worst > tolerance:
             what = {"box": "a half turn about each of its axes",
+                    "cube": "a quarter turn about each of its axes",
                     "cylinder": "a turn about its local z axis"}[symmetry]
             return (f"the mesh does not look the same after {what} (its hull moves by "
                     f"{worst * 1000:.1f} mm); declare symmetry none")
