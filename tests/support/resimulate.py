@@ -104,11 +104,26 @@ class World:
         self.name = obj["name"]
         self.geometry = obj["sizes"][size] if own is None else own["geometry"]
         geometry = {"shape": obj["shape"], **self.geometry}
-        self.body = p.createMultiBody(baseMass=obj["mass"][size] if own is None else own["mass"],
-                                      baseCollisionShapeIndex=_shape(c, geometry),
+        mass = obj["mass"][size] if own is None else own["mass"]
+        if obj["shape"] == "mesh":            # the collision pieces kept in the run directory
+            shape = p.createCollisionShape(
+                p.GEOM_MESH, fileName=os.path.join(root, obj["model"]["collision"]["file"]),
+                meshScale=[self.geometry["scale"]] * 3, physicsClientId=c)
+        else:
+            shape = _shape(c, geometry)
+        self.body = p.createMultiBody(baseMass=mass, baseCollisionShapeIndex=shape,
                                       basePosition=[0, 0, 100], useMaximalCoordinates=True,
                                       physicsClientId=c)
-        p.changeDynamics(self.body, -1, **_dynamics(obj["dynamics"]), physicsClientId=c)
+        if obj["shape"] == "mesh":            # as the block's mesh_dynamics says
+            dynamics = {k: v for k, v in _dynamics(obj["dynamics"]).items()
+                        if k != "collisionMargin"}
+            p.changeDynamics(self.body, -1, mass=mass,
+                             localInertiaDiagonal=obj["inertia_diagonal"][size], **dynamics,
+                             physicsClientId=c)
+            p.changeDynamics(self.body, -1, collisionMargin=obj["dynamics"]["collisionMargin"],
+                             physicsClientId=c)
+        else:
+            p.changeDynamics(self.body, -1, **_dynamics(obj["dynamics"]), physicsClientId=c)
         self.ids[self.name], self.kinds[self.name] = self.body, "object"
         # AABBs of everything but the floor, as built (free bodies at their start).
         self.boxes = [(name, p.getAABB(bid, physicsClientId=c)) for name, bid in self.ids.items()
@@ -168,7 +183,10 @@ class World:
         row = p.getMatrixFromQuaternion(orn)[6:9]
         obj = self.scene["object"]
         size = self.geometry
-        if obj["shape"] == "cylinder":
+        if obj["shape"] == "mesh":
+            h = size["scale"] * max(-sum(r * v for r, v in zip(row, vertex))
+                                    for vertex in obj["model"]["hull"])
+        elif obj["shape"] == "cylinder":
             c = abs(row[2])
             h = size["length"] / 2 * c + size["radius"] * math.sqrt(max(0.0, 1 - c * c))
         else:
