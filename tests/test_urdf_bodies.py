@@ -174,3 +174,37 @@ def test_a_declared_top_places_the_support_face_and_the_frame(project_copy):
     assert shelf.top_centre == pytest.approx((1.0, 0.5 + 0.2, 0.5 + 0.03))
     assert shelf.size == pytest.approx((0.8, 1.2)) and shelf.thickness == pytest.approx(0.04)
     assert target_origin(world, "shelf") == pytest.approx(shelf.top_centre)
+
+
+DIE_ON_URDF_TABLE = """\
+experiment: die_on_urdf_table
+description: A die released over pybullet's table.
+operator: release_on
+object: die
+target: board
+frame: target
+scene: [board]
+size: middle
+release: {x: 0.1, y: 0.0, z: 0.755, roll: 0.0, pitch: 0.0, yaw: 0.0}
+max_time: 3.0
+"""
+
+
+def test_a_die_lands_on_a_urdf_table_whose_top_is_derived_from_its_box(project_copy):
+    """pybullet's table.urdf collides with one box (1.5 x 1 x 0.05 m, centred 0.6 m up):
+    placed 0.115 m up, its derived top face is at the table height of the other experiments."""
+    path = project_copy / "domain" / "surfaces.yaml"
+    path.write_text(path.read_text(encoding="utf-8") +
+                    "  board:\n    urdf: pybullet_data:table/table.urdf\n"
+                    "    position: [0.0, 0.0, 0.115]\n    lateral_friction: 0.5\n"
+                    "    restitution: 0.2\n", encoding="utf-8")
+    simulation = project_copy / "simulations" / "die_on_urdf_table.yaml"
+    simulation.write_text(DIE_ON_URDF_TABLE, encoding="utf-8")
+    setup = load_setup(simulation)
+    board = setup.world.surfaces["board"]
+    assert board.file.geometry == "derived"
+    assert board.top_centre == pytest.approx((0.0, 0.0, 0.74)) and board.size == pytest.approx((1.5, 1.0))
+    assert {"on(die,board)", "at_rest(die)"} <= set(describe(setup).end)
+    # Past its 0.75 m half length the die falls to the floor.
+    trajectory = simulate_release(setup, Release(0.9, 0.0, 0.755, 0.0, 0.0, 0.0))
+    assert "on_floor(die)" in describe_end(setup, trajectory)
