@@ -222,3 +222,14 @@ def test_the_boundary_strip_lies_inside_the_outer_faces_and_skips_a_shared_one()
     assert 0.03 < near_shared.mean() < 0.07
     # the free parameters stay uniform in their limits
     assert points[:, 2].min() >= 0 and points[:, 2].max() <= 1 and points[:, 2].std() > 0.25
+
+
+def test_regions_that_constrain_nothing_intersect_to_the_tighter_limits():
+    """Every size's region is its whole sampling box (every release succeeded): the
+    intersection is the whole of the common limits, not an error."""
+    a = Region((), (Box({}),), {"x": (0.0, 1.0), "y": (0.0, 1.0)})
+    b = Region((), (Box({}),), {"x": (0.2, 1.0), "y": (0.0, 0.5)})
+    both = intersect_all([a, b])
+    assert both.dims == () and len(both.boxes) == 1
+    assert both.limits == {"x": (0.2, 1.0), "y": (0.0, 0.5)}
+    assert both.contains(np.array([[0.5, 0.25]]), ("x", "y")).all()

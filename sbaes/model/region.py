@@ -228,6 +228,8 @@ class Region:
         b = Region(other.dims, other.boxes, {**limits}).extended(dims)
         if not a.boxes or not b.boxes:
             return Region(dims, (), limits)
+        if not dims:          # both constrain nothing: the whole of the tighter limits
+            return Region(dims, a.boxes[:1], limits)
         alo, ahi = a._arrays(dims)
         blo, bhi = b._arrays(dims)
         lo = np.maximum(alo[:, None, :], blo[None, :, :]).reshape(-1, len(dims))
