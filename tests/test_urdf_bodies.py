@@ -208,3 +208,30 @@ def test_a_die_lands_on_a_urdf_table_whose_top_is_derived_from_its_box(project_c
     # Past its 0.75 m half length the die falls to the floor.
     trajectory = simulate_release(setup, Release(0.9, 0.0, 0.755, 0.0, 0.0, 0.0))
     assert "on_floor(die)" in describe_end(setup, trajectory)
+
+
+def test_a_frame_moved_apart_from_its_tray_is_refused(tmp_path):
+    """The target frame of a URDF container is the centre of its cavity's floor, as the
+    scene block places the cavity; a document whose origin is elsewhere is refused."""
+    import json
+    from sbaes.errors import InputError
+    from sbaes.io.safe_region import load_safe_region
+    from sbaes.sim.scene_spec import scene_block
+    from support.export import die_document
+    from support.frames import experiment_frame
+    setup = load_setup("mug_into_tray")
+    frame = experiment_frame(setup)
+    doc = die_document()
+    doc["target"] = "tray"
+    doc["frame"] = frame.to_dict()
+    doc["scene"] = json.loads(json.dumps(scene_block(
+        setup, frame, {"required": ["inside(mug,tray)"], "forbidden": []}, EngineSettings(), {})))
+    path = tmp_path / "safe_region.json"
+    path.write_text(json.dumps(doc))
+    load_safe_region(path)                                  # the honest one loads
+    moved = [frame.origin[0] + 0.05, frame.origin[1], frame.origin[2]]
+    doc["frame"]["origin"] = moved
+    doc["scene"]["release"]["frame"]["origin"] = moved
+    path.write_text(json.dumps(doc))
+    with pytest.raises(InputError, match="frame.origin"):
+        load_safe_region(path)
