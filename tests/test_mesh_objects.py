@@ -157,3 +157,14 @@ def test_a_mug_cannot_claim_to_be_a_cylinder(project_copy):
          "    symmetry: cylinder")
     with pytest.raises(InputError, match="turn about its local z axis"):
         load_setup(project_copy / "simulations" / "die_on_table.yaml")
+
+
+def test_a_mug_lying_on_its_side_is_a_failure_where_upright_is_required(setups):
+    sim = setups["die_on_table"].experiment.source
+    end = ("at_rest(mug)", "on(mug,table)", "touching(mug,table)", "upright(mug)")
+    config = LabelConfig(simulation=str(sim), end_atoms=end, object="mug")
+    states = np.array([[0.0, 0.0, 0.005, 0.0, 0.0, 0.0],          # standing, 5 mm above
+                       [0.0, 0.0, 0.005, np.pi / 2, 0.0, 0.0]])   # on its side
+    out = label_states(config, "middle", states)
+    assert list(out.labels) == [1, -1]
+    assert out.result.status == ["ok", "ok"]

@@ -33,6 +33,7 @@ from sbaes.errors import SbaesValueError
 from sbaes.io.safe_region import SafeRegionDocument, load_safe_region
 from sbaes.model.constants import PARAMETERS, SIZES
 from sbaes.model.frame import Frame
+from sbaes.model.mesh import MeshGeometry, MeshShape
 from sbaes.model.uncertainty import Uncertainty
 from sbaes.model.world import Geometry
 
@@ -203,13 +204,16 @@ class CertifiedRegion:
     def _geometry(block: Mapping[str, Any], size: str) -> Geometry:
         try:
             g = block["sizes"][size]
+            if block.get("shape") == "mesh":
+                return MeshGeometry.of(_mesh_shape(block["model"]), float(g["scale"]))
             if "half_extents" in g:
                 return Geometry("box", tuple(float(v) for v in g["half_extents"]))
             r = float(g["radius"])
             return Geometry("cylinder", (r, r, float(g["length"]) / 2))
         except (KeyError, TypeError, ValueError):
             raise SbaesValueError(f"safe_region.json: scene.object.sizes.{size} must give "
-                                  f"half_extents or radius and length") from None
+                                  f"half_extents, radius and length, or (a mesh) scale and "
+                                  f"the model's hull") from None
 
     @staticmethod
     def _frame_of(document: SafeRegionDocument) -> Frame | None:
@@ -233,3 +237,16 @@ class CertifiedRegion:
 
 __all__ = ["CertifiedRegion"]
 
+
+def _mesh_shape(model: Mapping[str, Any]) -> MeshShape:
+    """The mesh of a scene block's object: what the frame needs (its hull) and its identity."""
+    hull = np.asarray(model["hull"], dtype=np.float64)
+    if hull.ndim != 2 or hull.shape[1] != 3 or len(hull) < 4 or not np.all(np.isfinite(hull)):
+        raise ValueError("the hull must be a list of at least four points")
+    collision = model["collision"]
+    return MeshShape(digest=str(model["sha256"]), collision=str(collision["made"]),
+                     collision_sha256=str(collision["sha256"]), pieces=int(collision["pieces"]),
+                     volume=float(model["volume"]),
+                     centre_of_mass=tuple(float(v) for v in model["centre_of_mass_in_file"]),
+                     inertia=tuple(tuple(float(v) for v in r) for r in model["inertia_per_density"]),
+                     mass_from=str(model["mass_from"]), model=dict(model), hull=hull)
