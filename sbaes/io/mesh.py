@@ -12,9 +12,10 @@ must be watertight for them (a mesh that is not: give ``mass:``, and the convex
 pieces stand in for its volume).  What the simulator collides is convex pieces
 (``collision``): ``parts`` (default), the convex hull of every connected part of
 the mesh, which is what pybullet makes of an OBJ with several objects; ``hull``,
-one convex hull of everything.  A cup modelled as one concave part becomes a
-solid under either: model its collision as convex parts (as pybullet_data's
-``objects/mug_col.obj`` does).  The pieces are written as one OBJ (an object per
+one convex hull of everything; ``vhacd``, every concave part decomposed by
+pybullet's V-HACD (once per content: cached by its sha256).  A cup modelled as one
+concave part becomes a solid under ``parts`` and ``hull``: decompose it, or model
+its collision as convex parts (as pybullet_data's ``objects/mug_col.obj`` does).  The pieces are written as one OBJ (an object per
 piece) named by its sha256 under the cache folder (``$SBAES_CACHE``, else
 ``~/.cache/sbaes``), and every run keeps a copy of it with the model's files.
 """
@@ -33,7 +34,8 @@ from sbaes.io.files import atomic_write
 from sbaes.io.model_files import Model, parse_urdf, resolve_model
 from sbaes.model.mesh import MeshGeometry, MeshShape, products_share
 
-COLLISIONS = ("parts", "hull")
+COLLISIONS = ("parts", "hull", "vhacd")
+CONVEX_SHARE = 0.99         # a part filling this share of its hull counts as convex
 MAX_PRODUCTS = 0.05        # products of inertia beyond this share of a moment: refused
 MIN_VOLUME = 1e-12         # m^3 (a cubic 0.1 mm): less is a flat or empty mesh
 _SUPPORT_DIRECTIONS = 64   # directions the declared symmetry is checked along
@@ -211,9 +213,55 @@ def _pieces(meshes: list, collision: str, trimesh) -> list:
     """The convex pieces the simulator collides."""
     if collision == "hull":
         return [trimesh.convex.convex_hull(np.vstack([m.vertices for m in meshes]))]
-    parts = [part for m in meshes for part in m.split(only_watertight=False)]
-    return [p.convex_hull for p in parts if len(p.vertices) >= 4 and np.min(p.extents) > 0] \
+    parts = [p for m in meshes for p in m.split(only_watertight=False)
+             if len(p.vertices) >= 4 and np.min(p.extents) > 0]
+    if collision == "vhacd":
+        parts = [q for p in parts for q in
+                 ([p] if _convex_enough(p) else _decomposed(p, trimesh))]
+    return [p.convex_hull for p in parts] \
         or [trimesh.convex.convex_hull(np.vstack([m.vertices for m in meshes]))]
+
+
+def _convex_enough(part) -> bool:
+    return part.is_watertight and part.volume >= CONVEX_SHARE * part.convex_hull.volume
+
+
+def _decomposed(part, trimesh) -> list:
+    """pybullet's V-HACD of one concave part, computed once per content (cached)."""
+    text = part.export(file_type="obj")
+    digest = hashlib.sha256(text.encode()).hexdigest()
+    folder = cache_dir() / "vhacd"
+    out = folder / f"{digest}.obj"
+    if not out.is_file():
+        source = folder / f"{digest}.in.obj"
+        atomic_write(source, text)
+        partial = folder / f".tmp-{digest}.{os.getpid()}.obj"
+        with _quiet():       # the import's banner and V-HACD's progress go to stdout
+            import pybullet
+            pybullet.vhacd(str(source), str(partial), os.devnull)
+        os.replace(partial, out)
+        source.unlink(missing_ok=True)
+    pieces = trimesh.load(str(out), force="mesh").split(only_watertight=False)
+    return [p for p in pieces if len(p.vertices) >= 4 and np.min(p.extents) > 0] or [part]
+
+
+class _quiet:
+    """Send file descriptors 1 and 2 to /dev/null for a while (a C library's prints too)."""
+
+    def __enter__(self):
+        import sys
+        sys.stdout.flush()
+        sys.stderr.flush()
+        self._saved = {fd: os.dup(fd) for fd in (1, 2)}
+        null = os.open(os.devnull, os.O_WRONLY)
+        for fd in self._saved:
+            os.dup2(null, fd)
+        os.close(null)
+
+    def __exit__(self, *exc):
+        for fd, copy in self._saved.items():
+            os.dup2(copy, fd)
+            os.close(copy)
 
 
 def _obj_text(pieces: list, com: np.ndarray) -> str:
