@@ -15,6 +15,7 @@ from __future__ import annotations
 import functools
 import json
 import math
+import tempfile
 
 import numpy as np
 import pytest
@@ -27,6 +28,7 @@ from sbaes.logic.postconditions import Postcondition, required_end_atoms
 from sbaes.sampling.sampler import chunk_rng, sample_uniform
 from sbaes.sim.engine import BatchEngine, EngineSettings
 from sbaes.sim.scene_spec import scene_block
+from sbaes.stages.models import keep_models
 
 from support import resimulate  # noqa: E402
 from support.frames import experiment_frame
@@ -58,6 +60,9 @@ class Case:
         config = LabelConfig(str(exp.source), end)
         single = LabelConfig(str(exp.source), end, EngineSettings(cells=1))
         self.setup, self.extent = setup, extent
+        # A mesh object's files, where a run directory keeps them (nothing for primitives).
+        self.run_dir = tempfile.mkdtemp(prefix="sbaes-resimulate-")
+        keep_models(setup, self.run_dir)
         self.states, self.labels, self.single = {}, {}, {}
         for k, size in enumerate((*SIZES, HELD_OUT)):
             n = PER_SIZE if size != HELD_OUT else PER_SIZE // 2
@@ -83,7 +88,8 @@ def case(request) -> Case:
 
 
 def _agreement(block: dict, case: Case, stored: dict) -> dict[str, float]:
-    return {size: float(np.mean(np.asarray(resimulate.labels(block, size, states))
+    return {size: float(np.mean(np.asarray(resimulate.labels(block, size, states,
+                                                             run_dir=case.run_dir))
                                 == stored[size]))
             for size, states in case.states.items()}
 

@@ -5,12 +5,14 @@ block"): plain pybullet and plain Python, nothing of sbaes.  It rebuilds the
 world, runs each release as the block's ``release.steps`` say and decides
 success by the block's ``success`` and ``predicates``.  A release of a
 continuous-size run carries its own extent: its size, mass and time step are
-then derived as the block's ``size_range`` says.
+then derived as the block's ``size_range`` says.  A mesh object's collision pieces
+are read from the run directory (``object.model.collision.file``, relative to it).
 """
 from __future__ import annotations
 
 import math
 import re
+from pathlib import Path
 
 import pybullet as p
 
@@ -22,7 +24,11 @@ def fact(value: float) -> int:
     return int(math.floor(value * 1000 + 0.5)) if value >= 0 else -int(math.floor(-value * 1000 + 0.5))
 
 
-def _shape(client: int, body: dict) -> int:
+def _shape(client: int, body: dict, run_dir: Path | None = None) -> int:
+    if body["shape"] == "mesh":
+        scale = body["scale"]
+        return p.createCollisionShape(p.GEOM_MESH, fileName=str(run_dir / body["file"]),
+                                      meshScale=[scale] * 3, physicsClientId=client)
     if body["shape"] == "plane":
         return p.createCollisionShape(p.GEOM_PLANE, physicsClientId=client)
     if body["shape"] == "box":
@@ -51,7 +57,14 @@ def sized(scene: dict, extent: float) -> dict:
     geometry, mass, half diagonal, time step and what follows from the step."""
     obj, rule = scene["object"], scene["size_range"]
     middle = obj["sizes"]["middle"]
-    if obj["shape"] == "cylinder":
+    if obj["shape"] == "mesh":
+        model = obj["model"]
+        scale = middle["scale"] * extent / (2 * max(middle["half_extents"]))
+        geometry = {"scale": scale, "half_extents": [h * scale / middle["scale"]
+                                                     for h in middle["half_extents"]]}
+        volume = model["volume"] * scale ** 3
+        half_diagonal = scale * max(math.sqrt(sum(c * c for c in v)) for v in model["hull"])
+    elif obj["shape"] == "cylinder":
         factor = extent / max(2 * middle["radius"], middle["length"])
         geometry = {"radius": middle["radius"] * factor, "length": middle["length"] * factor}
         r, l = geometry["radius"], geometry["length"] / 2
@@ -71,7 +84,8 @@ class World:
     """The scene of one object size, reused release after release (``extent``: an object
     of that largest extent, as a continuous-size run's ``size_range`` says)."""
 
-    def __init__(self, scene: dict, size: str, extent: float | None = None) -> None:
+    def __init__(self, scene: dict, size: str, extent: float | None = None,
+                 run_dir: Path | None = None) -> None:
         self.scene, self.size = scene, size
         own = None if extent is None else sized(scene, extent)
         self.client = c = p.connect(p.DIRECT)
@@ -95,11 +109,25 @@ class World:
         self.name = obj["name"]
         self.geometry = obj["sizes"][size] if own is None else own["geometry"]
         geometry = {"shape": obj["shape"], **self.geometry}
-        self.body = p.createMultiBody(baseMass=obj["mass"][size] if own is None else own["mass"],
-                                      baseCollisionShapeIndex=_shape(c, geometry),
+        if obj["shape"] == "mesh":
+            geometry["file"] = obj["model"]["collision"]["file"]
+        mass = obj["mass"][size] if own is None else own["mass"]
+        self.body = p.createMultiBody(baseMass=mass,
+                                      baseCollisionShapeIndex=_shape(c, geometry, run_dir),
                                       basePosition=[0, 0, 100], useMaximalCoordinates=True,
                                       physicsClientId=c)
-        p.changeDynamics(self.body, -1, **_dynamics(obj["dynamics"]), physicsClientId=c)
+        if obj["shape"] == "mesh":
+            # The block's mesh_dynamics: the inertia with the mass, the margin last.
+            dynamics = _dynamics(obj["dynamics"])
+            margin = dynamics.pop("collisionMargin")
+            per_kg = [v / obj["mass"]["middle"] for v in obj["inertia_diagonal"]["middle"]]
+            p.changeDynamics(self.body, -1, **dynamics, mass=mass,
+                             localInertiaDiagonal=[v * mass * (self.geometry["scale"] /
+                                                               obj["sizes"]["middle"]["scale"]) ** 2
+                                                   for v in per_kg], physicsClientId=c)
+            p.changeDynamics(self.body, -1, collisionMargin=margin, physicsClientId=c)
+        else:
+            p.changeDynamics(self.body, -1, **_dynamics(obj["dynamics"]), physicsClientId=c)
         self.ids[self.name], self.kinds[self.name] = self.body, "object"
         # AABBs of everything but the floor, as built (free bodies at their start).
         self.boxes = [(name, p.getAABB(bid, physicsClientId=c)) for name, bid in self.ids.items()
@@ -159,7 +187,10 @@ class World:
         row = p.getMatrixFromQuaternion(orn)[6:9]
         obj = self.scene["object"]
         size = self.geometry
-        if obj["shape"] == "cylinder":
+        if obj["shape"] == "mesh":
+            h = size["scale"] * max(-sum(r * v for r, v in zip(row, vertex))
+                                    for vertex in obj["model"]["hull"])
+        elif obj["shape"] == "cylinder":
             c = abs(row[2])
             h = size["length"] / 2 * c + size["radius"] * math.sqrt(max(0.0, 1 - c * c))
         else:
@@ -280,19 +311,21 @@ def _label(world: World, scene: dict, state) -> int:
     return 1 if ok else -1
 
 
-def labels(scene: dict, size: str, states, extents=None) -> list[int]:
+def labels(scene: dict, size: str, states, extents=None, run_dir=None) -> list[int]:
     """+1 / -1 per releasing state, decided from the block alone (``extents``: each
-    release's own size, a world of that size per release)."""
+    release's own size, a world of that size per release; ``run_dir``: where a mesh
+    object's files are)."""
+    run_dir = None if run_dir is None else Path(run_dir)
     if extents is not None:
         out = []
         for state, extent in zip(states, extents):
-            world = World(scene, "middle", float(extent))
+            world = World(scene, "middle", float(extent), run_dir)
             try:
                 out.append(_label(world, scene, state))
             finally:
                 world.close()
         return out
-    world = World(scene, size)
+    world = World(scene, size, run_dir=run_dir)
     try:
         return [_label(world, scene, state) for state in states]
     finally:
