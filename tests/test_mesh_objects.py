@@ -168,3 +168,11 @@ def test_a_mug_lying_on_its_side_is_a_failure_where_upright_is_required(setups):
     out = label_states(config, "middle", states)
     assert list(out.labels) == [1, -1]
     assert out.result.status == ["ok", "ok"]
+
+
+def test_the_command_line_names_file_and_key_of_a_model_outside_the_domain(project_copy):
+    from hostile._edit import refused
+    append(project_copy / "domain" / "objects.yaml",
+           MESH_DIE.format(file="../../etc/passwd.obj", symmetry="none"))
+    error = refused(project_copy, match="inside its folder")
+    assert error.key == "objects.mesh_die.file" and error.path.endswith("objects.yaml")
