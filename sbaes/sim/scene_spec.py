@@ -201,8 +201,19 @@ def _bodies(world: World, scene: tuple[str, ...], clutter: tuple, keep_others: b
                        "dynamics": _dynamics(other.material, margin, True),
                        "free": True, "reset_before_each_release": True,
                        "must_stay": keep_others,
-                       "stay_tolerance": world.physics.stay_tolerance})
+                       "stay_tolerance": world.physics.stay_tolerance,
+                       **_clutter_mesh(other.geometry, other.density, margin)})
     return bodies
+
+
+def _clutter_mesh(g: Geometry, density: float, margin: float) -> dict:
+    """A mesh clutter object's collision file and inertia (built as the object's are)."""
+    if g.shape != "mesh":
+        return {}
+    block = _mesh_block(g, {"middle": g}, density, margin)
+    return {"file": g.mesh.collision_run_path, "model": block["model"],
+            "inertia_diagonal": block["inertia_diagonal"]["middle"],
+            "mesh_dynamics": block["mesh_dynamics"]}
 
 
 def size_range_block(world: World, object_name: str, engine: EngineSettings,
