@@ -50,3 +50,16 @@ def test_another_shape_is_refused(tmp_path, capsys):
     assert main(["transfer", SIMULATION, "--object", "die", "--run", str(run)]) == 2
     err = capsys.readouterr().err
     assert "die is a box" in err and "crisp_can" in err
+
+
+def test_a_gentle_upright_region_carries_over_to_the_mug_across_the_mesh_boundary(tmp_path, capsys):
+    # A mesh has no shape category: the can's region is measured on the mug, not refused;
+    # released standing and low, the mug stands (and lying would fail: upright(mug)).
+    run = _run(tmp_path, {"x": [-0.1, 0.1], "y": [-0.1, 0.1], "z": [0.0, 0.005],
+                          "roll": [0.0, 0.03], "pitch": [0.0, 0.03]})
+    main(["transfer", SIMULATION, "--object", "mug", "--run", str(run),
+          "--samples", "10", "--workers", "1", "--json"])
+    result = json.loads(capsys.readouterr().out)
+    assert result["object"] == "mug"
+    assert result["extents"]["middle"] == pytest.approx(0.121633)
+    assert result["pooled"]["n"] == 30 and result["pooled"]["success_rate"] >= 0.9

@@ -11,7 +11,8 @@ from sbaes.cli.args import (json_option, open_run, positive_int, run_option, see
 def _transfer_args(parser: argparse.ArgumentParser) -> None:
     simulation(parser)
     parser.add_argument("--object", required=True, metavar="NAME",
-                        help="another object of domain/objects.yaml with the same shape")
+                        help="another object of domain/objects.yaml with the same shape "
+                             "(or a mesh object)")
     run_option(parser)
     parser.add_argument("--samples", type=positive_int, default=2000, metavar="N",
                         help="fresh releases inside the region per size of the object (default 2000)")

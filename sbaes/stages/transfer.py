@@ -2,7 +2,8 @@
 
 The paper's future work: "a crisp can and a big ketchup bottle will probably have
 similar safe regions".  A target-frame region is size-free, so it can be held
-against any object of the same shape and symmetry: fresh releases drawn
+against any object of the same shape and symmetry (or, across the mesh boundary, a
+mesh object and any other): fresh releases drawn
 uniformly inside the learned intersection are simulated with the other object
 at its own size categories (its actual size and the robot's smallest and largest
 graspable ones), and their success rate is the transfer's, with its Wilson
@@ -62,7 +63,11 @@ def transfer(run: Run, other: str, *, n: int, seed: int = 0,
         raise InputError(f"unknown object {other!r}; known: {', '.join(world.objects)}",
                          path=world.source or None, key="objects")
     mine, theirs = world.objects[exp.object], world.objects[other]
-    if (mine.geometry.shape, mine.symmetry) != (theirs.geometry.shape, theirs.symmetry):
+    # A mesh has no shape category of its own: whether a region carries over to one (a
+    # mug standing like a can) is what the transfer measures.
+    meshes = "mesh" in (mine.geometry.shape, theirs.geometry.shape)
+    if (mine.geometry.shape, mine.symmetry) != (theirs.geometry.shape, theirs.symmetry) \
+            and not meshes:
         raise InputError(f"{other} is a {theirs.geometry.shape} ({theirs.symmetry} symmetry), "
                          f"not of the shape category of {exp.object} "
                          f"({mine.geometry.shape}, {mine.symmetry} symmetry)", key="object")
