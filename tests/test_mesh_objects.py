@@ -176,3 +176,16 @@ def test_the_command_line_names_file_and_key_of_a_model_outside_the_domain(proje
            MESH_DIE.format(file="../../etc/passwd.obj", symmetry="none"))
     error = refused(project_copy, match="inside its folder")
     assert error.key == "objects.mesh_die.file" and error.path.endswith("objects.yaml")
+
+
+def test_the_configuration_hash_follows_the_model_content(project_copy):
+    from sbaes.io.canonical import config_hash, plain
+    first = with_mesh_die(project_copy).world.objects["mesh_die"]
+    (project_copy / "domain" / "cube.obj").write_text(cube_obj(edge=0.0101))
+    again = load_setup(project_copy / "simulations" / "die_on_table.yaml").world.objects["mesh_die"]
+    assert config_hash({"object": first}) != config_hash({"object": again})
+    block = plain(first)["geometry"]["mesh"]
+    assert block["digest"] == first.geometry.mesh.source.digest and "hull" not in block
+    # A primitive's configuration has no key it did not have before meshes existed.
+    die = load_setup(project_copy / "simulations" / "die_on_table.yaml").world.objects["die"]
+    assert set(plain(die.geometry)) == {"shape", "half_extents"}
