@@ -157,3 +157,35 @@ def test_a_mug_cannot_claim_to_be_a_cylinder(project_copy):
          "    symmetry: cylinder")
     with pytest.raises(InputError, match="turn about its local z axis"):
         load_setup(project_copy / "simulations" / "die_on_table.yaml")
+
+
+def test_a_mug_lying_on_its_side_is_a_failure_where_upright_is_required(setups):
+    sim = setups["die_on_table"].experiment.source
+    end = ("at_rest(mug)", "on(mug,table)", "touching(mug,table)", "upright(mug)")
+    config = LabelConfig(simulation=str(sim), end_atoms=end, object="mug")
+    states = np.array([[0.0, 0.0, 0.005, 0.0, 0.0, 0.0],          # standing, 5 mm above
+                       [0.0, 0.0, 0.005, np.pi / 2, 0.0, 0.0]])   # on its side
+    out = label_states(config, "middle", states)
+    assert list(out.labels) == [1, -1]
+    assert out.result.status == ["ok", "ok"]
+
+
+def test_the_command_line_names_file_and_key_of_a_model_outside_the_domain(project_copy):
+    from hostile._edit import refused
+    append(project_copy / "domain" / "objects.yaml",
+           MESH_DIE.format(file="../../etc/passwd.obj", symmetry="none"))
+    error = refused(project_copy, match="inside its folder")
+    assert error.key == "objects.mesh_die.file" and error.path.endswith("objects.yaml")
+
+
+def test_the_configuration_hash_follows_the_model_content(project_copy):
+    from sbaes.io.canonical import config_hash, plain
+    first = with_mesh_die(project_copy).world.objects["mesh_die"]
+    (project_copy / "domain" / "cube.obj").write_text(cube_obj(edge=0.0101))
+    again = load_setup(project_copy / "simulations" / "die_on_table.yaml").world.objects["mesh_die"]
+    assert config_hash({"object": first}) != config_hash({"object": again})
+    block = plain(first)["geometry"]["mesh"]
+    assert block["digest"] == first.geometry.mesh.source.digest and "hull" not in block
+    # A primitive's configuration has no key it did not have before meshes existed.
+    die = load_setup(project_copy / "simulations" / "die_on_table.yaml").world.objects["die"]
+    assert set(plain(die.geometry)) == {"shape", "half_extents"}

@@ -60,9 +60,9 @@ class Case:
         config = LabelConfig(str(exp.source), end)
         single = LabelConfig(str(exp.source), end, EngineSettings(cells=1))
         self.setup, self.extent = setup, extent
-        # The block names model files relative to a run directory: a fresh one holds them.
-        self.root = tempfile.mkdtemp(prefix="resimulate-")
-        keep_models(setup, self.root)
+        # A mesh object's files, where a run directory keeps them (nothing for primitives).
+        self.run_dir = tempfile.mkdtemp(prefix="sbaes-resimulate-")
+        keep_models(setup, self.run_dir)
         self.states, self.labels, self.single = {}, {}, {}
         for k, size in enumerate((*SIZES, HELD_OUT)):
             n = PER_SIZE if size != HELD_OUT else PER_SIZE // 2
@@ -89,7 +89,7 @@ def case(request) -> Case:
 
 def _agreement(block: dict, case: Case, stored: dict) -> dict[str, float]:
     return {size: float(np.mean(np.asarray(resimulate.labels(block, size, states,
-                                                              root=case.root))
+                                                             run_dir=case.run_dir))
                                 == stored[size]))
             for size, states in case.states.items()}
 

@@ -87,7 +87,7 @@ def test_the_run_directory_alone_resimulates_the_mug_in_the_tray(tmp_path):
         states = np.column_stack([rng.uniform(*box[p], PER_SIZE)
                                   for p in ("x", "y", "z", "roll", "pitch", "yaw")])
         stored = label_states(config, size, states).labels
-        again = resimulate.labels(scene, size, states, root=str(copy))
+        again = resimulate.labels(scene, size, states, run_dir=copy)
         assert list(again) == list(stored), size
         pooled += list(stored)
     # Both outcomes occur: the agreement is not "everything succeeds".
