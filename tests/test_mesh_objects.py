@@ -17,13 +17,16 @@ from sbaes.sim.physics import Physics
 EDGE = 0.01
 
 
-def cube_obj(edge: float = EDGE, offset=(0.3, -0.2, 0.1), drop_face: bool = False) -> str:
+def cube_obj(edge: float = EDGE, offset=(0.3, -0.2, 0.1), drop_face: bool = False,
+             inside_out: bool = False) -> str:
     """A closed cube (trimesh's) away from the file's origin: its centre of mass is not the
     origin, so the body frame must move to it."""
     cube = trimesh.creation.box(extents=(edge,) * 3)
     cube.apply_translation(offset)
     if drop_face:
         cube = trimesh.Trimesh(cube.vertices, cube.faces[2:], process=False)
+    if inside_out:
+        cube = trimesh.Trimesh(cube.vertices, cube.faces[:, ::-1], process=False)
     return cube.export(file_type="obj")
 
 
@@ -115,6 +118,8 @@ def test_a_mesh_cube_is_labelled_like_the_box_die(project_copy):
     ("this is not a mesh\n", "", "mesh_die"),
     (cube_obj(), "    scale: 0\n", "positive"),
     (cube_obj(), "    scale: -2\n", "positive"),
+    (cube_obj(inside_out=True), "", "inside out"),
+    (cube_obj(), "    mass: 0.001\n", "exactly one of density"),
 ])
 def test_bad_meshes_are_refused(project_copy, text, extra, match):
     with pytest.raises(InputError, match=match) as info:

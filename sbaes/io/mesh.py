@@ -63,18 +63,23 @@ def read_mesh_object(f: Fields, key: str, domain_dir: Path) -> tuple[MeshGeometr
     if np.min(mesh.extents) <= 0:
         raise fail("a flat mesh (zero extent along an axis): no volume")
     collision = f.text(f"{key}.collision", "parts", choices=COLLISIONS)
-    pieces = _pieces(meshes, collision, trimesh)
+    scale = f.number(f"{key}.scale", 1.0, positive=True, maximum=1e6)
     has_mass = f.raw(f"{key}.mass", None) is not None
     if has_mass == (f.raw(f"{key}.density", None) is not None):
         raise f.error(key, "give exactly one of density (kg/m^3) and mass (kg)")
+    try:
+        pieces = _pieces(meshes, collision, trimesh)
+    except Exception as exc:   # qhull and V-HACD refuse degenerate parts in many ways
+        raise fail(f"no convex pieces can be made of it ({type(exc).__name__}: {exc})") from None
     if mesh.is_watertight and mesh.is_volume:
         body, mass_from = mesh, "mesh"
     elif has_mass:
         body, mass_from = trimesh.util.concatenate(pieces), "hull"
     else:
-        raise fail("not watertight: it has no volume to compute a mass from; close the "
-                   "mesh, or give mass: (the convex collision pieces then stand in for its "
-                   "volume)")
+        what = "not watertight" if not mesh.is_watertight else "inside out (faces inward)"
+        raise fail(f"{what}: it has no volume to compute a mass from; close the mesh (or "
+                   "turn its faces outward), or give mass: (the convex collision pieces "
+                   "then stand in for its volume)")
     volume = float(body.volume)
     if not volume > MIN_VOLUME:
         raise fail(f"a volume of {volume:.3g} m^3: a flat, empty or inside-out mesh")
@@ -84,7 +89,8 @@ def read_mesh_object(f: Fields, key: str, domain_dir: Path) -> tuple[MeshGeometr
         raise fail(f"its inertia has products of {100 * products_share(inertia):.0f}% of its "
                    "largest moment in the file's axes; sbaes simulates a diagonal inertia, so "
                    "rotate the mesh into its principal axes first")
-    hull = trimesh.convex.convex_hull(np.vstack([p.vertices for p in pieces])).vertices - com
+    hull = np.vstack([p.vertices for p in pieces])
+    hull = trimesh.convex.convex_hull(hull).vertices - com
     text = _obj_text(pieces, com)
     digest = hashlib.sha256(text.encode()).hexdigest()
     path = cache_dir() / "collision" / f"{digest}.obj"
@@ -96,7 +102,6 @@ def read_mesh_object(f: Fields, key: str, domain_dir: Path) -> tuple[MeshGeometr
                       inertia=tuple(tuple(float(v) for v in row) for row in inertia),
                       mass_from=mass_from, collision_file=str(path), source=model,
                       hull=np.ascontiguousarray(hull, dtype=np.float64))
-    scale = f.number(f"{key}.scale", 1.0, positive=True, maximum=1e6)
     geometry = MeshGeometry.of(shape, scale)
     if has_mass:
         density = f.number(f"{key}.mass", positive=True, maximum=1e4) / geometry.volume
