@@ -5,6 +5,7 @@ from pathlib import Path
 
 from sbaes.errors import InputError
 from sbaes.io.fields import Fields, identifier_problem
+from sbaes.io.scene_bodies import urdf_container, urdf_surface
 from sbaes.io.uncertainty import read_uncertainty
 from sbaes.io.yamlfile import load_yaml
 from sbaes.model.world import (
@@ -61,10 +62,13 @@ def load_world(domain_dir: str | Path) -> World:
     physics = _physics(sections["physics"][0])
     floor = _material(sections["floor"][0], "floor") if "floor" in sections \
         else Material(0.6, 0.2)
-    surfaces = _named(sections["surfaces"][0], "surfaces", _surface)
+    surfaces = _named(sections["surfaces"][0], "surfaces",
+                      lambda f, k, n: _surface(f, k, n, domain_dir))
     containers = _named(sections["containers"][0], "containers",
-                        lambda f, k, n: _container(f, k, n, surfaces)) if "containers" in sections else {}
-    objects = _named(sections["objects"][0], "objects", _object)
+                        lambda f, k, n: _container(f, k, n, surfaces, domain_dir)) \
+        if "containers" in sections else {}
+    objects = _named(sections["objects"][0], "objects",
+                     lambda f, k, n: _object(f, k, n, domain_dir))
     robot = _robot(sections["robot"][0], objects)
     clash = set(surfaces) & set(containers)
     if clash:
@@ -124,8 +128,10 @@ def _material(f: Fields, key: str) -> Material:
                                                maximum=1.0))
 
 
-def _surface(f: Fields, key: str, name: str) -> Surface:
+def _surface(f: Fields, key: str, name: str, domain_dir: Path) -> Surface:
     f.mapping(key)
+    if f.raw(f"{key}.urdf", None) is not None:
+        return urdf_surface(f, key, name, _material(f, key), domain_dir)
     return Surface(name=name, top_centre=_position(f, f"{key}.top_centre", 3),
                    size=f.vector(f"{key}.size", 2, positive=True, maximum=MAX_LENGTH),
                    thickness=f.number(f"{key}.thickness", positive=True, maximum=MAX_LENGTH),
@@ -134,8 +140,11 @@ def _surface(f: Fields, key: str, name: str) -> Surface:
                    material=_material(f, key))
 
 
-def _container(f: Fields, key: str, name: str, surfaces: dict[str, Surface]) -> Container:
+def _container(f: Fields, key: str, name: str, surfaces: dict[str, Surface],
+               domain_dir: Path) -> Container:
     f.mapping(key)
+    if f.raw(f"{key}.urdf", None) is not None:
+        return urdf_container(f, key, name, _material(f, key), domain_dir, surfaces)
     stands_on = f.identifier(f"{key}.stands_on")
     if stands_on not in surfaces:
         raise f.error(f"{key}.stands_on", f"unknown surface {stands_on!r}; known: {', '.join(surfaces)}")
@@ -151,9 +160,11 @@ def _container(f: Fields, key: str, name: str, surfaces: dict[str, Surface]) -> 
                      base_z=surface.height_at(*position))
 
 
-def _object(f: Fields, key: str, name: str) -> ObjectSpec:
+def _object(f: Fields, key: str, name: str, domain_dir: Path) -> ObjectSpec:
     f.mapping(key)
     shape = f.text(f"{key}.shape", choices=SHAPES)
+    if shape == "mesh":
+        return _mesh_object(f, key, name, domain_dir)
     if shape == "box":
         size = f.vector(f"{key}.size", 3, positive=True, maximum=MAX_LENGTH)
         geometry = Geometry("box", tuple(s / 2 for s in size))
@@ -168,6 +179,20 @@ def _object(f: Fields, key: str, name: str) -> ObjectSpec:
         raise f.error(f"{key}.symmetry", "symmetry 'cylinder' needs shape 'cylinder'")
     return ObjectSpec(name=name, geometry=geometry, symmetry=symmetry,
                       density=f.number(f"{key}.density", minimum=1.0, maximum=30000.0),
+                      material=_material(f, key))
+
+
+def _mesh_object(f: Fields, key: str, name: str, domain_dir: Path) -> ObjectSpec:
+    from sbaes.io.mesh import check_symmetry, read_mesh_object
+    geometry, density, _ = read_mesh_object(f, key, domain_dir)
+    if geometry.largest_extent > MAX_LENGTH:
+        raise f.error(f"{key}.scale", f"the mesh is {geometry.largest_extent:g} m across: are its "
+                                      "units millimetres? give scale: 0.001")
+    symmetry = f.text(f"{key}.symmetry", "none", choices=SYMMETRIES)
+    problem = check_symmetry(geometry, symmetry)
+    if problem:
+        raise f.error(f"{key}.symmetry", problem)
+    return ObjectSpec(name=name, geometry=geometry, symmetry=symmetry, density=density,
                       material=_material(f, key))
 
 

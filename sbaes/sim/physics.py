@@ -18,6 +18,10 @@ from sbaes.sim._bullet import pybullet as p
 # textbook one (and can be computed ahead); Bullet's angular default is 0 too.
 LINEAR_DAMPING = 0.0
 ANGULAR_DAMPING = 0.0
+MAX_RAY_PASSES = 8     # through a hollow object's own walls (a mug's bottom: one)
+RAY_STEP = 1e-6        # m below a hit on the object itself the ray goes on
+# A scene body's URDF is loaded once per cell: its visual meshes are parsed once per world.
+URDF_FLAGS = p.URDF_ENABLE_CACHED_GRAPHICS_SHAPES
 
 
 def engine_parameters(time_step: float, solver_iterations: int) -> dict:
@@ -47,6 +51,9 @@ class Physics:
         self.solver_iterations = solver_iterations
         self.time = 0.0
         self.steps = 0  # integer step count: exact elapsed times, whatever the history
+        # Mesh bodies: their inertia diagonal per kg (Bullet's own guess for a mesh is its
+        # bounding box's, and it guesses again whenever the mass changes).
+        self._inertia_per_kg: dict[int, tuple[float, float, float]] = {}
         p.setGravity(*gravity, physicsClientId=self.client)
         p.setPhysicsEngineParameter(**engine_parameters(time_step, solver_iterations),
                                     physicsClientId=self.client)
@@ -85,6 +92,8 @@ class Physics:
     def add_object(self, geometry: Geometry, position, orientation, *, mass: float,
                    material: Material, margin: float | None = None) -> int:
         """A free object (the released one or clutter): never put to sleep, undamped."""
+        if geometry.shape == "mesh":
+            return self._add_mesh(geometry, position, orientation, mass, material, margin)
         if geometry.shape == "cylinder":
             shape = p.createCollisionShape(p.GEOM_CYLINDER, radius=geometry.radius,
                                            height=geometry.length, physicsClientId=self.client)
@@ -97,10 +106,31 @@ class Physics:
                          physicsClientId=self.client)
         return body
 
+    def _add_mesh(self, geometry, position, orientation, mass: float, material: Material,
+                  margin: float | None) -> int:
+        """A mesh object: its convex pieces (written about the centre of mass, in the file's
+        axes) scaled, with the mesh's inertia.  Bullet keeps the margin of the pieces of a
+        compound at its own 0.001 m; a single piece takes ``margin``."""
+        s = geometry.scale
+        shape = p.createCollisionShape(p.GEOM_MESH, fileName=geometry.mesh.collision_file,
+                                       meshScale=[s, s, s], physicsClientId=self.client)
+        body = self._body(shape, mass, position, orientation, material, None)
+        per_kg = tuple(v / geometry.volume for v in geometry.inertia_diagonal(1.0))
+        self._inertia_per_kg[body] = per_kg
+        # Bullet drops the margin when it takes a new inertia: the margin goes last.
+        p.changeDynamics(body, -1, linearDamping=LINEAR_DAMPING, angularDamping=ANGULAR_DAMPING,
+                         activationState=p.ACTIVATION_STATE_DISABLE_SLEEPING,
+                         mass=mass, localInertiaDiagonal=[v * mass for v in per_kg],
+                         physicsClientId=self.client)
+        if margin is not None:
+            p.changeDynamics(body, -1, collisionMargin=margin, physicsClientId=self.client)
+        return body
+
     def remove_object(self, body: int) -> None:
         """Remove a free object.  Its collision shape stays with the client (Bullet refuses
         to free a shape a removed maximal-coordinate body held); it goes with the world."""
         p.removeBody(body, physicsClientId=self.client)
+        self._inertia_per_kg.pop(body, None)
 
     def add_compound(self, parts, *, material: Material) -> int:
         """A static body made of boxes given as (half extents, world centre)."""
@@ -110,6 +140,18 @@ class Physics:
             collisionFramePositions=[list(c) for _, c in parts],
             physicsClientId=self.client)
         return self._body(shape, 0.0, (0, 0, 0), (0, 0, 0, 1), material, None)
+
+    def add_urdf(self, path: str, position, orientation, *, scale: float,
+                 material: Material) -> int:
+        """A static body loaded from a URDF: fixed base, the domain's material on its link."""
+        try:
+            body = p.loadURDF(path, basePosition=list(position), baseOrientation=list(orientation),
+                              globalScaling=scale, useFixedBase=True, useMaximalCoordinates=True,
+                              flags=URDF_FLAGS, physicsClientId=self.client)
+        except p.error:
+            raise PhysicsError(f"pybullet could not load {path}") from None
+        p.changeDynamics(body, -1, **material_dynamics(material), physicsClientId=self.client)
+        return body
 
     # -- running ------------------------------------------------------------------
     def step(self, n: int = 1) -> None:
@@ -130,6 +172,8 @@ class Physics:
         kwargs = dict(lateralFriction=lateral_friction, restitution=restitution)
         if mass is not None:
             kwargs["mass"] = mass
+            if body in self._inertia_per_kg:
+                kwargs["localInertiaDiagonal"] = [v * mass for v in self._inertia_per_kg[body]]
         p.changeDynamics(body, -1, physicsClientId=self.client, **kwargs)
 
     def filter_collisions(self, body: int, group: int, mask: int) -> None:
@@ -167,17 +211,26 @@ class Physics:
         return [(pt[7], pt[8]) for pt in
                 p.getClosestPoints(a, b, distance, physicsClientId=self.client)]
 
-    def ray_down(self, start, length: float = 10.0, mask: int = -1) -> tuple[int, float] | None:
+    def ray_down(self, start, length: float = 10.0, mask: int = -1,
+                 past: int | None = None) -> tuple[int, float] | None:
         """First body whose group meets ``mask`` straight below ``start``, and the hit height.
 
         A ray that starts inside a convex body does not hit that body, so a ray
-        from an object's centre finds what lies beneath it."""
-        end = (start[0], start[1], start[2] - length)
-        hit = p.rayTestBatch([start], [end], collisionFilterMask=mask,
-                             physicsClientId=self.client)[0]
-        if hit[0] < 0:
-            return None
-        return hit[0], hit[3][2]
+        from an object's centre finds what lies beneath it.  A hollow object (a mug,
+        its centre above its own inner bottom) is hit by it: a hit on ``past`` goes on
+        from just below the hit, so the answer is the first other body beneath."""
+        top, bottom = start[2], start[2] - length
+        for _ in range(MAX_RAY_PASSES):
+            hit = p.rayTestBatch([(start[0], start[1], top)], [(start[0], start[1], bottom)],
+                                 collisionFilterMask=mask, physicsClientId=self.client)[0]
+            if hit[0] < 0:
+                return None
+            if hit[0] != past:
+                return hit[0], hit[3][2]
+            top = hit[3][2] - RAY_STEP
+            if top <= bottom:
+                return None
+        return None
 
     def close(self) -> None:
         if self.client >= 0:

@@ -17,7 +17,7 @@ from typing import Any
 from sbaes.model.frame import Frame
 from sbaes.model.streams import PERTURBATION_STREAM, VALIDATION_PERTURBATION_STREAM
 from sbaes.model.uncertainty import Nominal
-from sbaes.model.world import Geometry, Material, World
+from sbaes.model.world import Geometry, Material, World, body_file
 from sbaes.sim.clutter import clutter_pose as _clutter_pose
 from sbaes.sim.engine import (DIVERGED_SPEED, FALL_MARGIN, EngineSettings, check_steps_for,
                               rest_checks_for, time_step_for)
@@ -87,22 +87,64 @@ PREDICATES = {
 }
 
 
+# A mesh object may be hollow (a mug's centre lies above its own inner bottom).
+HOLLOW_ABOVE = {"above(O,B)": PREDICATES["above(O,B)"] + "; a hit on O itself does not count: "
+                                                       "the ray goes on from 1e-6 m below that hit "
+                                                       "(at most 8 times)"}
+
+
 FRAME_HEIGHT = ("R = the rotation matrix of getQuaternionFromEuler([roll, pitch, yaw]), "
                 "R_2i its world-z row; a box of half extents a: h = sum_i |R_2i| a_i; a "
                 "cylinder of radius r and length 2 l along its local z: "
                 "h = l |R_22| + r sqrt(1 - R_22^2)")
 
 
+FRAME_HEIGHT_MESH = ("R = the rotation matrix of getQuaternionFromEuler([roll, pitch, yaw]), "
+                     "R_2 its world-z row; h = scale * max_v (-R_2 . v) over the vertices v of "
+                     "object.model.hull (the convex hull of the collision pieces about the "
+                     "centre of mass, at scale 1)")
+
+
 def _geometry(g: Geometry) -> dict:
+    if g.shape == "mesh":
+        return {"scale": g.scale, "half_extents": list(g.half_extents),
+                "half_extents_note": "half the sides of the hull's box in the body axes"}
     if g.shape == "cylinder":
         return {"radius": g.radius, "length": g.length, "axis": "local z"}
     return {"half_extents": list(g.half_extents)}
 
 
 def _shape(g: Geometry) -> str:
+    if g.shape == "mesh":
+        return ("createCollisionShape(GEOM_MESH, fileName=<run directory>/model.collision.file, "
+                "meshScale=[scale] * 3): a compound of one convex hull per OBJ object")
     if g.shape == "cylinder":
         return "createCollisionShape(GEOM_CYLINDER, radius=radius, height=length)"
     return "createCollisionShape(GEOM_BOX, halfExtents=half_extents)"
+
+
+def _mesh_block(g: Geometry, sizes: dict[str, Geometry], density: float,
+                margin: float) -> dict:
+    """What a mesh object adds: its files by content hash, its mass properties per size."""
+    if g.shape != "mesh":
+        return {}
+    mesh = g.mesh
+    return {"model": {
+        **mesh.model,
+        "collision": {"file": mesh.collision_run_path, "sha256": mesh.collision_sha256,
+                      "pieces": mesh.pieces, "made": mesh.collision,
+                      "frame": "the file's axes, origin at the centre of mass, scale 1"},
+        "hull": mesh.hull.tolist(),
+        "volume": mesh.volume, "centre_of_mass_in_file": list(mesh.centre_of_mass),
+        "inertia_per_density": [list(r) for r in mesh.inertia],
+        "mass_from": mesh.mass_from},
+        "inertia_diagonal": {k: list(s.inertia_diagonal(density)) for k, s in sizes.items()},
+        "inertia_frame": "the body axes (the file's) at the centre of mass; products of "
+                         "inertia are left out",
+        "mesh_dynamics": "after createMultiBody: changeDynamics(body, -1, mass=mass[size], "
+                         "localInertiaDiagonal=inertia_diagonal[size], plus dynamics without "
+                         "collisionMargin), then changeDynamics(body, -1, collisionMargin="
+                         f"{margin!r}) (a compound's pieces keep Bullet's 0.001 m)"}
 
 
 def _material(m: Material) -> dict:
@@ -121,6 +163,40 @@ def _dynamics(m: Material, margin: float | None, free: bool) -> dict:
     return out
 
 
+URDF_LOAD = ("loadURDF(file (relative to the run directory), basePosition=position, "
+             "baseOrientation=getQuaternionFromEuler(orientation_rpy), globalScaling="
+             "global_scaling, useFixedBase=True, useMaximalCoordinates=True) instead of "
+             "createCollisionShape and createMultiBody")
+
+
+def _urdf_body(world: World, name: str) -> dict:
+    """A static body loaded from a URDF: the file by run-relative path and content hash,
+    its pose and scale, and the box the logic reads (its top face or its cavity)."""
+    body = world.body(name)
+    model = body_file(body)
+    out = {"name": name, "kind": "container" if name in world.containers else "surface",
+           "shape": "urdf", "file": model.run_path, "sha256": model.digest,
+           "source": model.source, "files": {rel: digest for rel, digest in model.files},
+           "position": list(model.position), "orientation_rpy": list(model.orientation_rpy),
+           "global_scaling": model.scale, "mass": 0, **_material(body.material),
+           "collision_margin": None, "collision_shape": URDF_LOAD,
+           "dynamics": _dynamics(body.material, None, False)}
+    if name in world.containers:
+        out["cavity"] = [list(a) for a in body.cavity]
+        out["cavity_from"] = GEOMETRY_FROM[model.geometry]
+    else:
+        out["top"] = {"half_extents": list(body.half_extents), "position": list(body.body_position),
+                      "orientation_rpy": list(body.tilt_rpy),
+                      "note": "the support face is this box's top face; the file's shapes "
+                              "are what pybullet collides with"}
+        out["top_from"] = GEOMETRY_FROM[model.geometry]
+    return out
+
+
+GEOMETRY_FROM = {"derived": "derived from the file's collision boxes (docs/formats.md)",
+                 "declared": "declared in the domain"}
+
+
 def _bodies(world: World, scene: tuple[str, ...], clutter: tuple, keep_others: bool) -> list:
     margin = world.physics.collision_margin
     bodies: list[dict[str, Any]] = [{
@@ -130,7 +206,9 @@ def _bodies(world: World, scene: tuple[str, ...], clutter: tuple, keep_others: b
         "collision_shape": "createCollisionShape(GEOM_PLANE)",
         "dynamics": _dynamics(world.floor, None, False)}]
     for name in scene:
-        if name in world.surfaces:
+        if body_file(world.body(name)) is not None:
+            bodies.append(_urdf_body(world, name))
+        elif name in world.surfaces:
             s = world.surfaces[name]
             bodies.append({"name": name, "kind": "surface", "shape": "box",
                            "half_extents": list(s.half_extents), "position": list(s.body_position),
@@ -165,8 +243,19 @@ def _bodies(world: World, scene: tuple[str, ...], clutter: tuple, keep_others: b
                        "dynamics": _dynamics(other.material, margin, True),
                        "free": True, "reset_before_each_release": True,
                        "must_stay": keep_others,
-                       "stay_tolerance": world.physics.stay_tolerance})
+                       "stay_tolerance": world.physics.stay_tolerance,
+                       **_clutter_mesh(other.geometry, other.density, margin)})
     return bodies
+
+
+def _clutter_mesh(g: Geometry, density: float, margin: float) -> dict:
+    """A mesh clutter object's collision file and inertia (built as the object's are)."""
+    if g.shape != "mesh":
+        return {}
+    block = _mesh_block(g, {"middle": g}, density, margin)
+    return {"file": g.mesh.collision_run_path, "model": block["model"],
+            "inertia_diagonal": block["inertia_diagonal"]["middle"],
+            "mesh_dynamics": block["mesh_dynamics"]}
 
 
 def size_range_block(world: World, object_name: str, engine: EngineSettings,
@@ -236,7 +325,8 @@ def scene_block(setup, frame: Frame, success: dict, engine: EngineSettings,
                    "half_diagonal": {k: g.half_diagonal for k, g in sizes.items()},
                    "diverged_speed": DIVERGED_SPEED},
         "release": {
-            "frame": {**frame.to_dict(), "h": FRAME_HEIGHT},
+            "frame": {**frame.to_dict(),
+                      "h": FRAME_HEIGHT_MESH if spec.geometry.shape == "mesh" else FRAME_HEIGHT},
             "steps": list(RELEASE_STEPS),
             "overlap": "a failure, not simulated",
             "skip_misses": engine.skip_misses,
@@ -283,7 +373,8 @@ def scene_block(setup, frame: Frame, success: dict, engine: EngineSettings,
                    "dynamics": _dynamics(spec.material, margin, True),
                    "release": "pose of the centre of mass, zero velocity (unless "
                               "'uncertainty' perturbs it); orientation "
-                              "getQuaternionFromEuler([roll, pitch, yaw])"},
+                              "getQuaternionFromEuler([roll, pitch, yaw])",
+                   **_mesh_block(spec.geometry, sizes, spec.density, margin)},
         "uncertainty": None if exp.uncertainty is None else {
             **exp.uncertainty.to_dict(),
             "nominal": dataclasses.asdict(Nominal.of(world, exp.object, exp.target)),
@@ -292,7 +383,7 @@ def scene_block(setup, frame: Frame, success: dict, engine: EngineSettings,
         "size_range": None if size_range is None else
         size_range_block(world, exp.object, engine, size_range),
         "success": success,
-        "predicates": {**PREDICATES,
+        "predicates": {**PREDICATES, **(HOLLOW_ABOVE if spec.geometry.shape == "mesh" else {}),
                        "thresholds": {"contact_tolerance": phys.contact_tolerance,
                                       "support_normal": phys.support_normal,
                                       "upright_tolerance": phys.upright_tolerance,
