@@ -47,3 +47,14 @@ def test_a_range_for_an_unknown_name_is_refused(project_copy):
     with pytest.raises(InputError, match="neither a shape") as info:
         load_setup(_simulation(project_copy))
     assert info.value.key == "robot.graspable.teapot"
+
+
+def test_another_objects_range_leaves_the_die_runs_identity(project_copy):
+    from sbaes.stages.identity import identity
+    before = identity(load_setup(_simulation(project_copy)))
+    append(project_copy / "domain" / "objects.yaml", CUBE)
+    edit(project_copy / "domain" / "robot.yaml", "    box: [0.005, 0.015]",
+         "    box: [0.005, 0.015]\n    wooden_cube: [0.03, 0.06]")
+    assert identity(load_setup(_simulation(project_copy))) == before
+    edit(project_copy / "domain" / "robot.yaml", "    box: [0.005, 0.015]", "    box: [0.005, 0.016]")
+    assert identity(load_setup(_simulation(project_copy))) != before    # the die's own range counts

@@ -33,15 +33,20 @@ def identity(setup: Setup) -> dict[str, Any]:
     operator = {f.name: getattr(op, f.name) for f in dataclasses.fields(op)
                 if f.name not in ("source", "spans")}
     bodies = {name: world.body(name) for name in exp.scene}
+    target = world.objects[exp.object]
+    # Only the range this object is sized by: adding another object to the domain's
+    # robot.graspable must not make every existing run another configuration.
+    robot = dataclasses.replace(world.robot, graspable={
+        "object": world.robot.graspable_range(exp.object, target.geometry.shape)})
     return plain({
         "experiment": experiment,
         "operator": operator,
-        "object": world.objects[exp.object],
+        "object": target,
         "clutter": {c.name: world.objects[c.object] for c in exp.clutter},
         "scene": bodies,
         "floor": world.floor,
         "physics": world.physics,
-        "robot": world.robot,
+        "robot": robot,
         "limits": world.limits,
     })
 
