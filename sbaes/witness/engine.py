@@ -108,15 +108,22 @@ class WitnessEngine:
         self.radius = st.half_diagonal[size]
         self._index()
 
+    def _bodies(self):
+        """Every body's material, and the shape and mass of each free one (the object's
+        at this size): what a calibration drop needs."""
+        spec = self.spec
+        materials = {b.name: b.material for b in spec.bodies}
+        materials[spec.object.name] = spec.object.material
+        shapes = {b.name: (b.geometry, b.mass) for b in spec.bodies if b.free}
+        shapes[spec.object.name] = (self.geometry, spec.object.mass[self.size])
+        return materials, shapes
+
     def _contacts(self, bullet_step: float, iterations: int, margin: float
                   ) -> dict[tuple[str, str], PairContact]:
         """Bullet's combined material of every pair, and the damping ratio at which
         MuJoCo's flat drop of the pair's first body rebounds as Bullet's does."""
         spec, opts = self.spec, self.options
-        materials = {b.name: b.material for b in spec.bodies}
-        materials[spec.object.name] = spec.object.material
-        shapes = {b.name: (b.geometry, b.mass) for b in spec.bodies if b.free}
-        shapes[spec.object.name] = (self.geometry, spec.object.mass[self.size])
+        materials, shapes = self._bodies()
         out = {}
         for a, b in touching_pairs(spec):
             pair = combine(materials[a], materials[b])
@@ -137,10 +144,7 @@ class WitnessEngine:
         spec, opts = self.spec, self.options
         bullet_step = spec.settle.time_step[self.size]
         dt, tc = opts.time_step(bullet_step), opts.timeconst(bullet_step)
-        materials = {b.name: b.material for b in spec.bodies}
-        materials[spec.object.name] = spec.object.material
-        shapes = {b.name: (b.geometry, b.mass) for b in spec.bodies if b.free}
-        shapes[spec.object.name] = (self.geometry, spec.object.mass[self.size])
+        materials, shapes = self._bodies()
         rows = []
         for (a, b), contact in self.contacts.items():
             geometry, mass = shapes[a]
