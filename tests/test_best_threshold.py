@@ -71,6 +71,11 @@ def test_region_at_is_the_region_of_a_fit_at_that_threshold(plateau):
                                    threshold=t, learner=FindHist(samples_per_bin=2_000, min_count=1_000))
         for size in SIZES:
             assert space.learners[size].region_at(t) == at.regions[size], (t, size)
+    # refit_at learns as a fit at that threshold would, FIND-HIST's steps included.
+    again = FindHist(samples_per_bin=2_000, min_count=1_000).fit_chunks(
+        chunk_source(store, "small"), LIMITS_BY_SIZE["small"]).refit_at(0.79)
+    assert again.region_ == at.learners["small"].region_ and again.threshold == 0.79
+    assert again.history_ == at.learners["small"].history_
     with pytest.raises(SbaesValueError, match="threshold"):
         space.learners["small"].region_at(1.0)
 

@@ -436,6 +436,14 @@ class FindHist(LearnerMixin):
         res, safe = self._decide(_threshold(threshold, "region_at"))
         return self._region(res, safe)
 
+    def refit_at(self, threshold: float) -> "FindHist":
+        """Set ``threshold`` and learn again from the same statistics, as a fit at it would
+        (no sample is read again); returns self."""
+        self._check_is_fitted()
+        self.threshold = _threshold(threshold, "refit_at")
+        return self._finish(self.weight_report_, self.grid_, self._histogram, self.limits_,
+                            self.n_samples_)
+
     def any_safe_at(self, threshold: float) -> bool:
         """Whether :meth:`region_at` would be non-empty (without building it)."""
         self._check_is_fitted()

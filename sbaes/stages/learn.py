@@ -83,25 +83,20 @@ def chunk_source(store: SampleStore, size: str):
     return source
 
 
-def _recall(store: SampleStore, region, adaptive=None, sets=SIZES) -> dict[str, float]:
-    """Share of each size's successful training releases the region contains.
-
-    Of an adaptive run only the initial round's releases count: the only uniform ones.
-    """
+def _recall(region, successes: dict[str, np.ndarray], sets=SIZES) -> dict[str, float]:
+    """Share of each size's successful training releases (``_successes``) the region
+    contains."""
     recall = {}
     for size in sets:
-        inside = positives = 0
-        chunks = adaptive[size].uniform_chunks() if adaptive else chunk_source(store, size)()
-        for X, y in chunks:
-            pos = y == 1
-            positives += int(pos.sum())
-            inside += int(region.contains(X[pos], PARAMETERS).sum())
+        positives = len(successes[size])
+        inside = int(region.contains(successes[size], PARAMETERS).sum())
         recall[size] = inside / positives if positives else float("nan")
     return recall
 
 
 def _successes(store: SampleStore, adaptive, sets) -> dict[str, np.ndarray]:
-    """Each set's successful uniform releases (of an adaptive run, its initial round's)."""
+    """Each set's successful uniform releases: the recall is measured on them. Of an
+    adaptive run only the initial round's releases count: the only uniform ones."""
     out = {}
     for size in sets:
         chunks = adaptive[size].uniform_chunks() if adaptive else chunk_source(store, size)()
@@ -145,8 +140,8 @@ def learn_step(run: Run, options: LearnOptions = LearnOptions(),
         # The rounds decided the regions while labelling; replaying them reads it back.
         adaptive = adaptive_learners(store, store.config["adaptive"]["threshold"] if asked_best
                                      else options.threshold)
-        best, cells = adaptive_search({s: adaptive[s] for s in sets},
-                                      _successes(store, adaptive, sets))
+        successes = _successes(store, adaptive, sets)
+        best, cells = adaptive_search({s: adaptive[s] for s in sets}, successes)
         threshold = _best_threshold(best, run_dir) if asked_best else options.threshold
         # At the best threshold the region is the cells' (docs/learning.md): the confirmed
         # boxes were tested at the labelling threshold.
@@ -161,15 +156,20 @@ def learn_step(run: Run, options: LearnOptions = LearnOptions(),
                            samples_per_bin=options.samples_per_bin, min_count=options.min_count)
         space = find_safe_state_space({s: chunk_source(store, s) for s in sets}, set_limits,
                                       threshold=learner.threshold, learner=learner, sizes=sets)
-        best = find_hist_search(space.learners, _successes(store, None, sets))
+        successes = _successes(store, None, sets)
+        best = find_hist_search(space.learners, successes)
         threshold = options.threshold
-        if asked_best:
-            # Learned again at the threshold found: the same statistics, so the same regions
-            # region_at gave, with FIND-HIST's steps and the advice of that threshold.
-            threshold = _best_threshold(best, run_dir)
-            space = find_safe_state_space({s: chunk_source(store, s) for s in sets}, set_limits,
-                                          threshold=threshold, learner=learner, sizes=sets)
         regions, weights, history = space.regions, space.weights, space.history
+        if asked_best:
+            # Learned again at the threshold found, from the same statistics (as a fit at it
+            # would): the regions region_at gave, with FIND-HIST's steps at that threshold.
+            threshold = _best_threshold(best, run_dir)
+            for s in sets:
+                space.learners[s].refit_at(threshold)
+            regions = {s: space.learners[s].region_ for s in sets}
+            regions["all"] = intersect_all(regions[s] for s in sets)
+            history = {s: [(tuple(h.dims), h.max_rate) for h in space.learners[s].history_]
+                       for s in sets}
         learning = {"certified": options.certified, "grid": options.grid,
                     "samples_per_bin": options.samples_per_bin, "min_count": options.min_count}
     learning = {"size_mode": mode, **learning}
@@ -201,7 +201,7 @@ def learn_step(run: Run, options: LearnOptions = LearnOptions(),
             config, n=max(100, options.validation_samples // 4), threshold=threshold,
             executor=pool, desc="measuring the boundary strips"))) if bounded else {}
     validation = {name: pooled(r, threshold) for name, r in zip(names, results)}
-    recall = _recall(store, regions["all"], adaptive, sets)
+    recall = _recall(regions["all"], successes, sets)
     if mode == "continuous":
         # The range's certificate covers every size in it, the three categories among them:
         # consumers that read a region per size get the range's (docs/formats.md).
