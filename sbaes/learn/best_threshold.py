@@ -8,7 +8,8 @@ down, and the first that gives a non-empty region is the answer: a scan, not a
 bisection, because FIND-HIST stops adding dims once a cell beats the threshold, so a
 region at one threshold is not nested in the region at a lower one, and whether the
 sizes' regions still intersect need not change only once. Each look costs a histogram
-marginal (or a pass over the cells), so the whole search costs milliseconds to a second.
+marginal (or a pass over the cells), so the whole search costs seconds (2.6 s for three
+sizes of 60,000 uniform labels on a loaded machine) beside the minutes of the fit.
 
 What it is: the best threshold *this learner finds on these labels*, an optimistic one
 (the highest of many noisy cell rates). The region learned there is validated on fresh
