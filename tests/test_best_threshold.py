@@ -171,3 +171,21 @@ def test_boxes_confirmed_at_the_labelling_threshold_count_up_to_it(tmp_path):
         points = confirmed.sample(200, np.random.default_rng(0))
         assert at.contains(points).all()
     assert best.all.threshold >= 0.9
+
+
+def test_the_reader_refuses_a_best_threshold_that_is_not_the_documents(tmp_path):
+    from sbaes.errors import InputError
+    from sbaes.io.safe_region import SafeRegionDocument
+    from support.documents import region_document
+
+    doc = region_document()
+    doc["best_threshold"] = {"source": "find-hist histogram of the uniform labels", "step": 0.01,
+                             "certified": False, "sizes": {},
+                             "all": {"threshold": 0.9, "share": 0.4, "recall": {}}}
+    assert SafeRegionDocument.from_json(doc).learning["best_threshold"]["all"]["threshold"] == 0.9
+    doc["best_threshold"]["all"]["threshold"] = 0.87
+    with pytest.raises(InputError, match="best_threshold.all.threshold"):
+        SafeRegionDocument.from_json(doc)
+    doc["best_threshold"] = "best"
+    with pytest.raises(InputError, match="best_threshold"):
+        SafeRegionDocument.from_json(doc)
