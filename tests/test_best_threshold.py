@@ -71,6 +71,11 @@ def test_region_at_is_the_region_of_a_fit_at_that_threshold(plateau):
                                    threshold=t, learner=FindHist(samples_per_bin=2_000, min_count=1_000))
         for size in SIZES:
             assert space.learners[size].region_at(t) == at.regions[size], (t, size)
+    # refit_at learns as a fit at that threshold would, FIND-HIST's steps included.
+    again = FindHist(samples_per_bin=2_000, min_count=1_000).fit_chunks(
+        chunk_source(store, "small"), LIMITS_BY_SIZE["small"]).refit_at(0.79)
+    assert again.region_ == at.learners["small"].region_ and again.threshold == 0.79
+    assert again.history_ == at.learners["small"].history_
     with pytest.raises(SbaesValueError, match="threshold"):
         space.learners["small"].region_at(1.0)
 
@@ -166,3 +171,21 @@ def test_boxes_confirmed_at_the_labelling_threshold_count_up_to_it(tmp_path):
         points = confirmed.sample(200, np.random.default_rng(0))
         assert at.contains(points).all()
     assert best.all.threshold >= 0.9
+
+
+def test_the_reader_refuses_a_best_threshold_that_is_not_the_documents(tmp_path):
+    from sbaes.errors import InputError
+    from sbaes.io.safe_region import SafeRegionDocument
+    from support.documents import region_document
+
+    doc = region_document()
+    doc["best_threshold"] = {"source": "find-hist histogram of the uniform labels", "step": 0.01,
+                             "certified": False, "sizes": {},
+                             "all": {"threshold": 0.9, "share": 0.4, "recall": {}}}
+    assert SafeRegionDocument.from_json(doc).learning["best_threshold"]["all"]["threshold"] == 0.9
+    doc["best_threshold"]["all"]["threshold"] = 0.87
+    with pytest.raises(InputError, match="best_threshold.all.threshold"):
+        SafeRegionDocument.from_json(doc)
+    doc["best_threshold"] = "best"
+    with pytest.raises(InputError, match="best_threshold"):
+        SafeRegionDocument.from_json(doc)
