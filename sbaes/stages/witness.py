@@ -41,11 +41,12 @@ class _Job:
     states: np.ndarray
     options: Options
     start: int = 0
+    path: Path | None = None      # the safe_region.json: its run directory holds the models
 
 
 def _simulate(job: _Job) -> np.ndarray:
     from sbaes.witness.engine import WitnessEngine
-    engine = WitnessEngine(read_scene(job.block), job.size, job.options)
+    engine = WitnessEngine(read_scene(job.block, job.path), job.size, job.options)
     return engine.run(job.states).labels
 
 
@@ -129,7 +130,8 @@ def witness_validate(path: str | Path, *, engine: str = "mujoco", samples: int =
         rng = np.random.default_rng(np.random.SeedSequence(seed, spawn_key=(WITNESS_STREAM, k)))
         states = target.sample(samples, rng, PARAMETERS)
         for start in range(0, samples, CHUNK):
-            jobs.append(_Job(dict(doc.scene), size, states[start:start + CHUNK], options, start))
+            jobs.append(_Job(dict(doc.scene), size, states[start:start + CHUNK], options, start,
+                             path))
     won = dict.fromkeys(sizes, 0)
     with LocalExecutor(workers) as executor:
         for job, labels in executor.map_unordered(_simulate, jobs):

@@ -14,12 +14,16 @@ from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
 
+import numpy as np
+
 from sbaes.errors import InputError, SbaesValueError
 from sbaes.io.fields import MAX_MAGNITUDE, identifier_problem
 from sbaes.model.frame import Frame
+from sbaes.model.mesh import MeshGeometry, MeshShape
 from sbaes.model.world import Geometry, Material
+from sbaes.witness.models import Solid, checked_bytes, obj_pieces, urdf_solids
 
-SHAPES = ("plane", "box", "cylinder", "compound")
+SHAPES = ("plane", "box", "cylinder", "compound", "urdf", "mesh")
 MAX_BODIES = 200            # a scene holds a handful; the cap keeps a tampered block cheap
 MAX_PARTS = 64
 
@@ -50,6 +54,7 @@ class Body:
     mass: float = 0.0
     cavity: tuple[tuple[float, float], ...] | None = None
     must_stay: bool = False
+    solids: tuple[Solid, ...] = ()          # a URDF body's collision shapes, in its own frame
 
     @property
     def free(self) -> bool:
@@ -66,6 +71,16 @@ class Released:
     sizes: Mapping[str, Geometry]
     mass: Mapping[str, float]
     material: Material
+    # A mesh object: its convex pieces about the centre of mass at scale 1 (the run's
+    # collision OBJ) and its moments of inertia per size, as the block gives them.
+    pieces: tuple = ()
+    inertia: Mapping[str, tuple[float, float, float]] | None = None
+
+    def calibration_geometry(self, size: str) -> Geometry:
+        """The shape of the calibration drop: the object's own, a mesh's hull box (a flat
+        face down; docs/witness.md)."""
+        g = self.sizes[size]
+        return Geometry("box", tuple(g.half_extents)) if g.shape == "mesh" else g
 
 
 @dataclass(frozen=True, slots=True)
@@ -113,6 +128,12 @@ class _Reader:
 
     def __init__(self, path: Path | None) -> None:
         self.path = path
+        self.run_dir = None if path is None else Path(path).parent
+
+    def run_directory(self, key: str) -> Path:
+        if self.run_dir is None:
+            raise self.fail(key, "a model file is read from the run directory; none was given")
+        return self.run_dir
 
     def fail(self, key: str, message: str) -> InputError:
         return InputError(message, path=self.path, key=f"scene.{key}")
@@ -185,6 +206,8 @@ def _floor(r: _Reader, raw, key, name) -> Body:
 
 
 def _surface(r: _Reader, raw, key, name) -> Body:
+    if raw.get("shape") == "urdf":
+        return _urdf(r, raw, key, name, "surface")
     if raw.get("shape") != "box":
         raise r.fail(f"{key}.shape", "a surface is a box")
     half = r.vector(r.get(raw, "half_extents", key), f"{key}.half_extents", lo=1e-5)
@@ -194,7 +217,31 @@ def _surface(r: _Reader, raw, key, name) -> Body:
                 parts=(Part(half, pos, rpy),))
 
 
+def _cavity(r: _Reader, raw, key) -> tuple:
+    cavity = r.get(raw, "cavity", key)
+    if not isinstance(cavity, list) or len(cavity) != 3:
+        raise r.fail(f"{key}.cavity", "expected [[x1, x2], [y1, y2], [z1, z2]]")
+    return tuple(r.vector(c, f"{key}.cavity", 2) for c in cavity)
+
+
+def _urdf(r: _Reader, raw, key, name, kind: str) -> Body:
+    """A static body loaded from the run's copy of its URDF: its collision shapes in the
+    file's base frame, placed at the block's pose (``loadURDF(useFixedBase=True)``)."""
+    pos = r.vector(r.get(raw, "position", key), f"{key}.position")
+    rpy = r.vector(r.get(raw, "orientation_rpy", key), f"{key}.orientation_rpy")
+    scale = r.number(raw.get("global_scaling", 1.0), f"{key}.global_scaling", 1e-4, 1e4)
+    file, digest = r.get(raw, "file", key), r.get(raw, "sha256", key)
+    if not isinstance(file, str) or not isinstance(digest, str):
+        raise r.fail(f"{key}.file", "expected the run-relative file and its sha256")
+    solids = urdf_solids(r.run_directory(f"{key}.file"), file, digest, r.get(raw, "files", key),
+                         scale, lambda message: r.fail(f"{key}.file", message))
+    return Body(name, kind, "urdf", r.material(raw, key), pos, rpy, solids=solids,
+                cavity=_cavity(r, raw, key) if kind == "container" else None)
+
+
 def _container(r: _Reader, raw, key, name) -> Body:
+    if raw.get("shape") == "urdf":
+        return _urdf(r, raw, key, name, "container")
     parts = r.get(raw, "parts", key)
     if not isinstance(parts, list) or not 1 <= len(parts) <= MAX_PARTS:
         raise r.fail(f"{key}.parts", f"expected a list of 1 to {MAX_PARTS} boxes")
@@ -212,10 +259,7 @@ def _container(r: _Reader, raw, key, name) -> Body:
         boxes.append(Part(r.vector(r.get(part, "half_extents", pkey), f"{pkey}.half_extents", lo=1e-5),
                           r.vector(r.get(part, "position", pkey), f"{pkey}.position"),
                           r.vector(part.get("orientation_rpy", [0, 0, 0]), f"{pkey}.orientation_rpy")))
-    cavity = r.get(raw, "cavity", key)
-    if not isinstance(cavity, list) or len(cavity) != 3:
-        raise r.fail(f"{key}.cavity", "expected [[x1, x2], [y1, y2], [z1, z2]]")
-    cav = tuple(r.vector(c, f"{key}.cavity", 2) for c in cavity)
+    cav = _cavity(r, raw, key)
     return Body(name, "container", "compound", r.material(raw, key), pos, rpy, parts=tuple(boxes),
                 cavity=cav)
 
@@ -230,8 +274,8 @@ def _obstacle(r: _Reader, raw, key, name) -> Body:
                 geometry=geometry, mass=mass, must_stay=bool(raw.get("must_stay", False)))
 
 
-# One reader per body kind: a new kind (a mesh, a URDF body) plugs in here and in
-# ``sbaes.witness.mjcf.GEOMS``.
+# One reader per body kind (a URDF surface or container is read by its kind's reader);
+# a new kind plugs in here and in ``sbaes.witness.mjcf.GEOMS``.
 BODY_KINDS = {"floor": _floor, "surface": _surface, "container": _container,
               "obstacle": _obstacle}
 
@@ -247,16 +291,51 @@ def _released(r: _Reader, raw: Any) -> Released:
     masses = r.mapping(r.get(raw, "mass", "object"), "object.mass")
     if not sizes_raw:
         raise r.fail("object.sizes", "expected at least one size")
-    sizes, mass = {}, {}
+    mesh = _mesh_model(r, raw) if shape == "mesh" else None
+    sizes, mass, inertia = {}, {}, {}
     for size, geometry in sizes_raw.items():
         key = f"object.sizes.{size}"
         if not isinstance(size, str) or len(size) > 32:
             raise r.fail(key, "expected a size name of at most 32 characters")
-        sizes[size] = r.geometry(shape, r.mapping(geometry, key), key)
+        if mesh is None:
+            sizes[size] = r.geometry(shape, r.mapping(geometry, key), key)
+        else:
+            scale = r.number(r.get(r.mapping(geometry, key), "scale", key), f"{key}.scale",
+                             1e-4, 1e4)
+            sizes[size] = MeshGeometry.of(mesh[0], scale)
+            moments = r.mapping(r.get(raw, "inertia_diagonal", "object"), "object.inertia_diagonal")
+            inertia[size] = r.vector(r.get(moments, size, "object.inertia_diagonal"),
+                                     f"object.inertia_diagonal.{size}", lo=1e-30)
         if size not in masses:
             raise r.fail(f"object.mass.{size}", "missing")
         mass[size] = r.number(masses[size], f"object.mass.{size}", 1e-12, 1e4)
-    return Released(name, shape, symmetry, sizes, mass, r.material(raw, "object"))
+    return Released(name, shape, symmetry, sizes, mass, r.material(raw, "object"),
+                    pieces=() if mesh is None else mesh[1], inertia=inertia or None)
+
+
+def _mesh_model(r: _Reader, raw: Mapping) -> tuple[MeshShape, tuple]:
+    """A mesh object's hull (the lowest point, extents, farthest point) and its convex
+    pieces, read from the run's collision OBJ after its sha256 matched the block's."""
+    model = r.mapping(r.get(raw, "model", "object"), "object.model")
+    collision = r.mapping(r.get(model, "collision", "object.model"), "object.model.collision")
+    file, digest = r.get(collision, "file", "object.model.collision"), \
+        r.get(collision, "sha256", "object.model.collision")
+    key = "object.model.collision.file"
+    if not isinstance(file, str) or not isinstance(digest, str):
+        raise r.fail(key, "expected the run-relative file and its sha256")
+    data = checked_bytes(r.run_directory(key), file, digest, lambda m: r.fail(key, m))
+    pieces = obj_pieces(data, lambda m: r.fail(key, f"{file}: {m}"))
+    hull = r.get(model, "hull", "object.model")
+    if not isinstance(hull, list) or not 4 <= len(hull) <= 100_000:
+        raise r.fail("object.model.hull", "expected the hull's vertices")
+    points = np.asarray([r.vector(v, "object.model.hull") for v in hull], dtype=float)
+    shape = MeshShape(digest=str(model.get("sha256", "")), collision=str(collision.get("made", "")),
+                      collision_sha256=digest, pieces=len(pieces),
+                      volume=r.number(r.get(model, "volume", "object.model"),
+                                      "object.model.volume", 1e-18, 1e3),
+                      centre_of_mass=(0.0, 0.0, 0.0), inertia=((0.0,) * 3,) * 3,
+                      mass_from=str(model.get("mass_from", "")), hull=points)
+    return shape, pieces
 
 
 def _per_size(r: _Reader, raw: Mapping, key: str, sizes, lo: float, hi: float) -> dict[str, float]:

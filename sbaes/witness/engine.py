@@ -54,8 +54,28 @@ def body_aabb(body: Body) -> tuple[np.ndarray, np.ndarray]:
             reach = g.radius * np.sqrt(np.clip(1 - axis * axis, 0, 1)) + g.half_extents[2] * axis
             return np.asarray(body.position) - reach, np.asarray(body.position) + reach
         return _box_aabb(g.half_extents, body.position, body.rpy)
+    if body.solids:
+        return _solids_aabb(body)
     boxes = [_box_aabb(p.half_extents, p.position, p.rpy) for p in body.parts]
     return np.min([b[0] for b in boxes], axis=0), np.max([b[1] for b in boxes], axis=0)
+
+
+def _solids_aabb(body: Body) -> tuple[np.ndarray, np.ndarray]:
+    """A URDF body's box in the world: its shapes' corners (a mesh piece's vertices,
+    a cylinder's or sphere's bounding box) through the body's pose."""
+    signs = np.array([[sx, sy, sz] for sx in (-1, 1) for sy in (-1, 1) for sz in (-1, 1)])
+    points = []
+    for solid in body.solids:
+        if solid.kind == "mesh":
+            local = solid.vertices
+        else:
+            size = solid.size
+            half = {"box": size, "cylinder": (size[0], size[0], size[1]),
+                    "sphere": (size[0],) * 3}[solid.kind]
+            local = signs * np.asarray(half)
+        points.append(local @ _rotation(solid.rpy).T + np.asarray(solid.position))
+    world = np.vstack(points) @ _rotation(body.rpy).T + np.asarray(body.position)
+    return world.min(axis=0), world.max(axis=0)
 
 
 def postcondition(spec: SceneSpec) -> Postcondition:
@@ -115,7 +135,8 @@ class WitnessEngine:
         materials = {b.name: b.material for b in spec.bodies}
         materials[spec.object.name] = spec.object.material
         shapes = {b.name: (b.geometry, b.mass) for b in spec.bodies if b.free}
-        shapes[spec.object.name] = (self.geometry, spec.object.mass[self.size])
+        shapes[spec.object.name] = (spec.object.calibration_geometry(self.size),
+                                    spec.object.mass[self.size])
         return materials, shapes
 
     def _contacts(self, bullet_step: float, iterations: int, margin: float
@@ -172,7 +193,7 @@ class WitnessEngine:
         self.geom_body = np.asarray(m.geom_bodyid)
         self.object_qpos = int(m.jnt_qposadr[m.body_jntadr[self.object_id]])
         self.object_qvel = int(m.jnt_dofadr[m.body_jntadr[self.object_id]])
-        self.object_geom = int(np.flatnonzero(self.geom_body == self.object_id)[0])
+        self.object_geoms = [int(g) for g in np.flatnonzero(self.geom_body == self.object_id)]
         self.other_geoms = [(g, self.names[int(b)]) for g, b in enumerate(self.geom_body)
                             if int(b) in self.names]
         self.free = [(b, int(m.jnt_qposadr[m.body_jntadr[self.body_id[b.name]]]))
@@ -321,8 +342,8 @@ class WitnessEngine:
             z0, d0 = best.get(name, (-2.0, math.inf))
             best[name] = (max(z0, nz), min(d0, dist))
         fromto = np.zeros(6)
-        for geom, name in self.other_geoms:
-            dist = self.mj.mj_geomDistance(self.model, self.data, self.object_geom, geom, tol, fromto)
+        for own, (geom, name) in ((o, g) for o in self.object_geoms for g in self.other_geoms):
+            dist = self.mj.mj_geomDistance(self.model, self.data, own, geom, tol, fromto)
             if dist > tol or dist <= 0.0:
                 continue
             gap = fromto[:3] - fromto[3:]

@@ -51,7 +51,19 @@ def _floor(body: Body) -> tuple[str, list[str]]:
     return f'<body name="{body.name}"><geom name="{name}" type="plane" size="0 0 1"/></body>', [name]
 
 
+def _solid(solid, name: str) -> tuple[str, str]:
+    """A URDF collision shape as a geom in its body's frame, and its mesh asset (if any)."""
+    at = f'pos="{_f(*solid.position)}" quat="{_f(*_quat(solid.rpy))}"'
+    if solid.kind == "mesh":
+        return (f'<geom name="{name}" type="mesh" mesh="{name}" {at}/>',
+                f'<mesh name="{name}" vertex="{_f(*solid.vertices.ravel())}"/>')
+    kind = {"box": "box", "cylinder": "cylinder", "sphere": "sphere"}[solid.kind]
+    return f'<geom name="{name}" type="{kind}" size="{_f(*solid.size)}" {at}/>', ""
+
+
 def _statics(body: Body) -> tuple[str, list[str]]:
+    if body.solids:
+        return _urdf(body)
     names, geoms = [], []
     for k, part in enumerate(body.parts):
         name = f"{body.name}.{k}"
@@ -59,6 +71,40 @@ def _statics(body: Body) -> tuple[str, list[str]]:
         geoms.append(f'<geom name="{name}" type="box" size="{_f(*part.half_extents)}" '
                      f'pos="{_f(*part.position)}" quat="{_f(*_quat(part.rpy))}"/>')
     return f'<body name="{body.name}">{"".join(geoms)}</body>', names
+
+
+def _urdf(body: Body) -> tuple[str, list[str], str]:
+    names, geoms, assets = [], [], []
+    for k, solid in enumerate(body.solids):
+        name = f"{body.name}.{k}"
+        geom, asset = _solid(solid, name)
+        names.append(name)
+        geoms.append(geom)
+        assets.append(asset)
+    return (f'<body name="{body.name}" pos="{_f(*body.position)}" quat="{_f(*_quat(body.rpy))}">'
+            f'{"".join(geoms)}</body>'), names, "".join(assets)
+
+
+def _object(spec: SceneSpec, size: str) -> tuple[str, list[str], str]:
+    """The released object parked out of the way: a primitive with the block's mass (and
+    MuJoCo's uniform-solid inertia, as Bullet's), or a mesh object's convex pieces scaled
+    to the size with the block's mass and moments about the centre of mass (explicit:
+    the pieces only collide)."""
+    obj, geometry = spec.object, spec.object.sizes[size]
+    head = f'<body name="{obj.name}" pos="0 0 {PARK_HEIGHT!r}"><freejoint/>'
+    if geometry.shape != "mesh":
+        name = f"{obj.name}.0"
+        return (f'{head}<geom name="{name}" {_shape(geometry)} mass="{_f(obj.mass[size])}"/>'
+                f'</body>'), [name], ""
+    names, geoms, assets = [], [], []
+    for k, piece in enumerate(obj.pieces):
+        name = f"{obj.name}.{k}"
+        names.append(name)
+        geoms.append(f'<geom name="{name}" type="mesh" mesh="{name}"/>')
+        assets.append(f'<mesh name="{name}" vertex="{_f(*(piece * geometry.scale).ravel())}"/>')
+    inertial = (f'<inertial pos="0 0 0" mass="{_f(obj.mass[size])}" '
+                f'diaginertia="{_f(*obj.inertia[size])}"/>')
+    return f'{head}{inertial}{"".join(geoms)}</body>', names, "".join(assets)
 
 
 def _free(body: Body) -> tuple[str, list[str]]:
@@ -92,17 +138,17 @@ def scene_model(spec: SceneSpec, size: str, contacts: dict[tuple[str, str], Cont
                 rolling_scale: float = 1.0) -> str:
     """The MJCF of ``spec`` with its object at ``size``; ``contacts`` maps (body, body) of
     every pair that can touch (the object's and the free bodies') to its contact."""
-    bodies, geoms = [], {}
+    bodies, geoms, assets = [], {}, []
     for body in spec.bodies:
-        text, names = GEOMS[body.kind](body)
+        text, names, *asset = GEOMS[body.kind](body)
         bodies.append(text)
         geoms[body.name] = names
+        assets += asset
     obj = spec.object
-    own = f"{obj.name}.0"
-    bodies.append(f'<body name="{obj.name}" pos="0 0 {PARK_HEIGHT!r}"><freejoint/>'
-                  f'<geom name="{own}" {_shape(obj.sizes[size])} mass="{_f(obj.mass[size])}"/>'
-                  f'</body>')
-    geoms[obj.name] = [own]
+    text, names, asset = _object(spec, size)
+    bodies.append(text)
+    geoms[obj.name] = names
+    assets.append(asset)
     pairs = []
     for (a, b), contact in contacts.items():
         for ga in geoms[a]:
@@ -110,6 +156,7 @@ def scene_model(spec: SceneSpec, size: str, contacts: dict[tuple[str, str], Cont
                 pairs.append(_pair(ga, gb, contact, timeconst, rolling_scale))
     return (f'<mujoco model="witness">{_option(time_step, spec.gravity, impratio)}'
             f'<default><geom contype="0" conaffinity="0"/></default>'
+            f'<asset>{"".join(assets)}</asset>'
             f'<worldbody>{"".join(bodies)}</worldbody><contact>{"".join(pairs)}</contact></mujoco>')
 
 
