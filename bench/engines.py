@@ -30,6 +30,7 @@ import os
 import sys
 import time
 from dataclasses import dataclass
+from pathlib import Path
 
 import numpy as np
 
@@ -70,8 +71,9 @@ def simulate(job: Job) -> np.ndarray:
     if job.engine == "witness":
         from sbaes.witness.block import read_scene
         from sbaes.witness.engine import WitnessEngine
-        doc = load_safe_region(os.path.join(job.run_dir, "safe_region.json"))
-        return WitnessEngine(read_scene(doc.scene), job.size, job.options).run(job.states).labels
+        path = os.path.join(job.run_dir, "safe_region.json")
+        doc = load_safe_region(path)
+        return WitnessEngine(read_scene(doc.scene, Path(path)), job.size, job.options).run(job.states).labels
     from sbaes.labeller import LabelConfig, label_states
     from sbaes.sim.engine import EngineSettings
     from sbaes.stages import Run
@@ -107,7 +109,7 @@ def measure(experiment: str, run_dir: str, n_limits: int, n_region: int, n_varia
     doc = load_safe_region(os.path.join(run_dir, "safe_region.json"))
     region = doc.regions["all"]
     from sbaes.witness.block import read_scene
-    block_sizes = read_scene(doc.scene).sizes
+    block_sizes = read_scene(doc.scene, Path(run_dir) / "safe_region.json").sizes
     limit_states = {s: sample_uniform(doc.region_limits(s), n_limits, chunk_rng(SEED, k, 0))
                     for k, s in enumerate(SIZES)}
     region_states = {s: region.sample(n_region, np.random.default_rng([SEED, 1, k]), PARAMETERS)
@@ -129,7 +131,7 @@ def measure(experiment: str, run_dir: str, n_limits: int, n_region: int, n_varia
     labels = {key: np.concatenate([out for _, out in sorted(parts, key=lambda p: p[0])])
               for key, parts in pieces.items()}
     from sbaes.witness.engine import WitnessEngine
-    spec = read_scene(doc.scene)
+    spec = read_scene(doc.scene, Path(run_dir) / "safe_region.json")
     result = {"experiment": experiment, "run": run_dir, "threshold": doc.threshold,
               "mapping": [row for s in block_sizes for row in WitnessEngine(spec, s).mapping_table()],
               "limits": {}, "region": {}, "sensitivity": {}}
