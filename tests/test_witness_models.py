@@ -109,6 +109,7 @@ def test_a_brick_released_past_the_edge_fails_in_both_engines(lego):
     assert "skipped" not in witness.status
 
 
+@pytest.mark.slow          # the tray's calibration drops: about 10 s
 def test_a_die_released_over_the_tray_centre_lands_inside_in_both_engines(tray):
     states = [[0.0, 0.0, 0.01, 0.0, 0.0, 0.0], [0.02, -0.03, 0.03, 0.2, 0.1, 0.5]]
     bullet, witness = tray.both(states)
@@ -118,6 +119,7 @@ def test_a_die_released_over_the_tray_centre_lands_inside_in_both_engines(tray):
     assert any(c.other == "tray" and c.normal_z > 0.9 for c in end.contacts)
 
 
+@pytest.mark.slow          # the tray's calibration drops: about 10 s
 def test_a_die_released_past_the_trays_rim_fails_in_both_engines(tray):
     spec = read_scene(tray.block, tray.path)
     (_, x2), _, _ = spec.body("tray").cavity
