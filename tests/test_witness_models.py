@@ -155,3 +155,10 @@ def test_a_changed_urdf_of_a_scene_body_is_refused(tray):
 def test_a_mesh_block_without_its_run_directory_is_refused(lego):
     with pytest.raises(InputError, match="run directory"):
         read_scene(lego.block)
+
+
+def test_a_model_path_leaving_the_runs_models_folder_is_refused(lego):
+    block = json.loads(json.dumps(lego.block))
+    block["object"]["model"]["collision"]["file"] = "models/../../etc/passwd"
+    with pytest.raises(InputError, match=r"object\.model\.collision\.file.*under models/"):
+        read_scene(block, lego.path)

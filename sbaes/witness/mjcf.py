@@ -4,8 +4,9 @@ Every geom has ``contype = conaffinity = 0``: MuJoCo's own collision filter and
 material mixing are off, and only the ``<pair>`` elements written here collide,
 each with Bullet's combined friction (``sbaes.witness.mapping``).  Names in the
 text are the block's identifiers (checked by ``sbaes.witness.block``) and
-``name.k`` for the k-th geom of a body, which no identifier can spell; every
-number is a finite float written by ``repr``.  Nothing of the user's text reaches
+``name.k`` for the k-th geom of a body (and for its mesh asset, a mesh object's
+convex piece or a URDF body's), which no identifier can spell; every number is a
+finite float written by ``repr``, a mesh's vertices included.  Nothing of the user's text reaches
 the XML otherwise.
 """
 from __future__ import annotations
