@@ -178,7 +178,9 @@ def test_a_box_whose_face_strip_fails_is_cut_back_and_a_good_box_is_kept_as_is()
     assert right["verdict"] == "shrunk" and right["to"]["x"][1] == pytest.approx(0.99)
     assert [f["side"] for f in right["faces"] if f["shown_below"]] == ["upper"]
     left = next(e for (lo, hi), e in proposed.items() if hi < 0)
-    assert left["verdict"] == "kept" and not any(f["shown_below"] for f in left["faces"])
+    looks = [e for e in strips if e["box"] == left["box"]]                   # its first and second look
+    assert [e["verdict"] for e in looks][-1] == "kept" and "shrunk" not in [e["verdict"] for e in looks]
+    assert not any(f["shown_below"] for e in looks for f in e["faces"])
     assert Box({"x": tuple(left["box"]["x"])}) in region.boxes               # unchanged
     # The region holds the right interval up to the strip, not the strip.
     probe = lambda x: np.array([[x, 0, 1.0, 0, 0, 0]])                       # noqa: E731

@@ -8,7 +8,7 @@ def _face(n, s, below=False):
     return {"parameter": "x", "side": "upper", "n": n, "successes": s, "shown_below": below}
 
 
-def test_the_face_strips_line_counts_each_box_once_and_names_the_lowest_kept_strip():
+def test_the_face_strips_line_counts_each_box_once_and_names_the_lowest_strip_that_passed():
     strips = [
         {"round": 0, "box": {"x": [0, 1]}, "verdict": "unplanned"},
         {"round": 0, "box": {"x": [2, 3]}, "verdict": "kept", "faces": [_face(20, 19), _face(20, 20)]},
@@ -18,6 +18,6 @@ def test_the_face_strips_line_counts_each_box_once_and_names_the_lowest_kept_str
     ]
     doc = {"adaptive": {"small": {"strips": strips}, "large": {"strips": []}}}
     (line,) = [line for line in _face_strips(doc) if line]
-    assert "small: 1 boxes kept as proposed, 1 cut back, 0 dropped, 1 not worth a test" in line
-    assert "lowest face strip of a kept box 17/20" in line and "large" not in line
+    assert "small: 2 boxes kept after 1 cuts, 0 dropped, 1 not worth a test" in line
+    assert "lowest face strip not shown below 17/20" in line and "large" not in line
     assert _face_strips({"adaptive": {"small": {"strips": []}}}) == []

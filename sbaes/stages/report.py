@@ -101,26 +101,26 @@ def _strips(strips: Mapping[str, Mapping[str, Any]], threshold: float,
 
 def _face_strips(doc: dict) -> list[str]:
     """The adaptive confirmation's face strips, per size: what became of the boxes and the
-    lowest strip of a box it kept (its last strip round)."""
+    lowest face strip not shown below the threshold."""
     parts = []
     for size, a in doc["adaptive"].items():
         entries = a.get("strips") or []
         if not entries:
             continue
-        first = [e["verdict"] for e in entries if e["round"] == 0]
-        later = [e["verdict"] for e in entries]
-        final = [e for e in entries if e["verdict"] == "kept"]
-        faces = [(f["successes"], f["n"]) for e in final for f in e.get("faces", []) if f["n"]]
+        verdicts = [e["verdict"] for e in entries]       # each box ends kept, dropped or untested
+        faces = [(f["successes"], f["n"]) for e in entries for f in e.get("faces", [])
+                 if f["n"] and not f["shown_below"]]
         low = min(faces, key=lambda f: f[0] / f[1]) if faces else None
-        parts.append(f"{size}: {first.count('kept')} boxes kept as proposed, {first.count('shrunk')} cut "
-                     f"back, {later.count('dropped') + later.count('untested')} dropped, "
-                     f"{first.count('unplanned')} not worth a test"
-                     + (f"; lowest face strip of a kept box {low[0]}/{low[1]}" if low else ""))
+        parts.append(f"{size}: {verdicts.count('kept')} boxes kept after {verdicts.count('shrunk')} cuts, "
+                     f"{verdicts.count('dropped') + verdicts.count('untested')} dropped, "
+                     f"{verdicts.count('unplanned')} not worth a test"
+                     + (f"; lowest face strip not shown below {low[0]}/{low[1]}" if low else ""))
     if not parts:
         return []
     return ["", "Face strips (fresh releases in the 1 cm, 0.05 rad inner strip along every face of "
             "every box the confirmation tests, before it; a face whose Wilson upper bound lies below the "
-            "threshold is cut off and the box tested again): " + "; ".join(parts) + "."]
+            "threshold is cut off and the box tested again; half the releases first, a face "
+            "all of them succeed on is cleared): " + "; ".join(parts) + "."]
 
 
 def report(doc: dict, history: dict[str, list], recall: dict[str, float],

@@ -33,8 +33,9 @@ class AdaptiveOptions:
                                       # confirmation must pass too, and a close call rarely does)
     widen_alpha: float = 1e-4         # KS level at which an undecided band adds a parameter
     strip_fraction: float = 0.2       # of the budget: kept from the refinement for the face strips
-    strip_samples: int = 20           # fresh releases per box face strip per size and strip round
-    strip_rounds: int = 3             # strip rounds at most (a shrunk box is tested again)
+    strip_samples: int = 20           # fresh releases per box face strip and size (half first:
+                                      # a face all of them succeed on is cleared)
+    strip_rounds: int = 4             # strip rounds at most (a shrunk box is tested again)
 
     def __post_init__(self) -> None:
         def check(name: str, ok: bool, what: str) -> None:

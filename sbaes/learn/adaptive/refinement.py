@@ -438,7 +438,7 @@ class Refinement:
                     if part.volume() <= 0:
                         continue
                     key = stable_key(f"strip:{face!r}:" + repr(sorted(part.bounds.items())))
-                    self._pending.append(Block(self.round, key, self.options.strip_samples,
+                    self._pending.append(Block(self.round, key, strips.draws[i, face],
                                                self._full_box(part), STRIP_ROUND_STREAM))
                     self._tested.append((i, face))
             if self._pending:

@@ -31,7 +31,8 @@ from sbaes.model.region import Box
 
 Face = tuple[str, int]          # (parameter, side): -1 the lower face, +1 the upper one
 
-KEPT, SHRUNK, DROPPED, UNTESTED, UNPLANNED = "kept", "shrunk", "dropped", "untested", "unplanned"
+KEPT, SHRUNK, DROPPED, UNTESTED, UNPLANNED, UNDECIDED = ("kept", "shrunk", "dropped", "untested",
+                                                        "unplanned", "undecided")
 
 
 def strip_width(parameter: str, span: float) -> float:
@@ -98,7 +99,9 @@ class StripRounds:
     members: int
     round: int = 0
     testing: dict[int, list[Face]] = field(default_factory=dict)   # box -> its faces under test
+    draws: dict[tuple[int, Face], int] = field(default_factory=dict)   # ... releases this round
     labels: dict[int, dict] = field(default_factory=dict)          # member -> {(box, face): (s, n)}
+    tally: dict[tuple[int, Face], list] = field(default_factory=dict)  # per member (s, n) so far
     history: list[dict] = field(default_factory=list)
     finished: bool = False
 
@@ -109,11 +112,16 @@ class StripRounds:
         for i in range(len(self.boxes)):
             if i not in planned:
                 self._drop(i, UNPLANNED)
-        self._choose({i: faces(self.boxes[i], self.widths) for i in range(len(self.boxes)) if i in planned},
-                     afford)
+        self._choose({i: dict.fromkeys(faces(self.boxes[i], self.widths), self.first)
+                      for i in range(len(self.boxes)) if i in planned}, afford)
 
-    def _choose(self, pending: dict[int, list[Face]], afford: Callable[[int, int], bool]) -> None:
-        self.testing, self.labels = {}, {}
+    @property
+    def first(self) -> int:
+        """A face's first look: half its releases (a face all of them succeed on is cleared)."""
+        return max(1, self.options.strip_samples // 2)
+
+    def _choose(self, pending: dict[int, dict[Face, int]], afford: Callable[[int, int], bool]) -> None:
+        self.testing, self.draws, self.labels = {}, {}, {}
         if self.round >= self.options.strip_rounds:
             for i in pending:
                 self._drop(i, UNTESTED)
@@ -121,10 +129,10 @@ class StripRounds:
             return
         cost = 0
         for i in sorted(pending, key=lambda i: (-self.boxes[i].volume(), i)):
-            box_faces = pending[i]
-            more = cost + len(box_faces) * self.options.strip_samples
+            more = cost + sum(pending[i].values())
             if all(afford(m, more) for m in range(self.members)):
-                self.testing[i] = box_faces
+                self.testing[i] = list(pending[i])
+                self.draws.update({(i, face): k for face, k in pending[i].items()})
                 cost = more
             else:
                 self._drop(i, UNTESTED)
@@ -145,21 +153,32 @@ class StripRounds:
             return True
         if len(self.labels) < self.members:
             return False
-        retest: dict[int, list[Face]] = {}
+        retest: dict[int, dict[Face, int]] = {}
+        rest = self.options.strip_samples - self.first
         for i, box_faces in self.testing.items():
             box = self.boxes[i]
             entry = {"round": self.round, "box": box.to_dict(), "faces": []}
-            failing = []
+            failing, undecided = [], []
             for face in box_faces:
-                counts = [self.labels[m].get((i, face), (0, 0)) for m in range(self.members)]
+                earlier = self.tally.get((i, face), [(0, 0)] * self.members)
+                new = [self.labels[m].get((i, face), (0, 0)) for m in range(self.members)]
+                counts = [(a + b, c + d) for (a, c), (b, d) in zip(earlier, new)]
+                self.tally[(i, face)] = counts
                 below = any(shown_below(s, n, self.threshold, self.options.confidence) for s, n in counts)
+                # Cleared once every size's releases all succeeded, or it has them all.
+                cleared = all(s == n or n >= self.options.strip_samples for s, n in counts)
                 entry["faces"].append({"parameter": face[0], "side": "lower" if face[1] < 0 else "upper",
                                        "successes": [s for s, _ in counts], "n": [n for _, n in counts],
                                        "shown_below": below})
                 if below:
                     failing.append(face)
-            if not failing:
+                elif not cleared:
+                    undecided.append(face)
+            if not failing and not undecided:
                 entry["verdict"] = KEPT
+            elif not failing:
+                entry["verdict"] = UNDECIDED
+                retest[i] = dict.fromkeys(undecided, rest)
             else:
                 smaller = shrink(box, failing, self.widths)
                 entry["verdict"] = SHRUNK if smaller is not None else DROPPED
@@ -167,7 +186,10 @@ class StripRounds:
                     entry["to"] = smaller.to_dict()
                     self.boxes[i] = smaller
                     moved = {d for d, _ in failing}
-                    retest[i] = [f for f in faces(smaller, self.widths) if f[0] in moved]
+                    for key in [k for k in self.tally if k[0] == i and k[1][0] in moved]:
+                        del self.tally[key]
+                    retest[i] = {**{f: rest for f in undecided if f[0] not in moved},
+                                 **{f: self.first for f in faces(smaller, self.widths) if f[0] in moved}}
                 else:
                     self.boxes[i] = None
             self.history.append(entry)
@@ -183,12 +205,7 @@ class StripRounds:
         idx = [i for i, b in enumerate(self.boxes) if b is not None]
         return [self.boxes[i] for i in idx], [self.tiers[i] for i in idx]
 
-    def cost(self) -> int:
-        """Releases per size of this round at most (the faces under test)."""
-        return sum(len(f) for f in self.testing.values()) * self.options.strip_samples
-
 
 def widths_for(frame: Mapping[str, tuple[float, float]], dims: Sequence[str]) -> dict[str, float]:
     """The strip's width of every split parameter in the shared frame."""
     return {d: strip_width(d, frame[d][1] - frame[d][0]) for d in dims}
-
