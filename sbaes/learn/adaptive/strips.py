@@ -2,10 +2,11 @@
 
 A box's average can pass while the strip along one of its faces fails, and that strip is
 where a planner that moves a release to the nearest safe pose puts it. So before the
-confirmation round, every size draws ``strip_samples`` fresh releases in the inner strip
-(``STRIP_WIDTH``: 1 cm, 0.05 rad) along every face of every candidate box. A face is
-*shown below* the threshold when, for some size, the Wilson upper bound of its strip's
-releases at z = the learner's one-sided confidence lies below the threshold. Such a box
+confirmation round, every size draws up to ``strip_samples`` fresh releases in the inner
+strip (``STRIP_WIDTH``: 1 cm, 0.05 rad) along every face of every candidate box: half of
+them first, the rest only where not all of the first succeeded. A face is *shown below*
+the threshold when, for some size, the Wilson upper bound of its strip's releases at
+z = the learner's one-sided confidence lies below the threshold. Such a box
 is shrunk by the strip on each face shown below (it disappears if nothing is left) and
 its faces along the parameters it was cut in are tested again in the next strip round
 (the other faces keep their verdict: their strips were tested on the box before the cut,
