@@ -106,7 +106,7 @@ def test_the_recorded_settings_stay_those_older_stores_recorded():
         '"cell_samples": 60, "max_cell_samples": 400, "min_width": 0.015625, "splits": 8, "bins": 8, '
         '"slice_z": 1.0, "unsafe_share": 0.25, "min_safe_volume": 0.015625, "split_evidence": 9.0, '
         '"unsafe_margin": 0.1, "z": 2.5, "widen_alpha": 0.0001, "strip_fraction": 0.2, '
-        '"strip_samples": 20, "strip_rounds": 4, "budget": 4000, '
+        '"strip_samples": 20, "strip_rounds": 6, "budget": 4000, '
         '"version": "sbaes.rounds/5"}}')
 
 

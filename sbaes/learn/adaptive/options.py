@@ -35,7 +35,7 @@ class AdaptiveOptions:
     strip_fraction: float = 0.2       # of the budget: kept from the refinement for the face strips
     strip_samples: int = 20           # fresh releases per box face strip and size (half first:
                                       # a face all of them succeed on is cleared)
-    strip_rounds: int = 4             # strip rounds at most (a shrunk box is tested again)
+    strip_rounds: int = 6             # strip rounds at most (a look is a round; a cut box is looked at again)
 
     def __post_init__(self) -> None:
         def check(name: str, ok: bool, what: str) -> None:

@@ -103,6 +103,7 @@ class StripRounds:
     draws: dict[tuple[int, Face], int] = field(default_factory=dict)   # ... releases this round
     labels: dict[int, dict] = field(default_factory=dict)          # member -> {(box, face): (s, n)}
     tally: dict[tuple[int, Face], list] = field(default_factory=dict)  # per member (s, n) so far
+    waiting: dict[int, dict] = field(default_factory=dict)   # boxes no round could pay for yet
     history: list[dict] = field(default_factory=list)
     finished: bool = False
 
@@ -113,30 +114,47 @@ class StripRounds:
         for i in range(len(self.boxes)):
             if i not in planned:
                 self._drop(i, UNPLANNED)
-        self._choose({i: dict.fromkeys(faces(self.boxes[i], self.widths), self.first)
+        self._choose({i: self._first_look(faces(self.boxes[i], self.widths))
                       for i in range(len(self.boxes)) if i in planned}, afford)
+
+    def _first_look(self, box_faces) -> dict[Face, tuple[int, int]]:
+        """Per face: the releases of its first look, and those it may need in all."""
+        return dict.fromkeys(box_faces, (self.first, self.options.strip_samples))
 
     @property
     def first(self) -> int:
         """A face's first look: half its releases (a face all of them succeed on is cleared)."""
         return max(1, self.options.strip_samples // 2)
 
-    def _choose(self, pending: dict[int, dict[Face, int]], afford: Callable[[int, int], bool]) -> None:
+    def _choose(self, pending: dict[int, dict[Face, tuple[int, int]]],
+                afford: Callable[[int, int], bool]) -> None:
+        """The next round's faces: ``pending[box][face] = (releases now, releases it may need
+        in all)``. Boxes under way go first, then new ones largest first, while every size
+        can pay for what they may need; a new box that does not fit waits for a later
+        round (cleared faces give back what they held)."""
         self.testing, self.draws, self.labels = {}, {}, {}
+        waiting, self.waiting = self.waiting, {}
         if self.round >= self.options.strip_rounds:
-            for i in pending:
+            for i in (*pending, *waiting):
                 self._drop(i, UNTESTED)
             self.finished = True
             return
         cost = 0
-        for i in sorted(pending, key=lambda i: (-self.boxes[i].volume(), i)):
-            more = cost + sum(pending[i].values())
+        order = sorted(pending, key=lambda i: (-self.boxes[i].volume(), i)) + \
+            sorted(waiting, key=lambda i: (-self.boxes[i].volume(), i))
+        for i in order:
+            looks = pending[i] if i in pending else waiting[i]
+            more = cost + sum(need for _, need in looks.values())
             if all(afford(m, more) for m in range(self.members)):
-                self.testing[i] = list(pending[i])
-                self.draws.update({(i, face): k for face, k in pending[i].items()})
+                self.testing[i] = list(looks)
+                self.draws.update({(i, face): k for face, (k, _) in looks.items()})
                 cost = more
             else:
-                self._drop(i, UNTESTED)
+                self.waiting[i] = looks
+        if not self.testing:
+            for i in self.waiting:
+                self._drop(i, UNTESTED)       # nothing under way will give releases back
+            self.waiting = {}
         self.finished = not self.testing
 
     def _drop(self, i: int, why: str) -> None:
@@ -154,7 +172,7 @@ class StripRounds:
             return True
         if len(self.labels) < self.members:
             return False
-        retest: dict[int, dict[Face, int]] = {}
+        retest: dict[int, dict[Face, tuple[int, int]]] = {}
         rest = self.options.strip_samples - self.first
         for i, box_faces in self.testing.items():
             box = self.boxes[i]
@@ -179,7 +197,7 @@ class StripRounds:
                 entry["verdict"] = KEPT
             elif not failing:
                 entry["verdict"] = UNDECIDED
-                retest[i] = dict.fromkeys(undecided, rest)
+                retest[i] = dict.fromkeys(undecided, (rest, rest))
             else:
                 smaller = shrink(box, failing, self.widths)
                 entry["verdict"] = SHRUNK if smaller is not None else DROPPED
@@ -189,13 +207,13 @@ class StripRounds:
                     moved = {d for d, _ in failing}
                     for key in [k for k in self.tally if k[0] == i and k[1][0] in moved]:
                         del self.tally[key]
-                    retest[i] = {**{f: rest for f in undecided if f[0] not in moved},
-                                 **{f: self.first for f in faces(smaller, self.widths) if f[0] in moved}}
+                    retest[i] = {**{f: (rest, rest) for f in undecided if f[0] not in moved},
+                                 **self._first_look(f for f in faces(smaller, self.widths) if f[0] in moved)}
                 else:
                     self.boxes[i] = None
             self.history.append(entry)
         self.round += 1
-        if retest:
+        if retest or self.waiting:
             self._choose(retest, afford)
         else:
             self.testing, self.finished = {}, True
