@@ -5,7 +5,7 @@ where a planner that moves a release to the nearest safe pose puts it. So before
 confirmation round, every size draws up to ``strip_samples`` fresh releases in the inner
 strip (``STRIP_WIDTH``: 1 cm, 0.05 rad) along every face of every candidate box: half of
 them first, the rest only where not all of the first succeeded. A face is *shown below*
-the threshold when, for some size, the Wilson upper bound of its strip's releases at
+the threshold when, for some size, the Wilson upper bound of all its strip's releases at
 z = the learner's one-sided confidence lies below the threshold. Such a box
 is shrunk by the strip on each face shown below (it disappears if nothing is left) and
 its faces along the parameters it was cut in are tested again in the next strip round
@@ -183,9 +183,12 @@ class StripRounds:
                 new = [self.labels[m].get((i, face), (0, 0)) for m in range(self.members)]
                 counts = [(a + b, c + d) for (a, c), (b, d) in zip(earlier, new)]
                 self.tally[(i, face)] = counts
-                below = any(shown_below(s, n, self.threshold, self.options.confidence) for s, n in counts)
-                # Cleared once every size's releases all succeeded, or it has them all.
+                # Cleared once every size's releases all succeeded, or it has them all; judged
+                # (shown below or not) only on all of them: a first look only clears.
                 cleared = all(s == n or n >= self.options.strip_samples for s, n in counts)
+                full = all(n >= self.options.strip_samples for s, n in counts if n)
+                below = full and any(shown_below(s, n, self.threshold, self.options.confidence)
+                                     for s, n in counts)
                 entry["faces"].append({"parameter": face[0], "side": "lower" if face[1] < 0 else "upper",
                                        "successes": [s for s, _ in counts], "n": [n for _, n in counts],
                                        "shown_below": below})
