@@ -175,8 +175,9 @@ def test_a_box_whose_face_strip_fails_is_cut_back_and_a_good_box_is_kept_as_is()
     proposed = {(e["box"]["x"][0], e["box"]["x"][1]): e for e in strips if e["round"] == 0}
     assert (0.5, 1.0) in {(round(lo, 1), hi) for lo, hi in proposed}       # the failing face, proposed
     right = next(e for (lo, hi), e in proposed.items() if hi == 1.0)
-    assert right["verdict"] == "shrunk" and right["to"]["x"][1] == pytest.approx(0.99)
-    assert [f["side"] for f in right["faces"] if f["shown_below"]] == ["upper"]
+    cut = next(e for e in strips if e["box"] == right["box"] and e["verdict"] != "undecided")
+    assert cut["verdict"] == "shrunk" and cut["to"]["x"][1] == pytest.approx(0.99)
+    assert [f["side"] for f in cut["faces"] if f["shown_below"]] == ["upper"]
     left = next(e for (lo, hi), e in proposed.items() if hi < 0)
     looks = [e for e in strips if e["box"] == left["box"]]                   # its first and second look
     assert [e["verdict"] for e in looks][-1] == "kept" and "shrunk" not in [e["verdict"] for e in looks]

@@ -16,7 +16,9 @@ def test_the_face_strips_line_counts_each_box_once_and_names_the_lowest_strip_th
          "faces": [_face(20, 6, True)]},
         {"round": 1, "box": {"x": [4, 4.99]}, "verdict": "kept", "faces": [_face(20, 17)]},
     ]
-    doc = {"adaptive": {"small": {"strips": strips}, "large": {"strips": []}}}
+    strips[1]["faces"].append(_face(10, 8))            # a first look that was not its last
+    doc = {"adaptive": {"small": {"strips": strips, "options": {"strip_samples": 20}},
+                        "large": {"strips": []}}}
     (line,) = [line for line in _face_strips(doc) if line]
     assert "small: 2 boxes kept after 1 cuts, 0 dropped, 1 not worth a test" in line
     assert "lowest face strip not shown below 17/20" in line and "large" not in line

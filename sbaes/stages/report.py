@@ -108,8 +108,10 @@ def _face_strips(doc: dict) -> list[str]:
         if not entries:
             continue
         verdicts = [e["verdict"] for e in entries]       # each box ends kept, dropped or untested
+        full = a.get("options", {}).get("strip_samples", 0)
+        # Faces judged on all their releases, or cleared by a first look all of which succeeded.
         faces = [(f["successes"], f["n"]) for e in entries for f in e.get("faces", [])
-                 if f["n"] and not f["shown_below"]]
+                 if f["n"] and not f["shown_below"] and (f["n"] >= full or f["successes"] == f["n"])]
         low = min(faces, key=lambda f: f[0] / f[1]) if faces else None
         parts.append(f"{size}: {verdicts.count('kept')} boxes kept after {verdicts.count('shrunk')} cuts, "
                      f"{verdicts.count('dropped') + verdicts.count('untested')} dropped, "
@@ -120,7 +122,7 @@ def _face_strips(doc: dict) -> list[str]:
     return ["", "Face strips (fresh releases in the 1 cm, 0.05 rad inner strip along every face of "
             "every box the confirmation tests, before it; a face whose Wilson upper bound lies below the "
             "threshold is cut off and the box tested again; half the releases first, a face "
-            "all of them succeed on is cleared): " + "; ".join(parts) + "."]
+            "all of them succeed on is cleared, the others judged on all): " + "; ".join(parts) + "."]
 
 
 def report(doc: dict, history: dict[str, list], recall: dict[str, float],
