@@ -344,3 +344,13 @@ def test_fit_replays_the_rounds_and_refuses_releases_that_are_not_theirs():
     # Another budget sizes other rounds: the same releases do not fit them.
     with pytest.raises(SbaesValueError, match="adaptive rounds"):
         AdaptiveLearner(budget=2000).fit(X, y, task.limits)
+
+
+def test_the_confirmation_plan_never_spends_more_than_its_budget():
+    # Each item's share is rounded to whole releases; the roundings used to add up to a
+    # release or two over the budget (10,001 of 10,000 in a run of the inclined table).
+    rng = np.random.default_rng(0)
+    for _ in range(60):
+        k, budget = int(rng.integers(2, 9)), int(rng.integers(300, 3000))
+        plan = confirmation_plan(list(rng.random(k)), list(rng.uniform(0.92, 1.0, k)), budget, T, OPTIONS)
+        assert sum(plan) <= budget

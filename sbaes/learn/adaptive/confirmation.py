@@ -103,6 +103,11 @@ def confirmation_plan(volumes: Sequence[float], rates: Sequence[float], budget: 
             best_plan, best_value, worse = plan, float(total[steps]), 0
         else:
             worse += 1
+    # Each item's steps are rounded to whole releases, and the roundings can add up to a
+    # few more than the budget: the largest items give them back (the budget is a promise).
+    best_plan = list(best_plan)
+    for _ in range(sum(best_plan) - budget):
+        best_plan[int(np.argmax(best_plan))] -= 1
     return best_plan
 
 
