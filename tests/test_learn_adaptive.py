@@ -175,10 +175,13 @@ def test_a_box_whose_face_strip_fails_is_cut_back_and_a_good_box_is_kept_as_is()
     proposed = {(e["box"]["x"][0], e["box"]["x"][1]): e for e in strips if e["round"] == 0}
     assert (0.5, 1.0) in {(round(lo, 1), hi) for lo, hi in proposed}       # the failing face, proposed
     right = next(e for (lo, hi), e in proposed.items() if hi == 1.0)
-    assert right["verdict"] == "shrunk" and right["to"]["x"][1] == pytest.approx(0.99)
-    assert [f["side"] for f in right["faces"] if f["shown_below"]] == ["upper"]
+    cut = next(e for e in strips if e["box"] == right["box"] and e["verdict"] != "undecided")
+    assert cut["verdict"] == "shrunk" and cut["to"]["x"][1] == pytest.approx(0.99)
+    assert [f["side"] for f in cut["faces"] if f["shown_below"]] == ["upper"]
     left = next(e for (lo, hi), e in proposed.items() if hi < 0)
-    assert left["verdict"] == "kept" and not any(f["shown_below"] for f in left["faces"])
+    looks = [e for e in strips if e["box"] == left["box"]]                   # its first and second look
+    assert [e["verdict"] for e in looks][-1] == "kept" and "shrunk" not in [e["verdict"] for e in looks]
+    assert not any(f["shown_below"] for e in looks for f in e["faces"])
     assert Box({"x": tuple(left["box"]["x"])}) in region.boxes               # unchanged
     # The region holds the right interval up to the strip, not the strip.
     probe = lambda x: np.array([[x, 0, 1.0, 0, 0, 0]])                       # noqa: E731
@@ -341,3 +344,13 @@ def test_fit_replays_the_rounds_and_refuses_releases_that_are_not_theirs():
     # Another budget sizes other rounds: the same releases do not fit them.
     with pytest.raises(SbaesValueError, match="adaptive rounds"):
         AdaptiveLearner(budget=2000).fit(X, y, task.limits)
+
+
+def test_the_confirmation_plan_never_spends_more_than_its_budget():
+    # Each item's share is rounded to whole releases; the roundings used to add up to a
+    # release or two over the budget (10,001 of 10,000 in a run of the inclined table).
+    rng = np.random.default_rng(0)
+    for _ in range(60):
+        k, budget = int(rng.integers(2, 9)), int(rng.integers(300, 3000))
+        plan = confirmation_plan(list(rng.random(k)), list(rng.uniform(0.92, 1.0, k)), budget, T, OPTIONS)
+        assert sum(plan) <= budget

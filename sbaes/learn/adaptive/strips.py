@@ -2,10 +2,11 @@
 
 A box's average can pass while the strip along one of its faces fails, and that strip is
 where a planner that moves a release to the nearest safe pose puts it. So before the
-confirmation round, every size draws ``strip_samples`` fresh releases in the inner strip
-(``STRIP_WIDTH``: 1 cm, 0.05 rad) along every face of every candidate box. A face is
-*shown below* the threshold when, for some size, the Wilson upper bound of its strip's
-releases at z = the learner's one-sided confidence lies below the threshold. Such a box
+confirmation round, every size draws up to ``strip_samples`` fresh releases in the inner
+strip (``STRIP_WIDTH``: 1 cm, 0.05 rad) along every face of every candidate box: half of
+them first, the rest only where not all of the first succeeded. A face is *shown below*
+the threshold when, for some size, the Wilson upper bound of all its strip's releases at
+z = the learner's one-sided confidence lies below the threshold. Such a box
 is shrunk by the strip on each face shown below (it disappears if nothing is left) and
 its faces along the parameters it was cut in are tested again in the next strip round
 (the other faces keep their verdict: their strips were tested on the box before the cut,
@@ -31,7 +32,8 @@ from sbaes.model.region import Box
 
 Face = tuple[str, int]          # (parameter, side): -1 the lower face, +1 the upper one
 
-KEPT, SHRUNK, DROPPED, UNTESTED, UNPLANNED = "kept", "shrunk", "dropped", "untested", "unplanned"
+KEPT, SHRUNK, DROPPED, UNTESTED, UNPLANNED, UNDECIDED = ("kept", "shrunk", "dropped", "untested",
+                                                        "unplanned", "undecided")
 
 
 def strip_width(parameter: str, span: float) -> float:
@@ -98,7 +100,10 @@ class StripRounds:
     members: int
     round: int = 0
     testing: dict[int, list[Face]] = field(default_factory=dict)   # box -> its faces under test
+    draws: dict[tuple[int, Face], int] = field(default_factory=dict)   # ... releases this round
     labels: dict[int, dict] = field(default_factory=dict)          # member -> {(box, face): (s, n)}
+    tally: dict[tuple[int, Face], list] = field(default_factory=dict)  # per member (s, n) so far
+    waiting: dict[int, dict] = field(default_factory=dict)   # boxes no round could pay for yet
     history: list[dict] = field(default_factory=list)
     finished: bool = False
 
@@ -109,25 +114,47 @@ class StripRounds:
         for i in range(len(self.boxes)):
             if i not in planned:
                 self._drop(i, UNPLANNED)
-        self._choose({i: faces(self.boxes[i], self.widths) for i in range(len(self.boxes)) if i in planned},
-                     afford)
+        self._choose({i: self._first_look(faces(self.boxes[i], self.widths))
+                      for i in range(len(self.boxes)) if i in planned}, afford)
 
-    def _choose(self, pending: dict[int, list[Face]], afford: Callable[[int, int], bool]) -> None:
-        self.testing, self.labels = {}, {}
+    def _first_look(self, box_faces) -> dict[Face, tuple[int, int]]:
+        """Per face: the releases of its first look, and those it may need in all."""
+        return dict.fromkeys(box_faces, (self.first, self.options.strip_samples))
+
+    @property
+    def first(self) -> int:
+        """A face's first look: half its releases (a face all of them succeed on is cleared)."""
+        return max(1, self.options.strip_samples // 2)
+
+    def _choose(self, pending: dict[int, dict[Face, tuple[int, int]]],
+                afford: Callable[[int, int], bool]) -> None:
+        """The next round's faces: ``pending[box][face] = (releases now, releases it may need
+        in all)``. Boxes under way go first, then new ones largest first, while every size
+        can pay for what they may need; a new box that does not fit waits for a later
+        round (cleared faces give back what they held)."""
+        self.testing, self.draws, self.labels = {}, {}, {}
+        waiting, self.waiting = self.waiting, {}
         if self.round >= self.options.strip_rounds:
-            for i in pending:
+            for i in (*pending, *waiting):
                 self._drop(i, UNTESTED)
             self.finished = True
             return
         cost = 0
-        for i in sorted(pending, key=lambda i: (-self.boxes[i].volume(), i)):
-            box_faces = pending[i]
-            more = cost + len(box_faces) * self.options.strip_samples
+        order = sorted(pending, key=lambda i: (-self.boxes[i].volume(), i)) + \
+            sorted(waiting, key=lambda i: (-self.boxes[i].volume(), i))
+        for i in order:
+            looks = pending[i] if i in pending else waiting[i]
+            more = cost + sum(need for _, need in looks.values())
             if all(afford(m, more) for m in range(self.members)):
-                self.testing[i] = box_faces
+                self.testing[i] = list(looks)
+                self.draws.update({(i, face): k for face, (k, _) in looks.items()})
                 cost = more
             else:
-                self._drop(i, UNTESTED)
+                self.waiting[i] = looks
+        if not self.testing:
+            for i in self.waiting:
+                self._drop(i, UNTESTED)       # nothing under way will give releases back
+            self.waiting = {}
         self.finished = not self.testing
 
     def _drop(self, i: int, why: str) -> None:
@@ -145,21 +172,35 @@ class StripRounds:
             return True
         if len(self.labels) < self.members:
             return False
-        retest: dict[int, list[Face]] = {}
+        retest: dict[int, dict[Face, tuple[int, int]]] = {}
+        rest = self.options.strip_samples - self.first
         for i, box_faces in self.testing.items():
             box = self.boxes[i]
             entry = {"round": self.round, "box": box.to_dict(), "faces": []}
-            failing = []
+            failing, undecided = [], []
             for face in box_faces:
-                counts = [self.labels[m].get((i, face), (0, 0)) for m in range(self.members)]
-                below = any(shown_below(s, n, self.threshold, self.options.confidence) for s, n in counts)
+                earlier = self.tally.get((i, face), [(0, 0)] * self.members)
+                new = [self.labels[m].get((i, face), (0, 0)) for m in range(self.members)]
+                counts = [(a + b, c + d) for (a, c), (b, d) in zip(earlier, new)]
+                self.tally[(i, face)] = counts
+                # Cleared once every size's releases all succeeded, or it has them all; judged
+                # (shown below or not) only on all of them: a first look only clears.
+                cleared = all(s == n or n >= self.options.strip_samples for s, n in counts)
+                full = all(n >= self.options.strip_samples for s, n in counts if n)
+                below = full and any(shown_below(s, n, self.threshold, self.options.confidence)
+                                     for s, n in counts)
                 entry["faces"].append({"parameter": face[0], "side": "lower" if face[1] < 0 else "upper",
                                        "successes": [s for s, _ in counts], "n": [n for _, n in counts],
                                        "shown_below": below})
                 if below:
                     failing.append(face)
-            if not failing:
+                elif not cleared:
+                    undecided.append(face)
+            if not failing and not undecided:
                 entry["verdict"] = KEPT
+            elif not failing:
+                entry["verdict"] = UNDECIDED
+                retest[i] = dict.fromkeys(undecided, (rest, rest))
             else:
                 smaller = shrink(box, failing, self.widths)
                 entry["verdict"] = SHRUNK if smaller is not None else DROPPED
@@ -167,12 +208,15 @@ class StripRounds:
                     entry["to"] = smaller.to_dict()
                     self.boxes[i] = smaller
                     moved = {d for d, _ in failing}
-                    retest[i] = [f for f in faces(smaller, self.widths) if f[0] in moved]
+                    for key in [k for k in self.tally if k[0] == i and k[1][0] in moved]:
+                        del self.tally[key]
+                    retest[i] = {**{f: (rest, rest) for f in undecided if f[0] not in moved},
+                                 **self._first_look(f for f in faces(smaller, self.widths) if f[0] in moved)}
                 else:
                     self.boxes[i] = None
             self.history.append(entry)
         self.round += 1
-        if retest:
+        if retest or self.waiting:
             self._choose(retest, afford)
         else:
             self.testing, self.finished = {}, True
@@ -183,12 +227,7 @@ class StripRounds:
         idx = [i for i, b in enumerate(self.boxes) if b is not None]
         return [self.boxes[i] for i in idx], [self.tiers[i] for i in idx]
 
-    def cost(self) -> int:
-        """Releases per size of this round at most (the faces under test)."""
-        return sum(len(f) for f in self.testing.values()) * self.options.strip_samples
-
 
 def widths_for(frame: Mapping[str, tuple[float, float]], dims: Sequence[str]) -> dict[str, float]:
     """The strip's width of every split parameter in the shared frame."""
     return {d: strip_width(d, frame[d][1] - frame[d][0]) for d in dims}
-
