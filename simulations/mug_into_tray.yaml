@@ -10,6 +10,6 @@ size: middle
 release: {x: 0.0, y: 0.0, z: 0.815, roll: 0.0, pitch: 0.0, yaw: 0.0}
 max_time: 3.0
 # The robot carries a mug upright (it is a container): the grasp holds it within
-# this of the example's orientation about each axis.  Upright counts either end up
-# (docs/formats.md), so a mug released upside down would count as standing.
+# this of the example's orientation about each axis.  The mug has no symmetry, so
+# upright is its own +z up (docs/formats.md): upside down fails.
 orientation_tolerance: 0.5

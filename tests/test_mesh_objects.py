@@ -175,6 +175,21 @@ def test_a_mug_lying_on_its_side_is_a_failure_where_upright_is_required(setups):
     assert out.result.status == ["ok", "ok"]
 
 
+def test_a_mug_upside_down_is_not_upright_but_a_die_or_a_pencil_is(setups):
+    from sbaes.sim.physics import quaternion, tilt
+    flipped = quaternion((np.pi, 0.0, 0.0))
+    assert tilt(flipped, "none") == pytest.approx(np.pi)          # one way up: its +z
+    assert tilt(flipped, "cube") == pytest.approx(0.0, abs=1e-9)
+    assert tilt(flipped, "cylinder") == pytest.approx(0.0, abs=1e-9)
+    sim = setups["die_on_table"].experiment.source
+    end = ("at_rest(mug)", "on(mug,table)", "touching(mug,table)", "upright(mug)")
+    config = LabelConfig(simulation=str(sim), end_atoms=end, object="mug")
+    states = np.array([[0.0, 0.0, 0.005, 0.0, 0.0, 0.0],          # standing
+                       [0.0, 0.0, 0.005, np.pi, 0.0, 0.0]])       # on its rim, upside down
+    out = label_states(config, "middle", states)
+    assert list(out.labels) == [1, -1]
+
+
 def test_the_command_line_names_file_and_key_of_a_model_outside_the_domain(project_copy):
     from hostile._edit import refused
     append(project_copy / "domain" / "objects.yaml",

@@ -258,10 +258,14 @@ def point_speed(linear, angular, half_diagonal: float) -> float:
 
 
 def tilt(orientation, symmetry: str) -> float:
-    """Angle between the object's symmetry axis and the vertical (either end up)."""
+    """Angle between the object's symmetry axis and the vertical: either end up for a
+    symmetric object, the local +z up for one of no symmetry (a mug upside down is not
+    standing: its tilt is pi)."""
     r = rotation(orientation)
     if symmetry == "cube":
         cos = max(abs(r[2, i]) for i in range(3))   # any face down is the same die
+    elif symmetry == "none":
+        cos = r[2, 2]
     else:
         cos = abs(r[2, 2])
-    return math.acos(min(1.0, cos))
+    return math.acos(max(-1.0, min(1.0, cos)))

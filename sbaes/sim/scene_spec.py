@@ -87,6 +87,14 @@ PREDICATES = {
 }
 
 
+# An object of no symmetry has one up: its local +z (the tilt runs to pi upside down).
+ONE_WAY_UP = {"upright(O)": "tilt <= upright_tolerance; tilt is the angle between the vertical "
+                            "and the local z axis, +z up (the object has no symmetry): "
+                            "acos(R[2][2]), R = getMatrixFromQuaternion(orientation) as a 3x3 "
+                            "row-major matrix",
+              "lying(O)": "tilt >= pi/2 - upright_tolerance (upside down included)"}
+
+
 # A mesh object may be hollow (a mug's centre lies above its own inner bottom).
 HOLLOW_ABOVE = {"above(O,B)": PREDICATES["above(O,B)"] + "; a hit on O itself does not count: "
                                                        "the ray goes on from 1e-6 m below that hit "
@@ -384,6 +392,7 @@ def scene_block(setup, frame: Frame, success: dict, engine: EngineSettings,
         size_range_block(world, exp.object, engine, size_range),
         "success": success,
         "predicates": {**PREDICATES, **(HOLLOW_ABOVE if spec.geometry.shape == "mesh" else {}),
+                       **(ONE_WAY_UP if spec.symmetry == "none" else {}),
                        "thresholds": {"contact_tolerance": phys.contact_tolerance,
                                       "support_normal": phys.support_normal,
                                       "upright_tolerance": phys.upright_tolerance,

@@ -278,8 +278,9 @@ class World:
 def tilt(orientation, symmetry: str) -> float:
     r = p.getMatrixFromQuaternion(orientation)       # row-major 3x3
     row = (r[6], r[7], r[8])
-    cos = max(abs(v) for v in row) if symmetry == "cube" else abs(row[2])
-    return math.acos(min(1.0, cos))
+    cos = max(abs(v) for v in row) if symmetry == "cube" else \
+        row[2] if symmetry == "none" else abs(row[2])
+    return math.acos(max(-1.0, min(1.0, cos)))
 
 
 def holds(atom: str, end: dict, scene: dict, kinds: dict[str, str]) -> bool:
