@@ -39,6 +39,7 @@ class Reference:
     figures: tuple[str, ...] = ("safe_region.png",)   # of RUN/figures/, shown as <name>_<file>
     recorded: bool = False                           # docs/experiments.md generates its numbers
     seed: int = 3
+    strategy: str = "uniform"
 
 
 REFERENCES = {
@@ -47,11 +48,15 @@ REFERENCES = {
     "pencil_into_box": Reference(40000, recorded=True),
     "die_on_cluttered_table": Reference(60000, figures=("safe_region.png", "scene.png"), recorded=True),
     "can_on_table": Reference(20000, figures=("safe_region.png", "scene.png"), recorded=True, seed=0),
+    # Meshes rock long (about 10x the die's time per release): an adaptive budget of 3000.
+    "mug_into_tray": Reference(3000, figures=("safe_region.png", "scene.png"), seed=0,
+                               strategy="adaptive"),
 }
 
 
 def command(name: str, ref: Reference, workers: int) -> str:
     return (f"sbaes run {name} --samples {ref.samples} --seed {ref.seed} --workers {workers}"
+            + ("" if ref.strategy == "uniform" else f" --strategy {ref.strategy}")
             + ("" if ref.validation == 2000 else f" --validation-samples {ref.validation}")
             + " --run DIR")
 
