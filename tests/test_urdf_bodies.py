@@ -22,26 +22,12 @@ from sbaes.model.frame import target_origin
 from sbaes.sim.engine import BatchEngine, EngineSettings
 from sbaes.sim.example import simulate_release
 from sbaes.stages.describe import describe, sentences
-
-DIE_INTO_TRAY = """\
-experiment: die_into_tray
-description: A die released over the tray.
-operator: drop_into
-object: die
-target: tray
-frame: target
-scene: [table, tray]
-size: middle
-release: {x: 0.0, y: 0.0, z: 0.77, roll: 0.0, pitch: 0.0, yaw: 0.0}
-max_time: 3.0
-"""
+from support.scenes import write_die_into_tray
 
 
 @pytest.fixture()
 def die_into_tray(project_copy: Path) -> Path:
-    path = project_copy / "simulations" / "die_into_tray.yaml"
-    path.write_text(DIE_INTO_TRAY, encoding="utf-8")
-    return path
+    return write_die_into_tray(project_copy)
 
 
 def test_the_cavity_of_traybox_is_the_box_inscribed_between_its_links(setups):

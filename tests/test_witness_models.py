@@ -23,19 +23,8 @@ from sbaes.witness.block import read_scene  # noqa: E402
 from sbaes.witness.engine import WitnessEngine  # noqa: E402
 
 from support.frames import experiment_frame  # noqa: E402
+from support.scenes import write_die_into_tray  # noqa: E402
 
-DIE_INTO_TRAY = """\
-experiment: die_into_tray
-description: A die released over the tray.
-operator: drop_into
-object: die
-target: tray
-frame: target
-scene: [table, tray]
-size: middle
-release: {x: 0.0, y: 0.0, z: 0.77, roll: 0.0, pitch: 0.0, yaw: 0.0}
-max_time: 3.0
-"""
 
 
 class RunScene:
@@ -68,9 +57,7 @@ def lego(tmp_path_factory) -> RunScene:
 
 @pytest.fixture()
 def tray(project_copy: Path, tmp_path: Path) -> RunScene:
-    path = project_copy / "simulations" / "die_into_tray.yaml"
-    path.write_text(DIE_INTO_TRAY, encoding="utf-8")
-    return RunScene(path, tmp_path / "run")
+    return RunScene(write_die_into_tray(project_copy), tmp_path / "run")
 
 
 def test_the_brick_is_its_convex_pieces_with_the_blocks_mass_and_inertia(lego):
