@@ -13,6 +13,11 @@ import secrets
 from pathlib import Path
 from typing import Any
 
+try:
+    import fcntl
+except ImportError:  # pragma: no cover - non-POSIX
+    fcntl = None
+
 from sbaes.errors import InputError
 from sbaes.io.canonical import plain
 
@@ -61,3 +66,30 @@ def write_json(path: str | Path, data: Any) -> Path:
 def write_text(path: str | Path, text: str) -> Path:
     """Write text atomically."""
     return atomic_write(path, text)
+
+
+def lock_file(path: Path, *, what: str, wait: bool, follow_links: bool) -> int | None:
+    """Open (creating) ``path`` and take an exclusive flock on it; closing the returned
+    descriptor releases it (None where the system has no flock).  ``wait=False`` raises
+    BlockingIOError while another process holds it; a file that cannot be opened (or, with
+    ``follow_links=False``, is a link) is an InputError naming ``what``."""
+    if fcntl is None:  # pragma: no cover - non-POSIX
+        return None
+    flags = os.O_RDWR | os.O_CREAT | (0 if follow_links else os.O_NOFOLLOW)
+    try:
+        fd = os.open(path, flags, 0o644)
+    except OSError as exc:
+        raise InputError(f"cannot open {what} ({exc.strerror or exc}"
+                         + ("" if follow_links else "; a link is never followed") + ")",
+                         path=path) from None
+    try:
+        fcntl.flock(fd, fcntl.LOCK_EX | (0 if wait else fcntl.LOCK_NB))
+    except BaseException:
+        os.close(fd)
+        raise
+    return fd
+
+
+def unlock_file(fd: int | None) -> None:
+    if fd is not None:
+        os.close(fd)

@@ -11,20 +11,13 @@ from __future__ import annotations
 
 import hashlib
 import json
-import os
 from collections.abc import Iterable, Iterator, Mapping
 from contextlib import contextmanager
 from pathlib import Path
 from typing import Any
 
-try:
-    import fcntl
-except ImportError:  # pragma: no cover - non-POSIX
-    fcntl = None
-
-from sbaes.errors import InputError
 from sbaes.io.canonical import plain
-from sbaes.io.files import write_json
+from sbaes.io.files import lock_file, unlock_file, write_json
 
 STAMPS = "stamps.json"
 STAMPS_LOCK = ".stamps.lock"
@@ -109,17 +102,9 @@ class Stamps:
         recording at once would otherwise each write what they read, and one stamp would
         be lost. Waits for the other (a record takes milliseconds); the lock file is never
         followed through a link (it could create a file outside the run directory)."""
-        if fcntl is None:  # pragma: no cover - non-POSIX
-            yield
-            return
-        path = self.run_dir / STAMPS_LOCK
+        fd = lock_file(self.run_dir / STAMPS_LOCK, what="the stamps' lock", wait=True,
+                       follow_links=False)
         try:
-            fd = os.open(path, os.O_RDWR | os.O_CREAT | os.O_NOFOLLOW, 0o644)
-        except OSError as exc:
-            raise InputError(f"cannot open the stamps' lock ({exc.strerror or exc}; a link is "
-                             "never followed)", path=path) from None
-        try:
-            fcntl.flock(fd, fcntl.LOCK_EX)
             yield
         finally:
-            os.close(fd)
+            unlock_file(fd)

@@ -35,15 +35,10 @@ import pyarrow.parquet as pq
 from sbaes.errors import InputError, SbaesValueError, StoreError
 from sbaes.io.canonical import config_changes, config_hash, plain
 from sbaes.io.fields import is_count
-from sbaes.io.files import TEMPORARY_PREFIX, atomic_write
+from sbaes.io.files import TEMPORARY_PREFIX, atomic_write, lock_file, unlock_file
 from sbaes.model.constants import MAX_RELEASES, PARAMETERS, SAMPLE_SETS
 from sbaes.sampling.sampler import ChunkTask, size_index
 from sbaes.sampling.schema import COLUMNS, RESULT_SCHEMA, STATUSES, schema_for, validate_result
-
-try:
-    import fcntl
-except ImportError:  # pragma: no cover - non-POSIX
-    fcntl = None
 
 FORMAT = "sbaes.samples/1"
 MANIFEST = "manifest.json"
@@ -325,23 +320,17 @@ class SampleStore:
     def lock(self) -> Iterator[None]:
         """Hold the store exclusively: a second labelling process is refused, not interleaved."""
         self.root.mkdir(parents=True, exist_ok=True)
-        if fcntl is None:  # pragma: no cover - non-POSIX
-            yield
-            return
-        fd = os.open(self.root / ".lock", os.O_RDWR | os.O_CREAT, 0o644)
         try:
-            try:
-                fcntl.flock(fd, fcntl.LOCK_EX | fcntl.LOCK_NB)
-            except BlockingIOError:
-                raise StoreError(f"run directory {self.run_dir} is being labelled by another process",
-                                 path=self.run_dir,
-                                 hint=f"wait for it to finish or {ANOTHER_RUN}") from None
-            try:
-                yield
-            finally:
-                fcntl.flock(fd, fcntl.LOCK_UN)
+            fd = lock_file(self.root / ".lock", what="the store's lock", wait=False,
+                           follow_links=True)
+        except BlockingIOError:
+            raise StoreError(f"run directory {self.run_dir} is being labelled by another process",
+                             path=self.run_dir,
+                             hint=f"wait for it to finish or {ANOTHER_RUN}") from None
+        try:
+            yield
         finally:
-            os.close(fd)
+            unlock_file(fd)
 
     def prepare(self, config: Mapping[str, Any], *, seed: int, chunk_size: int,
                 samples_per_size: Mapping[str, int]) -> None:
